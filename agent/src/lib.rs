@@ -1,0 +1,273 @@
+//! The agent: the distributed controller of one UAV, as pure logic with no IPC.
+//!
+//! [`Agent`] combines the position loop ([`FormationController`], (8)-(19)), Remark 1 (22),
+//! the distributed yaw estimator (31) and the attitude loop ([`AttitudeController`],
+//! (32)-(43)). It sees only what the paper allows: its own vehicle's measured state, its
+//! neighbours' shared data and, only if `d_i > 0`, the leader's reference. It never reads the
+//! vehicle's parameters; [`AgentConfig::from_scenario`] is the one place that decides what an
+//! agent knows of the scenario.
+
+mod adaptive;
+mod attitude;
+mod estimators;
+pub mod laws;
+mod position;
+pub mod remark1;
+
+pub use adaptive::AdaptiveEstimate;
+pub use attitude::{AttitudeController, AttitudeInputs, AttitudeOutput};
+pub use estimators::{CommandFilter, DisturbanceObserver, SignConsensusEstimator};
+pub use position::{FormationController, PositionInputs, PositionOutput};
+
+use quadswarm::Scenario;
+use quadswarm::config::{Gains, Remedies};
+use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
+use quadswarm::scenario::{DeltaSchedule, Formation};
+
+/// Everything agent `i` knows about the scenario: no vehicle parameter is in here.
+#[derive(Debug, Clone)]
+pub struct AgentConfig {
+    /// 0-based index; the paper's id is `index + 1`.
+    pub index: usize,
+    pub dt: f64,
+    pub gravity: f64,
+    /// Sorted 0-based neighbour indices.
+    pub neighbours: Vec<usize>,
+    pub d_i: f64,
+    pub gains: Gains,
+    pub remedies: Remedies,
+    pub delta: DeltaSchedule,
+    pub attitude_delta: DeltaSchedule,
+    pub formation: Formation,
+}
+
+impl AgentConfig {
+    pub fn from_scenario(s: &Scenario, index: usize) -> Self {
+        let spec = &s.spec;
+        let delta = DeltaSchedule::new(&spec.delta);
+        Self {
+            index,
+            dt: spec.dt,
+            gravity: spec.gravity,
+            neighbours: s.graph.neighbours(index).to_vec(),
+            d_i: s.graph.leader_gain(index),
+            gains: spec.gains.clone(),
+            remedies: spec.remedies.clone(),
+            delta,
+            attitude_delta: spec
+                .remedies
+                .attitude_delta
+                .as_ref()
+                .map_or(delta, DeltaSchedule::new),
+            formation: Formation::new(&spec.formation, s.uavs()),
+        }
+    }
+
+    pub fn uav_id(&self) -> u32 {
+        self.index as u32 + 1
+    }
+}
+
+/// The inputs of one controller tick: exactly the information the paper allows.
+#[derive(Debug, Clone, Copy)]
+pub struct AgentInputs<'a> {
+    /// The agent's own vehicle state at this tick.
+    pub own: &'a PlantState,
+    /// Neighbours' shared data for this tick, in the order of [`AgentConfig::neighbours`].
+    pub neighbours: &'a [SharedData],
+    /// The leader's reference for this tick: `Some` iff `d_i > 0`.
+    pub leader: Option<&'a Reference>,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AgentError {
+    #[error("agent {uav}: input of tick {got} at tick {expected}")]
+    WrongTick { uav: u32, expected: u64, got: u64 },
+    #[error("agent {uav}: expected shared data of UAVs {expected:?}, got {got:?}")]
+    WrongNeighbours {
+        uav: u32,
+        expected: Vec<u32>,
+        got: Vec<u32>,
+    },
+    #[error("agent {uav}: the leader's reference is required iff d_i > 0 (d_i = {d_i})")]
+    LeaderMismatch { uav: u32, d_i: f64 },
+    #[error("agent {uav}: got the state of UAV {got}")]
+    WrongVehicle { uav: u32, got: u32 },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AgentOutput {
+    pub command: Command,
+    pub telemetry: ControllerTelemetry,
+}
+
+/// The controller of one UAV.
+#[derive(Debug, Clone)]
+pub struct Agent {
+    cfg: AgentConfig,
+    position: FormationController,
+    attitude: AttitudeController,
+    yaw: SignConsensusEstimator,
+    tick: u64,
+}
+
+impl Agent {
+    pub fn new(cfg: AgentConfig) -> Self {
+        Self {
+            position: FormationController::new(&cfg.gains, &cfg.remedies, cfg.d_i, cfg.gravity),
+            attitude: AttitudeController::new(&cfg.gains, &cfg.remedies),
+            yaw: SignConsensusEstimator::new(0.0, cfg.gains.eps1, cfg.gains.eps2),
+            cfg,
+            tick: 0,
+        }
+    }
+
+    pub fn config(&self) -> &AgentConfig {
+        &self.cfg
+    }
+
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// What this agent shares with its neighbours at the current tick (MODEL.md §9.1).
+    pub fn shared_data(&self, own: &PlantState) -> SharedData {
+        let t = self.tick as f64 * self.cfg.dt;
+        let fp = self.cfg.formation.at(self.cfg.index, t);
+        SharedData {
+            tick: self.tick,
+            uav: self.cfg.uav_id(),
+            _pad: 0,
+            position: own.position,
+            velocity: own.velocity,
+            formation: fp.f,
+            formation_dot: fp.f_dot,
+            yaw_estimate: self.yaw.value,
+            leader_velocity_estimate: self.position.leader_velocity_estimate(),
+        }
+    }
+
+    fn check(&self, inp: &AgentInputs) -> Result<(), AgentError> {
+        let uav = self.cfg.uav_id();
+        let wrong_tick = |got| AgentError::WrongTick {
+            uav,
+            expected: self.tick,
+            got,
+        };
+        if inp.own.uav != uav {
+            return Err(AgentError::WrongVehicle {
+                uav,
+                got: inp.own.uav,
+            });
+        }
+        if inp.own.tick != self.tick {
+            return Err(wrong_tick(inp.own.tick));
+        }
+        let expected: Vec<u32> = self.cfg.neighbours.iter().map(|&j| j as u32 + 1).collect();
+        let got: Vec<u32> = inp.neighbours.iter().map(|s| s.uav).collect();
+        if expected != got {
+            return Err(AgentError::WrongNeighbours { uav, expected, got });
+        }
+        if let Some(s) = inp.neighbours.iter().find(|s| s.tick != self.tick) {
+            return Err(wrong_tick(s.tick));
+        }
+        match inp.leader {
+            Some(r) if r.tick != self.tick => return Err(wrong_tick(r.tick)),
+            Some(_) if self.cfg.d_i > 0.0 => {}
+            None if self.cfg.d_i == 0.0 => {}
+            _ => {
+                return Err(AgentError::LeaderMismatch {
+                    uav,
+                    d_i: self.cfg.d_i,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// One controller tick: computes `(U_s, U_p, U_q, U_r)` from this tick's inputs, then
+    /// advances every controller state by one explicit-Euler step.
+    pub fn step(&mut self, inp: &AgentInputs) -> Result<AgentOutput, AgentError> {
+        self.check(inp)?;
+        let cfg = &self.cfg;
+        let dt = cfg.dt;
+        let t = self.tick as f64 * dt;
+        let (delta, delta_dot) = cfg.delta.at(t);
+        let (att_delta, att_delta_dot) = cfg.attitude_delta.at(t);
+        let formation = cfg.formation.at(cfg.index, t);
+
+        let pos = self.position.step(
+            &PositionInputs {
+                h: inp.own.position,
+                v: inp.own.velocity,
+                formation,
+                neighbours: inp.neighbours,
+                leader: inp.leader,
+                delta,
+                delta_dot,
+            },
+            dt,
+        );
+
+        // Distributed yaw estimate (31); Remark 1 uses this tick's value.
+        let psi_i0 = self.yaw.value;
+        let yaw_dot = self.yaw.derivative(
+            inp.neighbours.iter().map(|s| s.yaw_estimate),
+            inp.leader.map(|r| r.psi0),
+        );
+        let remark1_yaw = if cfg.remedies.remark1_measured_yaw {
+            inp.own.attitude[2]
+        } else {
+            psi_i0
+        };
+        let (phi0, theta0, thrust) =
+            remark1::desired_attitude_and_thrust(pos.u, remark1_yaw, cfg.gravity);
+
+        let att = self.attitude.step(
+            &AttitudeInputs {
+                m: inp.own.attitude,
+                n: inp.own.body_rates,
+                rotor_imbalance: inp.own.rotor_imbalance(),
+                reference: [phi0, theta0, psi_i0],
+                delta: att_delta,
+                delta_dot: att_delta_dot,
+            },
+            dt,
+        );
+        self.yaw.euler_step(yaw_dot, dt);
+
+        let uav = cfg.uav_id();
+        let command = Command {
+            tick: self.tick,
+            uav,
+            _pad: 0,
+            thrust,
+            torque: att.torque,
+        };
+        let p = &self.position;
+        let a = &self.attitude;
+        let mut phi_hat = [0.0; 8];
+        for (slot, e) in phi_hat.iter_mut().zip(a.phi_hat.iter().flatten()) {
+            *slot = e.value;
+        }
+        let telemetry = ControllerTelemetry {
+            tick: self.tick,
+            uav,
+            _pad: 0,
+            chi: pos.chi,
+            eta: pos.eta,
+            accel_command: pos.u,
+            attitude_reference: att.reference,
+            eps: att.eps,
+            rho: att.rho,
+            mu_h: p.mu_h.map(|e| e.value),
+            mu_v: p.mu_v.map(|e| e.value),
+            theta_hat: p.theta_hat.map(|e| e.value),
+            mu_m: a.mu_m.map(|e| e.value),
+            mu_n: a.mu_n.map(|e| e.value),
+            phi_hat,
+        };
+        self.tick += 1;
+        Ok(AgentOutput { command, telemetry })
+    }
+}

@@ -1,0 +1,218 @@
+//! The distributed adaptive formation controller of the position loop, (8)-(19).
+
+use quadswarm::config::{AlphaDerivative, Gains, Remedies};
+use quadswarm::math::smooth_sign;
+use quadswarm::messages::{Reference, SharedData};
+use quadswarm::scenario::FormationPoint;
+
+use crate::adaptive::AdaptiveEstimate;
+use crate::estimators::{DisturbanceObserver, SignConsensusEstimator};
+use crate::laws::AlphaArgs;
+
+/// What the position loop of agent `i` sees at one tick.
+#[derive(Debug, Clone)]
+pub struct PositionInputs<'a> {
+    pub h: [f64; 3],
+    pub v: [f64; 3],
+    /// Own formation point `F_i(t_k)` and its derivatives (a known function of time).
+    pub formation: FormationPoint,
+    /// Neighbours' shared data, in the order of the graph's sorted neighbour list.
+    pub neighbours: &'a [SharedData],
+    /// The leader's reference, present iff `d_i > 0`.
+    pub leader: Option<&'a Reference>,
+    pub delta: f64,
+    pub delta_dot: f64,
+}
+
+/// Per-axis output of the position loop.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PositionOutput {
+    /// Commanded acceleration `u_i` after any limit.
+    pub u: [f64; 3],
+    pub chi: [f64; 3],
+    pub eta: [f64; 3],
+}
+
+/// `FormationController` of agent `i`: virtual control (11), control law (16), adaptive laws
+/// (13), (19), plus the remedies that act on the position loop.
+#[derive(Debug, Clone)]
+pub struct FormationController {
+    gains: Gains,
+    remedies: Remedies,
+    d_i: f64,
+    gravity: f64,
+    pub mu_h: [AdaptiveEstimate; 3],
+    pub mu_v: [AdaptiveEstimate; 3],
+    pub theta_hat: [AdaptiveEstimate; 3],
+    /// Remedy: distributed estimate of the leader's velocity `n'` (built like (31)).
+    pub leader_velocity: Option<[SignConsensusEstimator; 3]>,
+    position_observer: Option<DisturbanceObserver>,
+    velocity_observer: Option<DisturbanceObserver>,
+}
+
+impl FormationController {
+    pub fn new(gains: &Gains, remedies: &Remedies, d_i: f64, gravity: f64) -> Self {
+        let (lk, pj) = (remedies.leakage, remedies.projection);
+        Self {
+            gains: gains.clone(),
+            remedies: remedies.clone(),
+            d_i,
+            gravity,
+            mu_h: [AdaptiveEstimate::new(gains.lambda_h, lk.mu_h, pj.mu_h, true); 3],
+            mu_v: [AdaptiveEstimate::new(gains.lambda_v, lk.mu_v, pj.mu_v, true); 3],
+            theta_hat: [AdaptiveEstimate::new(gains.lambda_theta, lk.theta, pj.theta, false); 3],
+            leader_velocity: remedies
+                .leader_velocity_estimator
+                .map(|e| [SignConsensusEstimator::new(0.0, e.eps1, e.eps2); 3]),
+            position_observer: remedies
+                .disturbance_observer
+                .position
+                .map(DisturbanceObserver::new),
+            velocity_observer: remedies
+                .disturbance_observer
+                .velocity
+                .map(DisturbanceObserver::new),
+        }
+    }
+
+    /// This agent's estimate of the leader's velocity, shared with its neighbours.
+    pub fn leader_velocity_estimate(&self) -> [f64; 3] {
+        self.leader_velocity
+            .map_or([0.0; 3], |e| e.map(|x| x.value))
+    }
+
+    /// Computes `u_i` for this tick, then advances every state of the loop by one Euler step.
+    pub fn step(&mut self, inp: &PositionInputs, dt: f64) -> PositionOutput {
+        let g = &self.gains;
+        let mut out = PositionOutput::default();
+        let w_h = self.position_observer.as_mut().map(|o| o.estimate(inp.h));
+        let w_v = self.velocity_observer.as_mut().map(|o| o.estimate(inp.v));
+        let mut derivs = [[0.0; 3]; 4]; // mu_h', mu_v', Theta', nu_hat'
+        let mut u_raw = [0.0; 3];
+        for l in 0..3 {
+            let nb: Vec<(f64, f64)> = inp
+                .neighbours
+                .iter()
+                .map(|s| (s.position[l], s.formation[l]))
+                .collect();
+            // The velocity feed-forward of (11) and its known time derivative.
+            let (leader_velocity, leader_velocity_dot) = match (inp.leader, &self.leader_velocity) {
+                (Some(r), _) => (self.d_i * r.n_dot[l], self.d_i * r.n_ddot[l]),
+                (None, Some(est)) => {
+                    let d = est[l].derivative(
+                        inp.neighbours.iter().map(|s| s.leader_velocity_estimate[l]),
+                        None,
+                    );
+                    (est[l].value, d)
+                }
+                (None, None) => (0.0, 0.0),
+            };
+            if let (Some(est), Some(r)) = (&self.leader_velocity, inp.leader) {
+                derivs[3][l] = est[l].derivative(
+                    inp.neighbours.iter().map(|s| s.leader_velocity_estimate[l]),
+                    Some(r.n_dot[l]),
+                );
+            } else if self.leader_velocity.is_some() {
+                derivs[3][l] = leader_velocity_dot;
+            }
+            let args = AlphaArgs {
+                h_i: inp.h[l],
+                f_i: inp.formation.f[l],
+                f_i_dot: inp.formation.f_dot[l],
+                neighbours: &nb,
+                d_i: self.d_i,
+                n: inp.leader.map_or(0.0, |r| r.n[l]),
+                leader_velocity,
+                k_h: g.k_h,
+                mu_h: self.mu_h[l].value,
+                delta: inp.delta,
+            };
+            let chi = args.chi();
+            // Remedy: the position observer's w_h estimate shifts the velocity target.
+            let alpha = args.alpha() - w_h.map_or(0.0, |w| w[l]);
+            let eta = inp.v[l] - alpha;
+            let p = args.partials();
+            let mu_h_dot =
+                self.mu_h[l].derivative(chi * chi / (chi * chi + inp.delta * inp.delta).sqrt());
+
+            // d(alpha)/dt along every known signal (MODEL.md §3).
+            let n_dot = inp.leader.map_or(0.0, |r| r.n_dot[l]);
+            let mut alpha_dot = p.h_i * inp.v[l]
+                + inp
+                    .neighbours
+                    .iter()
+                    .map(|s| p.h_j * s.velocity[l])
+                    .sum::<f64>()
+                + p.delta * inp.delta_dot
+                + p.mu_h * mu_h_dot
+                + p.n * n_dot
+                + p.leader_velocity * leader_velocity_dot;
+            if g.alpha_derivative == AlphaDerivative::Full {
+                alpha_dot += p.f_i * inp.formation.f_dot[l]
+                    + inp
+                        .neighbours
+                        .iter()
+                        .map(|s| p.f_j * s.formation_dot[l])
+                        .sum::<f64>()
+                    + p.f_i_dot * inp.formation.f_ddot[l];
+            }
+
+            // Robust weight varpi (squares, MODEL.md §9.6).
+            let varpi = 1.0 + p.h_i * p.h_i + p.h_j * p.h_j * inp.neighbours.len() as f64;
+            let ev = eta * varpi;
+            let robust = smooth_sign(ev, inp.delta) * varpi;
+            // (16).
+            u_raw[l] = -g.k_v * eta - self.theta_hat[l].value * inp.v[l] + alpha_dot
+                - robust * self.mu_v[l].value
+                - chi
+                - w_v.map_or(0.0, |w| w[l]);
+            derivs[0][l] = mu_h_dot;
+            derivs[1][l] =
+                self.mu_v[l].derivative(ev * ev / (ev * ev + inp.delta * inp.delta).sqrt());
+            derivs[2][l] = self.theta_hat[l].derivative(inp.v[l] * eta);
+            out.chi[l] = chi;
+            out.eta[l] = eta;
+        }
+        out.u = self.limit(u_raw);
+
+        // Explicit Euler on every state of this loop (MODEL.md §9.1).
+        if let (Some(o), Some(w)) = (self.position_observer.as_mut(), w_h) {
+            o.euler_step(inp.v, w, dt);
+        }
+        if let (Some(o), Some(w)) = (self.velocity_observer.as_mut(), w_v) {
+            let known = std::array::from_fn(|l| out.u[l] + self.theta_hat[l].value * inp.v[l]);
+            o.euler_step(known, w, dt);
+        }
+        for l in 0..3 {
+            self.mu_h[l].euler_step(derivs[0][l], dt);
+            self.mu_v[l].euler_step(derivs[1][l], dt);
+            self.theta_hat[l].euler_step(derivs[2][l], dt);
+            if let Some(est) = self.leader_velocity.as_mut() {
+                est[l].euler_step(derivs[3][l], dt);
+            }
+        }
+        out
+    }
+
+    /// The command-limit remedies, in the order: per-axis clip, minimum thrust, tilt.
+    fn limit(&self, mut u: [f64; 3]) -> [f64; 3] {
+        let r = &self.remedies;
+        if let Some(a) = r.accel_limit {
+            u = u.map(|x| x.clamp(-a, a));
+        }
+        if let Some(min) = r.min_thrust_accel {
+            u[2] = u[2].max(min - self.gravity);
+        }
+        if let Some(tilt) = r.tilt_limit_deg {
+            let vertical = u[2] + self.gravity;
+            let max_h = tilt.to_radians().tan() * vertical.max(0.0);
+            let h = (u[0] * u[0] + u[1] * u[1]).sqrt();
+            if h > max_h {
+                let s = max_h / h;
+                u[0] *= s;
+                u[1] *= s;
+            }
+        }
+        u
+    }
+}

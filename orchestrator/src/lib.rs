@@ -1,0 +1,10 @@
+//! The orchestrator: the user-facing `quadswarm` CLI. It loads a scenario, runs the swarm
+//! (in process, or as one OS process per role), writes the outputs and gives the verdict.
+
+pub mod cli;
+pub mod frame;
+pub mod inproc;
+pub mod monitor;
+pub mod output;
+pub mod report;
+pub mod runtime;

@@ -1,0 +1,246 @@
+//! The convergence verdict and divergence detection, fed one [`SwarmFrame`] per tick.
+
+use quadswarm::Scenario;
+use quadswarm::math::{formation_error, norm3};
+use quadswarm::scenario::Formation;
+use serde::Serialize;
+
+use crate::frame::SwarmFrame;
+
+/// Times (s) at which the per-UAV formation error is reported.
+pub const REPORT_TIMES: [f64; 7] = [1.0, 5.0, 10.0, 20.0, 30.0, 60.0, 120.0];
+
+/// Why a run was stopped early.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Divergence {
+    pub uav: u32,
+    pub tick: u64,
+    pub t: f64,
+    pub signal: String,
+    pub value: f64,
+    pub bound: f64,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "UAV {} diverged at t = {:.3} s (tick {}): {} = {} crossed the bound {}",
+            self.uav, self.t, self.tick, self.signal, self.value, self.bound
+        )
+    }
+}
+
+/// Per-UAV figures behind the verdict.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct UavSummary {
+    pub uav: u32,
+    /// `(t, |h_i - F_i - n|)` at [`REPORT_TIMES`] reached by the run.
+    pub error_at: Vec<(f64, f64)>,
+    pub final_error: f64,
+    /// Max error over the check window, and over its first and second halves.
+    pub window_max: f64,
+    pub window_first_half_max: f64,
+    pub window_second_half_max: f64,
+    pub peak_thrust: f64,
+    pub peak_torque: [f64; 3],
+    pub peak_tilt_deg: f64,
+    pub saturated_ticks: u32,
+    pub converged: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    Converged,
+    NotConverged,
+    Diverged,
+    /// Stopped before the end for another reason (interrupted, a process failed).
+    Incomplete,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub outcome: Outcome,
+    pub ticks_run: u64,
+    pub simulated_time: f64,
+    pub tolerance: f64,
+    pub window: (f64, f64),
+    pub lemma1_min_eigenvalue: f64,
+    pub divergence: Option<Divergence>,
+    pub uavs: Vec<UavSummary>,
+}
+
+/// Watches every tick; decides converged / not converged / diverged.
+#[derive(Debug)]
+pub struct SwarmMonitor {
+    formation: Formation,
+    settle: f64,
+    window_mid: f64,
+    duration: f64,
+    tolerance: f64,
+    require_falling: bool,
+    divergence_error: f64,
+    divergence_tilt: f64,
+    dt: f64,
+    uavs: Vec<UavSummary>,
+    last_error: Vec<f64>,
+    ticks_run: u64,
+    divergence: Option<Divergence>,
+    scenario: String,
+    lemma1: f64,
+}
+
+impl SwarmMonitor {
+    pub fn new(s: &Scenario) -> Self {
+        let c = &s.spec.check;
+        let duration = s.time(s.ticks);
+        Self {
+            formation: Formation::new(&s.spec.formation, s.uavs()),
+            settle: c.settle_time,
+            window_mid: 0.5 * (c.settle_time + duration),
+            duration,
+            tolerance: c.tolerance,
+            require_falling: c.require_falling,
+            divergence_error: c.divergence_error,
+            divergence_tilt: c.divergence_tilt_deg.to_radians(),
+            dt: s.dt(),
+            uavs: (0..s.uavs())
+                .map(|i| UavSummary {
+                    uav: i as u32 + 1,
+                    ..Default::default()
+                })
+                .collect(),
+            last_error: vec![0.0; s.uavs()],
+            ticks_run: 0,
+            divergence: None,
+            scenario: s.spec.name.clone(),
+            lemma1: s.graph.lemma1_min_eigenvalue(),
+        }
+    }
+
+    /// The formation error vector of UAV `i` in this frame.
+    pub fn error(&self, frame: &SwarmFrame, i: usize) -> [f64; 3] {
+        let f = self.formation.at(i, frame.t).f;
+        formation_error(frame.states[i].position, f, frame.reference.n)
+    }
+
+    /// Max formation error over the swarm in this frame (for progress display).
+    pub fn max_error(&self, frame: &SwarmFrame) -> f64 {
+        (0..frame.states.len())
+            .map(|i| norm3(self.error(frame, i)))
+            .fold(0.0, f64::max)
+    }
+
+    /// Feeds one tick; returns the divergence if this tick crossed a bound.
+    pub fn observe(&mut self, frame: &SwarmFrame) -> Option<&Divergence> {
+        let t = frame.t;
+        self.ticks_run = frame.tick + 1;
+        for i in 0..frame.states.len() {
+            let e = norm3(self.error(frame, i));
+            let st = &frame.states[i];
+            let cmd = &frame.commands[i];
+            let u = &mut self.uavs[i];
+            for &rt in &REPORT_TIMES {
+                if (t - rt).abs() < 0.5 * self.dt {
+                    u.error_at.push((rt, e));
+                }
+            }
+            if t >= self.settle - 0.5 * self.dt {
+                u.window_max = u.window_max.max(e);
+                if t < self.window_mid {
+                    u.window_first_half_max = u.window_first_half_max.max(e);
+                } else {
+                    u.window_second_half_max = u.window_second_half_max.max(e);
+                }
+            }
+            u.peak_thrust = u.peak_thrust.max(cmd.thrust.abs());
+            for l in 0..3 {
+                u.peak_torque[l] = u.peak_torque[l].max(cmd.torque[l].abs());
+            }
+            let tilt = st.attitude[0].abs().max(st.attitude[1].abs());
+            u.peak_tilt_deg = u.peak_tilt_deg.max(tilt.to_degrees());
+            u.saturated_ticks = st.saturated_ticks;
+            self.last_error[i] = e;
+            if self.divergence.is_none() {
+                self.divergence = self.check_bounds(frame, i, e, tilt);
+            }
+        }
+        self.divergence.as_ref()
+    }
+
+    fn check_bounds(&self, frame: &SwarmFrame, i: usize, e: f64, tilt: f64) -> Option<Divergence> {
+        let st = &frame.states[i];
+        let cmd = &frame.commands[i];
+        let diverged = |signal: &str, value: f64, bound: f64| {
+            Some(Divergence {
+                uav: st.uav,
+                tick: frame.tick,
+                t: frame.t,
+                signal: signal.to_string(),
+                value,
+                bound,
+            })
+        };
+        let named = [
+            ("position", st.position.as_slice()),
+            ("velocity", &st.velocity),
+            ("attitude", &st.attitude),
+            ("body rates", &st.body_rates),
+            ("rotor speeds", &st.rotor_speeds),
+            (
+                "command",
+                &[cmd.thrust, cmd.torque[0], cmd.torque[1], cmd.torque[2]],
+            ),
+        ];
+        for (name, xs) in named {
+            if let Some(&x) = xs.iter().find(|x| !x.is_finite()) {
+                return diverged(&format!("{name} (non-finite)"), x, f64::INFINITY);
+            }
+        }
+        if e > self.divergence_error {
+            return diverged("formation error |h - F - n| (m)", e, self.divergence_error);
+        }
+        if tilt > self.divergence_tilt {
+            return diverged(
+                "tilt max(|roll|, |pitch|) (deg)",
+                tilt.to_degrees(),
+                self.divergence_tilt.to_degrees(),
+            );
+        }
+        None
+    }
+
+    /// The verdict. `completed` is false when the run stopped before its last tick for a
+    /// reason other than divergence.
+    pub fn finish(mut self, completed: bool) -> Summary {
+        let whole_run = completed && self.divergence.is_none();
+        for (u, &e) in self.uavs.iter_mut().zip(&self.last_error) {
+            u.final_error = e;
+            let falling =
+                !self.require_falling || u.window_second_half_max <= u.window_first_half_max;
+            u.converged = whole_run && u.window_max < self.tolerance && falling;
+        }
+        let outcome = if self.divergence.is_some() {
+            Outcome::Diverged
+        } else if !completed {
+            Outcome::Incomplete
+        } else if self.uavs.iter().all(|u| u.converged) {
+            Outcome::Converged
+        } else {
+            Outcome::NotConverged
+        };
+        Summary {
+            scenario: self.scenario,
+            outcome,
+            ticks_run: self.ticks_run,
+            simulated_time: self.ticks_run as f64 * self.dt,
+            tolerance: self.tolerance,
+            window: (self.settle, self.duration),
+            lemma1_min_eigenvalue: self.lemma1,
+            divergence: self.divergence,
+            uavs: self.uavs,
+        }
+    }
+}

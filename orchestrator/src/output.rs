@@ -1,0 +1,131 @@
+//! The output folder of a run: `timeseries.csv` and `summary.json`.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use quadswarm::Scenario;
+use quadswarm::math::norm3;
+
+use crate::frame::SwarmFrame;
+use crate::monitor::{Summary, SwarmMonitor};
+
+/// Picks a fresh folder `runs/<scenario>-<n>` when the user gave none.
+pub fn default_out_dir(scenario: &str) -> PathBuf {
+    let stamp = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs())
+        .unwrap_or(0);
+    let base = Path::new("runs");
+    let mut k = 0;
+    loop {
+        let name = if k == 0 {
+            format!("{scenario}-{stamp}")
+        } else {
+            format!("{scenario}-{stamp}-{k}")
+        };
+        let p = base.join(name);
+        if !p.exists() {
+            return p;
+        }
+        k += 1;
+    }
+}
+
+/// Writes `timeseries.csv` row by row (every `every`-th tick) and `summary.json` at the end.
+pub struct RunRecorder {
+    dir: PathBuf,
+    csv: csv::Writer<BufWriter<File>>,
+    every: u64,
+    uavs: usize,
+    row: Vec<String>,
+}
+
+const PER_UAV: [&str; 20] = [
+    "x",
+    "y",
+    "z",
+    "vx",
+    "vy",
+    "vz",
+    "phi",
+    "theta",
+    "psi",
+    "ex",
+    "ey",
+    "ez",
+    "e",
+    "eps_phi",
+    "eps_theta",
+    "eps_psi",
+    "Us",
+    "Up",
+    "Uq",
+    "Ur",
+];
+
+impl RunRecorder {
+    pub fn create(dir: &Path, scenario: &Scenario) -> Result<Self> {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
+        let path = dir.join("timeseries.csv");
+        let file =
+            File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut csv = csv::Writer::from_writer(BufWriter::new(file));
+        let mut header = vec!["t".to_string()];
+        for i in 1..=scenario.uavs() {
+            header.extend(PER_UAV.iter().map(|c| format!("{c}_{i}")));
+        }
+        csv.write_record(&header)?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            csv,
+            every: scenario.spec.output.every,
+            uavs: scenario.uavs(),
+            row: Vec::with_capacity(header.len()),
+        })
+    }
+
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Records the frame if it is one of the kept ticks. Numbers are written in Rust's
+    /// shortest round-trip form, so equal runs give byte-identical files.
+    pub fn record(&mut self, frame: &SwarmFrame, monitor: &SwarmMonitor) -> Result<()> {
+        if frame.tick % self.every != 0 {
+            return Ok(());
+        }
+        self.row.clear();
+        self.row.push(frame.t.to_string());
+        for i in 0..self.uavs {
+            let s = &frame.states[i];
+            let e = monitor.error(frame, i);
+            let e_norm = [norm3(e)];
+            let cmd = frame.commands[i].values();
+            let values = s
+                .position
+                .iter()
+                .chain(&s.velocity)
+                .chain(&s.attitude)
+                .chain(&e)
+                .chain(&e_norm)
+                .chain(&frame.telemetry[i].eps)
+                .chain(&cmd);
+            self.row.extend(values.map(|x| x.to_string()));
+        }
+        self.csv.write_record(&self.row)?;
+        Ok(())
+    }
+
+    pub fn finish(mut self, summary: &Summary) -> Result<()> {
+        self.csv.flush()?;
+        let path = self.dir.join("summary.json");
+        let mut f =
+            File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        serde_json::to_writer_pretty(&mut f, summary)?;
+        writeln!(f)?;
+        Ok(())
+    }
+}

@@ -1,0 +1,98 @@
+//! What every swarm runtime (in-process, or processes over shared memory) provides, and the
+//! one driver loop that turns ticks into outputs and a verdict.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Result;
+use indicatif::{ProgressBar, ProgressStyle};
+use quadswarm::Scenario;
+use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
+
+use crate::frame::SwarmFrame;
+use crate::monitor::{Summary, SwarmMonitor};
+use crate::output::RunRecorder;
+
+/// Reusable per-tick buffers filled by a runtime.
+#[derive(Debug, Default)]
+pub struct FrameBuffers {
+    pub states: Vec<PlantState>,
+    pub reference: Reference,
+    pub commands: Vec<Command>,
+    pub telemetry: Vec<ControllerTelemetry>,
+}
+
+/// A runtime runs tick `k` of the swarm: it fills in the states and the reference of tick `k`
+/// and the commands computed from them, and lets the plants advance to `k + 1`.
+pub trait SwarmRuntime {
+    fn tick(&mut self, tick: u64, out: &mut FrameBuffers) -> Result<()>;
+}
+
+/// How a run ended.
+pub struct RunResult {
+    pub summary: Summary,
+    pub wall_seconds: f64,
+}
+
+/// Drives `runtime` through every tick of the scenario, recording outputs into `out_dir`,
+/// stopping early on divergence. Shows progress on a terminal.
+pub fn drive(
+    scenario: &Scenario,
+    runtime: &mut dyn SwarmRuntime,
+    out_dir: &Path,
+    show_progress: bool,
+) -> Result<RunResult> {
+    let mut monitor = SwarmMonitor::new(scenario);
+    let mut recorder = RunRecorder::create(out_dir, scenario)?;
+    let mut buf = FrameBuffers::default();
+    let progress = if show_progress {
+        ProgressBar::new(scenario.ticks)
+    } else {
+        ProgressBar::hidden()
+    };
+    progress.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{bar:30}] tick {pos}/{len}  {msg}  {per_sec}  eta {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    let start = Instant::now();
+    let mut result: Result<()> = Ok(());
+    for tick in 0..scenario.ticks {
+        if let Err(e) = runtime.tick(tick, &mut buf) {
+            result = Err(e);
+            break;
+        }
+        let frame = SwarmFrame {
+            tick,
+            t: scenario.time(tick),
+            states: &buf.states,
+            reference: &buf.reference,
+            commands: &buf.commands,
+            telemetry: &buf.telemetry,
+        };
+        recorder.record(&frame, &monitor)?;
+        let diverged = monitor.observe(&frame).is_some();
+        if tick % 1000 == 0 {
+            progress.set_position(tick);
+            progress.set_message(format!(
+                "t = {:.1} s  max error {:.3} m",
+                frame.t,
+                monitor.max_error(&frame)
+            ));
+        }
+        if diverged {
+            break;
+        }
+    }
+    progress.finish_and_clear();
+    let completed = result.is_ok();
+    let summary = monitor.finish(completed);
+    recorder.finish(&summary)?;
+    result?;
+    Ok(RunResult {
+        summary,
+        wall_seconds: start.elapsed().as_secs_f64(),
+    })
+}

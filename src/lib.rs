@@ -1,0 +1,12 @@
+//! quadswarm's shared library: the scenario schema and its validation, the communication
+//! graph, the known functions of time every process evaluates, the per-tick messages, and
+//! small math helpers of the paper.
+
+pub mod config;
+pub mod graph;
+pub mod math;
+pub mod messages;
+pub mod scenario;
+
+pub use config::{ConfigError, Scenario};
+pub use graph::{CommGraph, GraphError};

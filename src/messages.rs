@@ -1,0 +1,117 @@
+//! The messages exchanged once per tick between plants, the leader and agents.
+//!
+//! Every message is a fixed-size `#[repr(C)]` value so that the process runtime can place it
+//! in iceoryx2 shared memory without serialisation (`ZeroCopySend`), and every message carries
+//! the tick it belongs to so that no process ever acts on data of the wrong tick.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// What a vehicle reports at tick `k`: its measured state and the rotor speeds it applied over
+/// the previous step (MODEL.md §9.2: `O` in the attitude regressor uses those).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadswarm::PlantState")]
+pub struct PlantState {
+    pub tick: u64,
+    pub uav: u32,
+    /// Number of ticks so far in which at least one rotor hit its speed limit.
+    pub saturated_ticks: u32,
+    /// Position `h_i` (m), earth frame.
+    pub position: [f64; 3],
+    /// Velocity `v_i` (m/s), earth frame.
+    pub velocity: [f64; 3],
+    /// Euler angles `[phi, theta, psi]` (rad), not wrapped.
+    pub attitude: [f64; 3],
+    /// Body rates `[p, q, r]` (rad/s).
+    pub body_rates: [f64; 3],
+    /// Rotor speeds `W_1..W_4` (rad/s) applied over the step that ended at this tick.
+    pub rotor_speeds: [f64; 4],
+}
+
+impl PlantState {
+    /// `O = W1 - W2 + W3 - W4` of (28), from the rotor speeds of the previous step.
+    pub fn rotor_imbalance(&self) -> f64 {
+        let w = self.rotor_speeds;
+        w[0] - w[1] + w[2] - w[3]
+    }
+}
+
+/// The virtual leader's reference at tick `k`: desired trajectory `n(t)` and desired yaw.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadswarm::Reference")]
+pub struct Reference {
+    pub tick: u64,
+    pub n: [f64; 3],
+    pub n_dot: [f64; 3],
+    pub n_ddot: [f64; 3],
+    pub psi0: f64,
+    pub psi0_dot: f64,
+}
+
+/// What agent `i` shares with its neighbours at tick `k` (MODEL.md §3, §5, §9.1):
+/// `h_i, v_i, F_i(t_k), F_i'(t_k)`, its yaw estimate `psi_i0`, and its estimate of the
+/// leader's velocity (zero unless the leader-velocity estimator remedy is on).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadswarm::SharedData")]
+pub struct SharedData {
+    pub tick: u64,
+    pub uav: u32,
+    pub _pad: u32,
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    pub formation: [f64; 3],
+    pub formation_dot: [f64; 3],
+    pub yaw_estimate: f64,
+    pub leader_velocity_estimate: [f64; 3],
+}
+
+/// Agent `i`'s command to its own vehicle for tick `k`: `(U_s, U_p, U_q, U_r)`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadswarm::Command")]
+pub struct Command {
+    pub tick: u64,
+    pub uav: u32,
+    pub _pad: u32,
+    /// Specific thrust `U_s` (m/s^2).
+    pub thrust: f64,
+    /// Angular accelerations `[U_p, U_q, U_r]` (rad/s^2).
+    pub torque: [f64; 3],
+}
+
+impl Command {
+    pub fn values(&self) -> [f64; 4] {
+        [self.thrust, self.torque[0], self.torque[1], self.torque[2]]
+    }
+}
+
+/// Controller internals of agent `i` at tick `k`, for recording and plotting.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadswarm::ControllerTelemetry")]
+pub struct ControllerTelemetry {
+    pub tick: u64,
+    pub uav: u32,
+    pub _pad: u32,
+    /// Formation error `chi_i` (8).
+    pub chi: [f64; 3],
+    /// Velocity error `eta_i` (9).
+    pub eta: [f64; 3],
+    /// Commanded acceleration `u_i` (16), after any limit.
+    pub accel_command: [f64; 3],
+    /// Desired attitude `[phi_i0, theta_i0, psi_i0]` (22), (31).
+    pub attitude_reference: [f64; 3],
+    /// Attitude error `eps_i` (32).
+    pub eps: [f64; 3],
+    /// Body-rate error `rho_i` (33).
+    pub rho: [f64; 3],
+    pub mu_h: [f64; 3],
+    pub mu_v: [f64; 3],
+    pub theta_hat: [f64; 3],
+    pub mu_m: [f64; 3],
+    pub mu_n: [f64; 3],
+    /// `Phihat_1` (3), `Phihat_2` (3), `Phihat_3` (2).
+    pub phi_hat: [f64; 8],
+}
