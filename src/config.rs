@@ -180,11 +180,27 @@ pub struct DeltaSection {
     pub floor: f64,
 }
 
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DisturbanceSection {
     #[serde(default)]
     pub kind: DisturbanceKind,
+    /// Scale factors of `[w_h, w_v, w_m, w_n]`, for sensitivity studies (default 1).
+    #[serde(default = "unit_scale")]
+    pub scale: [f64; 4],
+}
+
+fn unit_scale() -> [f64; 4] {
+    [1.0; 4]
+}
+
+impl Default for DisturbanceSection {
+    fn default() -> Self {
+        Self {
+            kind: DisturbanceKind::None,
+            scale: unit_scale(),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -349,6 +365,10 @@ pub struct CheckSection {
     /// exceed the max over its first half.
     #[serde(default)]
     pub require_falling: bool,
+    /// With `require_falling`: how much (m) the second half's max may exceed the first half's
+    /// before the error counts as growing (a run settled at its numerical floor is flat).
+    #[serde(default)]
+    pub growth_allowance: f64,
     /// Divergence: stop the run when a formation error exceeds this (m).
     #[serde(default = "default_divergence_error")]
     pub divergence_error: f64,
@@ -551,6 +571,7 @@ impl Validator<'_> {
         }
         self.all_finite("formation.offsets", f.offsets.as_flattened())?;
 
+        self.all_finite("disturbance.scale", &s.disturbance.scale)?;
         self.trajectory(&s.trajectory)?;
         self.gains(&s.gains)?;
         self.delta("delta", &s.delta)?;
@@ -748,6 +769,7 @@ impl Validator<'_> {
             ));
         }
         self.positive("check.tolerance", c.tolerance)?;
+        self.non_negative("check.growth_allowance", c.growth_allowance)?;
         self.positive("check.divergence_error", c.divergence_error)?;
         self.positive("check.divergence_tilt_deg", c.divergence_tilt_deg)
     }

@@ -7,6 +7,7 @@ pub mod graph;
 pub mod math;
 pub mod messages;
 pub mod scenario;
+pub mod transport;
 
 pub use config::{ConfigError, Scenario};
 pub use graph::{CommGraph, GraphError};

@@ -77,7 +77,7 @@ impl AttitudeController {
     /// Computes `U_n` for this tick, then advances every state of the loop by one Euler step.
     pub fn step(&mut self, inp: &AttitudeInputs, dt: f64) -> AttitudeOutput {
         let f = kinematic_coupling(inp.m, inp.n);
-        let w_m = self.observer.as_mut().map(|o| o.estimate(inp.m));
+        let w_m = self.observer.as_ref().map(|o| o.estimate(inp.m));
         // Remedy: track a command-filtered reference with its rate as feed-forward.
         let (reference, ref_rate, ref_accel) = match self.filter.as_mut() {
             Some(cf) => {
@@ -144,7 +144,7 @@ impl AttitudeController {
         // Explicit Euler on every state of this loop (MODEL.md §9.1).
         if let (Some(o), Some(w)) = (self.observer.as_mut(), w_m) {
             let known = std::array::from_fn(|k| inp.n[k] + f[k]);
-            o.euler_step(known, w, dt);
+            o.euler_step(inp.m, known, w, dt);
         }
         if let (Some(cf), Some(a)) = (self.filter.as_mut(), ref_accel) {
             cf.euler_step(a, dt);

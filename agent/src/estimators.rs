@@ -38,37 +38,31 @@ impl SignConsensusEstimator {
 /// A first-order disturbance observer for `y' = known + w` with `y` measured (Chen et al.,
 /// IEEE TIE 2000): `w_hat = z + L y`, `z' = -L (known + w_hat)`, hence `w_hat' = L (w - w_hat)`,
 /// a first-order lag of the true disturbance without differentiating `y`. Uses no vehicle
-/// parameter.
+/// parameter. `z` starts so that `w_hat = 0` at the first measurement.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DisturbanceObserver {
     bandwidth: f64,
-    z: [f64; 3],
-    initialised: bool,
+    z: Option<[f64; 3]>,
 }
 
 impl DisturbanceObserver {
     pub fn new(bandwidth: f64) -> Self {
-        Self {
-            bandwidth,
-            z: [0.0; 3],
-            initialised: false,
-        }
+        Self { bandwidth, z: None }
     }
 
-    /// The estimate `w_hat` for the measurement `y` (starting from `w_hat = 0` at the first
-    /// call).
-    pub fn estimate(&mut self, y: [f64; 3]) -> [f64; 3] {
-        if !self.initialised {
-            self.z = y.map(|yl| -self.bandwidth * yl);
-            self.initialised = true;
-        }
-        std::array::from_fn(|l| self.z[l] + self.bandwidth * y[l])
+    /// The estimate `w_hat` for the measurement `y`.
+    pub fn estimate(&self, y: [f64; 3]) -> [f64; 3] {
+        self.z.map_or([0.0; 3], |z| {
+            std::array::from_fn(|l| z[l] + self.bandwidth * y[l])
+        })
     }
 
-    /// One Euler step of `z` with this tick's known part of `y'` and estimate.
-    pub fn euler_step(&mut self, known: [f64; 3], w_hat: [f64; 3], dt: f64) {
-        for l in 0..3 {
-            self.z[l] -= dt * self.bandwidth * (known[l] + w_hat[l]);
+    /// One Euler step of `z` with this tick's measurement, known part of `y'` and estimate.
+    pub fn euler_step(&mut self, y: [f64; 3], known: [f64; 3], w_hat: [f64; 3], dt: f64) {
+        let l = self.bandwidth;
+        let z = self.z.get_or_insert_with(|| y.map(|yk| -l * yk));
+        for k in 0..3 {
+            z[k] -= dt * l * (known[k] + w_hat[k]);
         }
     }
 }

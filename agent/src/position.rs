@@ -85,8 +85,8 @@ impl FormationController {
     pub fn step(&mut self, inp: &PositionInputs, dt: f64) -> PositionOutput {
         let g = &self.gains;
         let mut out = PositionOutput::default();
-        let w_h = self.position_observer.as_mut().map(|o| o.estimate(inp.h));
-        let w_v = self.velocity_observer.as_mut().map(|o| o.estimate(inp.v));
+        let w_h = self.position_observer.as_ref().map(|o| o.estimate(inp.h));
+        let w_v = self.velocity_observer.as_ref().map(|o| o.estimate(inp.v));
         let mut derivs = [[0.0; 3]; 4]; // mu_h', mu_v', Theta', nu_hat'
         let mut u_raw = [0.0; 3];
         for l in 0..3 {
@@ -128,7 +128,8 @@ impl FormationController {
                 delta: inp.delta,
             };
             let chi = args.chi();
-            // Remedy: the position observer's w_h estimate shifts the velocity target.
+            // Remedy: the position observer's estimate of w_h shifts the velocity target, since
+            // h' = v + w_h.
             let alpha = args.alpha() - w_h.map_or(0.0, |w| w[l]);
             let eta = inp.v[l] - alpha;
             let p = args.partials();
@@ -177,11 +178,11 @@ impl FormationController {
 
         // Explicit Euler on every state of this loop (MODEL.md §9.1).
         if let (Some(o), Some(w)) = (self.position_observer.as_mut(), w_h) {
-            o.euler_step(inp.v, w, dt);
+            o.euler_step(inp.h, inp.v, w, dt);
         }
         if let (Some(o), Some(w)) = (self.velocity_observer.as_mut(), w_v) {
             let known = std::array::from_fn(|l| out.u[l] + self.theta_hat[l].value * inp.v[l]);
-            o.euler_step(known, w, dt);
+            o.euler_step(inp.v, known, w, dt);
         }
         for l in 0..3 {
             self.mu_h[l].euler_step(derivs[0][l], dt);

@@ -81,6 +81,7 @@ pub struct SwarmMonitor {
     duration: f64,
     tolerance: f64,
     require_falling: bool,
+    growth_allowance: f64,
     divergence_error: f64,
     divergence_tilt: f64,
     dt: f64,
@@ -103,6 +104,7 @@ impl SwarmMonitor {
             duration,
             tolerance: c.tolerance,
             require_falling: c.require_falling,
+            growth_allowance: c.growth_allowance,
             divergence_error: c.divergence_error,
             divergence_tilt: c.divergence_tilt_deg.to_radians(),
             dt: s.dt(),
@@ -143,7 +145,11 @@ impl SwarmMonitor {
             let cmd = &frame.commands[i];
             let u = &mut self.uavs[i];
             for &rt in &REPORT_TIMES {
-                if (t - rt).abs() < 0.5 * self.dt {
+                // The last tick is at `duration - dt`: it stands for `t = duration`.
+                let last = (t + self.dt - self.duration).abs() < 0.5 * self.dt;
+                if (t - rt).abs() < 0.5 * self.dt
+                    || (last && (rt - self.duration).abs() < 0.5 * self.dt)
+                {
                     u.error_at.push((rt, e));
                 }
             }
@@ -218,8 +224,8 @@ impl SwarmMonitor {
         let whole_run = completed && self.divergence.is_none();
         for (u, &e) in self.uavs.iter_mut().zip(&self.last_error) {
             u.final_error = e;
-            let falling =
-                !self.require_falling || u.window_second_half_max <= u.window_first_half_max;
+            let falling = !self.require_falling
+                || u.window_second_half_max <= u.window_first_half_max + self.growth_allowance;
             u.converged = whole_run && u.window_max < self.tolerance && falling;
         }
         let outcome = if self.divergence.is_some() {

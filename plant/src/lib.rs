@@ -109,7 +109,7 @@ impl QuadrotorPlant {
             i as u32 + 1,
             s.vehicles[i],
             s.spec.gravity,
-            Disturbance::new(s.spec.disturbance.kind),
+            Disturbance::scaled(s.spec.disturbance.kind, s.spec.disturbance.scale),
             initial,
         )
     }

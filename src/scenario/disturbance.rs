@@ -17,11 +17,17 @@ pub struct DisturbanceSample {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Disturbance {
     kind: DisturbanceKind,
+    scale: [f64; 4],
 }
 
 impl Disturbance {
     pub fn new(kind: DisturbanceKind) -> Self {
-        Self { kind }
+        Self::scaled(kind, [1.0; 4])
+    }
+
+    /// With scale factors on `[w_h, w_v, w_m, w_n]`.
+    pub fn scaled(kind: DisturbanceKind, scale: [f64; 4]) -> Self {
+        Self { kind, scale }
     }
 
     pub fn at(&self, t: f64) -> DisturbanceSample {
@@ -31,11 +37,12 @@ impl Disturbance {
                 let (s, c) = t.sin_cos();
                 let pos = 0.25 * s * c;
                 let att = 0.15 * c * c + 0.25 * s;
+                let k = self.scale;
                 DisturbanceSample {
-                    w_h: pos,
-                    w_v: pos,
-                    w_m: att,
-                    w_n: att,
+                    w_h: k[0] * pos,
+                    w_v: k[1] * pos,
+                    w_m: k[2] * att,
+                    w_n: k[3] * att,
                 }
             }
         }

@@ -1,0 +1,430 @@
+//! One process's attachment to the run: [`Endpoint`], and its ports [`Outlet`] and [`Inlet`].
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::fmt::{self, Debug};
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::{BackpressureAction, SendError};
+use iceoryx2::prelude::{
+    BackpressureStrategy, Node, NodeBuilder, NodeName, PortFactory as _, ServiceName,
+    SignalHandlingMode, ZeroCopySend, ipc,
+};
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+
+use super::error::{Result, TransportError, service_error};
+use super::namespace::RunNamespace;
+use super::sizing::ServiceSizing;
+use super::wait::{WaitOutcome, WaitStrategy};
+
+/// iceoryx2 service variant: inter-process, single-threaded ports.
+type Svc = ipc::Service;
+
+/// What can be sent through the transport: a fixed-size `#[repr(C)]` value deriving
+/// `ZeroCopySend` (all of [`crate::messages`]). Implemented for every such type.
+pub trait Message: Copy + Debug + ZeroCopySend + 'static {}
+impl<T: Copy + Debug + ZeroCopySend + 'static> Message for T {}
+
+/// Timeouts at least this long block without a timeout. iceoryx2 passes a timeout to the
+/// kernel as `SO_RCVTIMEO`, whose seconds field would overflow for `Duration::MAX`; its own
+/// "blocking" receive uses this value too.
+const FOREVER: Duration = Duration::from_secs(i16::MAX as u64);
+/// `SO_RCVTIMEO` has microsecond resolution and 0 means "no timeout": a shorter non-zero
+/// timeout is rounded up to this.
+const MIN_TIMEOUT: Duration = Duration::from_micros(1);
+
+/// The name of the inbox (event service) of process `process`.
+fn inbox_name(process: &str) -> String {
+    format!("wake/{process}")
+}
+
+/// One process of a run: an iceoryx2 node plus the process's inbox, an event service named
+/// `wake/<process_name>` with exactly one listener.
+///
+/// Senders write into shared memory ([`Outlet::send`]) and then notify the inbox of every
+/// receiver; a receiver sleeps in [`Endpoint::wait`] on its inbox and, after every wake-up,
+/// drains all its [`Inlet`]s. One inbox per process, waited on with the listener's own
+/// blocking/timed wait: iceoryx2 0.10's WaitSet can lose wake-ups and is not used.
+///
+/// An `Endpoint` and its ports belong to one thread (iceoryx2's `ipc` ports are not `Sync`).
+/// No signal handler is installed, so SIGTERM and SIGINT keep their default action and kill
+/// the process; if some other code installs handlers, a wait interrupted by a signal returns
+/// [`TransportError::Interrupted`].
+pub struct Endpoint {
+    // Ports first: fields drop in declaration order.
+    listener: Listener<Svc>,
+    notifiers: RefCell<HashMap<String, Rc<Wake>>>,
+    _inbox: event::PortFactory<Svc>,
+    node: Node<Svc>,
+    name: String,
+    inbox: String,
+    run_id: String,
+    sizing: ServiceSizing,
+}
+
+/// A notifier into one receiver's inbox, shared by all outlets of an endpoint.
+struct Wake {
+    notifier: Notifier<Svc>,
+    _service: event::PortFactory<Svc>,
+    inbox: String,
+}
+
+impl Debug for Endpoint {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Endpoint")
+            .field("name", &self.name)
+            .field("run_id", &self.run_id)
+            .field("sizing", &self.sizing)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Endpoint {
+    /// Creates the node of process `process_name` in namespace `ns` and its inbox
+    /// `wake/<process_name>`. Process names must be unique within a run: a second endpoint
+    /// with the same name fails (the inbox allows one listener).
+    pub fn new(ns: &RunNamespace, process_name: &str, sizing: ServiceSizing) -> Result<Self> {
+        let invalid = |reason: String| TransportError::InvalidName {
+            process: process_name.to_owned(),
+            name: process_name.to_owned(),
+            reason,
+        };
+        if process_name.is_empty() {
+            return Err(invalid("empty process name".into()));
+        }
+        let node_name = NodeName::new(process_name).map_err(|e| invalid(format!("{e:?}")))?;
+        let node = NodeBuilder::new()
+            .name(&node_name)
+            .config(&ns.iceoryx_config())
+            // Only `Node::wait` (which we never call) looks at this; keep SIGTERM fatal anyway.
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Svc>()
+            .map_err(|e| TransportError::Node {
+                process: process_name.to_owned(),
+                run_id: ns.run_id().to_owned(),
+                source: Box::new(e),
+            })?;
+        let inbox = inbox_name(process_name);
+        let inbox_service = open_event(&node, process_name, &inbox, &sizing)?;
+        let listener = inbox_service.listener_builder().create().map_err(|e| {
+            service_error(
+                process_name,
+                &inbox,
+                "create inbox listener (is the process name used twice?)",
+                e,
+            )
+        })?;
+        Ok(Self {
+            listener,
+            notifiers: RefCell::new(HashMap::new()),
+            _inbox: inbox_service,
+            node,
+            name: process_name.to_owned(),
+            inbox,
+            run_id: ns.run_id().to_owned(),
+            sizing,
+        })
+    }
+
+    /// The process name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The run id of the namespace.
+    pub fn run_id(&self) -> &str {
+        &self.run_id
+    }
+
+    /// The sizing every service is opened with.
+    pub fn sizing(&self) -> ServiceSizing {
+        self.sizing
+    }
+
+    /// Opens (or creates) pub-sub service `service` and a publisher on it. Every
+    /// [`Outlet::send`] then notifies the inboxes of the processes named in `wake`
+    /// (their [`Endpoint`] names; they need not exist yet).
+    pub fn publisher<T: Message>(&self, service: &str, wake: &[&str]) -> Result<Outlet<T>> {
+        let factory = self.open_pubsub::<T>(service)?;
+        let publisher = factory
+            .publisher_builder()
+            // With safe overflow off, a full subscriber buffer means a receiver is more than
+            // `buffer_size` ticks behind (or dead): a lockstep violation. Do not block (the
+            // receiver may be waiting for us) and do not drop silently: deliver to everyone
+            // else and report it (`SendError::UnableToDeliver`).
+            .backpressure_strategy(BackpressureStrategy::DiscardData)
+            .set_backpressure_handler(|_| BackpressureAction::DiscardDataAndFail)
+            .create()
+            .map_err(|e| service_error(&self.name, service, "create publisher", e))?;
+        let mut targets: Vec<Rc<Wake>> = Vec::with_capacity(wake.len());
+        for receiver in wake {
+            let w = self.wake_for(receiver)?;
+            if !targets.iter().any(|t| Rc::ptr_eq(t, &w)) {
+                targets.push(w);
+            }
+        }
+        Ok(Outlet {
+            publisher,
+            wake: targets,
+            factory,
+            process: self.name.clone(),
+            service: service.to_owned(),
+        })
+    }
+
+    /// Opens (or creates) pub-sub service `service` and a subscriber on it. It receives what
+    /// publishers send after it was created (no history); use
+    /// [`Outlet::subscriber_count`] as a start-up barrier.
+    pub fn subscriber<T: Message>(&self, service: &str) -> Result<Inlet<T>> {
+        let factory = self.open_pubsub::<T>(service)?;
+        let subscriber = factory
+            .subscriber_builder()
+            .create()
+            .map_err(|e| service_error(&self.name, service, "create subscriber", e))?;
+        Ok(Inlet {
+            subscriber,
+            factory,
+            process: self.name.clone(),
+            service: service.to_owned(),
+        })
+    }
+
+    /// Waits for a notification of this process's inbox, at most `timeout` (a timeout of
+    /// 9 hours or more, e.g. `Duration::MAX`, waits for ever). Afterwards, drain every inlet,
+    /// whatever the outcome: notifications are coalesced and carry no data.
+    ///
+    /// * [`WaitStrategy::Block`]: sleeps in the kernel;
+    /// * [`WaitStrategy::Spin`]: does not look at the inbox, returns
+    ///   [`WaitOutcome::Polled`] at once (after a spin hint and `yield_now`);
+    /// * [`WaitStrategy::SpinThenBlock`]: polls the inbox without blocking for up to `spin`
+    ///   (each poll is a system call), then sleeps for the rest of `timeout`.
+    ///
+    /// Fails with [`TransportError::Interrupted`] if a signal with an installed handler
+    /// interrupted the wait.
+    pub fn wait(&self, strategy: WaitStrategy, timeout: Duration) -> Result<WaitOutcome> {
+        match strategy {
+            WaitStrategy::Spin => {
+                std::hint::spin_loop();
+                std::thread::yield_now();
+                Ok(WaitOutcome::Polled)
+            }
+            WaitStrategy::Block => self.block(timeout),
+            WaitStrategy::SpinThenBlock { spin } => {
+                let start = Instant::now();
+                let spin = spin.min(timeout);
+                loop {
+                    let events = self.listener_result(self.listener.try_wait(|_| {}))?;
+                    if events > 0 {
+                        return Ok(WaitOutcome::Woken { events });
+                    }
+                    if start.elapsed() >= spin {
+                        break;
+                    }
+                    std::hint::spin_loop();
+                }
+                self.block(timeout.saturating_sub(start.elapsed()))
+            }
+        }
+    }
+
+    fn block(&self, timeout: Duration) -> Result<WaitOutcome> {
+        if timeout.is_zero() {
+            let events = self.listener_result(self.listener.try_wait(|_| {}))?;
+            return Ok(if events > 0 {
+                WaitOutcome::Woken { events }
+            } else {
+                WaitOutcome::TimedOut
+            });
+        }
+        if timeout >= FOREVER {
+            let events = self.listener_result(self.listener.blocking_wait(|_| {}))?;
+            return Ok(WaitOutcome::Woken { events });
+        }
+        let start = Instant::now();
+        let events =
+            self.listener_result(self.listener.timed_wait(|_| {}, timeout.max(MIN_TIMEOUT)))?;
+        Ok(if events > 0 || start.elapsed() < timeout {
+            // An early return without events is a wake-up whose events an earlier wait
+            // already collected; harmless, the caller drains its inlets and waits again.
+            WaitOutcome::Woken { events }
+        } else {
+            WaitOutcome::TimedOut
+        })
+    }
+
+    fn listener_result(&self, r: std::result::Result<u64, ListenerWaitError>) -> Result<u64> {
+        r.map_err(|e| match e {
+            ListenerWaitError::InterruptSignal => TransportError::Interrupted {
+                process: self.name.clone(),
+                service: self.inbox.clone(),
+            },
+            e => service_error(&self.name, &self.inbox, "wait on inbox", e),
+        })
+    }
+
+    fn open_pubsub<T: Message>(
+        &self,
+        service: &str,
+    ) -> Result<publish_subscribe::PortFactory<Svc, T, ()>> {
+        let s = &self.sizing;
+        self.node
+            .service_builder(&self.service_name(service)?)
+            .publish_subscribe::<T>()
+            .history_size(0)
+            .subscriber_max_buffer_size(s.buffer_size)
+            .enable_safe_overflow(false)
+            .max_publishers(s.max_publishers)
+            .max_subscribers(s.max_subscribers)
+            .max_nodes(s.max_nodes)
+            .open_or_create()
+            .map_err(|e| service_error(&self.name, service, "open or create pub-sub service", e))
+    }
+
+    fn wake_for(&self, receiver: &str) -> Result<Rc<Wake>> {
+        if let Some(w) = self.notifiers.borrow().get(receiver) {
+            return Ok(Rc::clone(w));
+        }
+        let inbox = inbox_name(receiver);
+        let service = open_event(&self.node, &self.name, &inbox, &self.sizing)?;
+        let notifier = service
+            .notifier_builder()
+            .create()
+            .map_err(|e| service_error(&self.name, &inbox, "create notifier", e))?;
+        let w = Rc::new(Wake {
+            notifier,
+            _service: service,
+            inbox,
+        });
+        self.notifiers
+            .borrow_mut()
+            .insert(receiver.to_owned(), Rc::clone(&w));
+        Ok(w)
+    }
+
+    fn service_name(&self, service: &str) -> Result<ServiceName> {
+        ServiceName::new(service).map_err(|e| TransportError::InvalidName {
+            process: self.name.clone(),
+            name: service.to_owned(),
+            reason: format!("not a valid service name: {e:?}"),
+        })
+    }
+}
+
+fn open_event(
+    node: &Node<Svc>,
+    process: &str,
+    inbox: &str,
+    s: &ServiceSizing,
+) -> Result<event::PortFactory<Svc>> {
+    let name = ServiceName::new(inbox).map_err(|e| TransportError::InvalidName {
+        process: process.to_owned(),
+        name: inbox.to_owned(),
+        reason: format!("not a valid service name: {e:?}"),
+    })?;
+    node.service_builder(&name)
+        .event()
+        .max_listeners(s.max_listeners)
+        .max_notifiers(s.max_notifiers)
+        .max_nodes(s.max_nodes)
+        .open_or_create()
+        .map_err(|e| service_error(process, inbox, "open or create inbox event service", e))
+}
+
+/// Sending side of one pub-sub service, plus the inboxes to wake after each send.
+pub struct Outlet<T: Message> {
+    publisher: Publisher<Svc, T, ()>,
+    wake: Vec<Rc<Wake>>,
+    factory: publish_subscribe::PortFactory<Svc, T, ()>,
+    process: String,
+    service: String,
+}
+
+impl<T: Message> Debug for Outlet<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Outlet")
+            .field("process", &self.process)
+            .field("service", &self.service)
+            .field(
+                "wake",
+                &self.wake.iter().map(|w| &w.inbox).collect::<Vec<_>>(),
+            )
+            .finish_non_exhaustive()
+    }
+}
+
+impl<T: Message> Outlet<T> {
+    /// Copies `value` into shared memory, delivers it to every subscriber, then notifies every
+    /// inbox named at creation. Returns the number of subscribers it was delivered to.
+    ///
+    /// Fails with [`TransportError::BufferFull`] if a subscriber's buffer was full (the others
+    /// got the sample and every inbox was still notified).
+    pub fn send(&self, value: T) -> Result<usize> {
+        let sent = self.publisher.send_copy(value).map_err(|e| match e {
+            SendError::UnableToDeliver => TransportError::BufferFull {
+                process: self.process.clone(),
+                service: self.service.clone(),
+            },
+            e => service_error(&self.process, &self.service, "send", e),
+        });
+        for w in &self.wake {
+            w.notifier
+                .notify()
+                .map_err(|e| service_error(&self.process, &w.inbox, "notify", e))?;
+        }
+        sent
+    }
+
+    /// Subscribers currently attached to the service (in any process).
+    pub fn subscriber_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_subscribers()
+    }
+
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}
+
+/// Receiving side of one pub-sub service.
+pub struct Inlet<T: Message> {
+    subscriber: Subscriber<Svc, T, ()>,
+    factory: publish_subscribe::PortFactory<Svc, T, ()>,
+    process: String,
+    service: String,
+}
+
+impl<T: Message> Debug for Inlet<T> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Inlet")
+            .field("process", &self.process)
+            .field("service", &self.service)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<T: Message> Inlet<T> {
+    /// Takes the oldest queued sample, as a copy, or `None` if nothing is queued. Samples of
+    /// one publisher arrive in order; across publishers the order is not defined.
+    pub fn try_recv(&self) -> Result<Option<T>> {
+        match self.subscriber.receive() {
+            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(None) => Ok(None),
+            Err(e) => Err(service_error(&self.process, &self.service, "receive", e)),
+        }
+    }
+
+    /// Publishers currently attached to the service (in any process).
+    pub fn publisher_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_publishers()
+    }
+
+    /// The service name.
+    pub fn service(&self) -> &str {
+        &self.service
+    }
+}

@@ -1,0 +1,260 @@
+//! Run isolation: one [`RunNamespace`] per simulation run.
+//!
+//! iceoryx2 puts every resource of a run in two places:
+//! * `/dev/shm/<prefix>*`: POSIX shared memory (data segments, queues, event bitsets, ...).
+//!   Shared memory names cannot contain a directory, hence the file-name prefix;
+//! * `<root>/`: Unix sockets of the event listeners, static service files, node files.
+//!
+//! Two runs with different run ids never see each other, even with identical service names.
+//! iceoryx2 does not remove everything on a clean exit (a `…global_mgmt` file per prefix stays
+//! in `/dev/shm`, and empty directories stay under the root), and nothing at all after a
+//! crash, so whoever owns the run calls [`RunNamespace::cleanup`] when it ends.
+
+use std::io;
+use std::path::{Path as StdPath, PathBuf};
+use std::time::Duration;
+
+use iceoryx2::config::Config;
+use iceoryx2::prelude::{CallbackProgression, FileName, Node, NodeState, ipc};
+use iceoryx2::prelude::{Path as IoxPath, SemanticString};
+
+use super::error::{Result, TransportError};
+
+/// Directory under which every run has its root directory.
+pub const ROOT_BASE: &str = "/tmp/quadswarm";
+/// Where Linux keeps POSIX shared memory.
+const SHM_DIR: &str = "/dev/shm";
+/// Longest accepted run id. The longest path iceoryx2 builds is a listener socket,
+/// `<root><prefix><listener id: up to 39 digits>.event`, i.e. `64 + 2 * len(run_id)` bytes
+/// with our root and prefix, and a Unix socket path must fit in 108 bytes.
+pub const MAX_RUN_ID_LEN: usize = 20;
+
+/// The namespace of one run: root path `/tmp/quadswarm/<run_id>/` and file prefix
+/// `qs<run_id>_`.
+///
+/// A run id is 1 to [`MAX_RUN_ID_LEN`] characters from `[A-Za-z0-9-]`. `_` is not allowed:
+/// it ends the prefix, so run `a` (prefix `qsa_`) could otherwise match the files of run
+/// `a_b` (prefix `qsa_b_`) in [`RunNamespace::cleanup`].
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct RunNamespace {
+    run_id: String,
+}
+
+/// What [`RunNamespace::cleanup`] removed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct CleanupReport {
+    /// Files `/dev/shm/<prefix>*` removed.
+    pub shm_files: usize,
+    /// Files (not directories) removed under the root directory.
+    pub root_files: usize,
+    /// Whether the root directory existed and was removed.
+    pub root_removed: bool,
+}
+
+impl CleanupReport {
+    /// Total number of files removed.
+    pub fn files(&self) -> usize {
+        self.shm_files + self.root_files
+    }
+}
+
+impl RunNamespace {
+    /// Validates `run_id` and builds the namespace. Nothing is created on disk.
+    pub fn new(run_id: impl Into<String>) -> Result<Self> {
+        let run_id = run_id.into();
+        let invalid = |reason: String| TransportError::InvalidRunId {
+            run_id: run_id.clone(),
+            reason,
+        };
+        if run_id.is_empty() || run_id.len() > MAX_RUN_ID_LEN {
+            return Err(invalid(format!(
+                "must be 1 to {MAX_RUN_ID_LEN} characters long"
+            )));
+        }
+        if let Some(c) = run_id
+            .chars()
+            .find(|c| !(c.is_ascii_alphanumeric() || *c == '-'))
+        {
+            return Err(invalid(format!("character {c:?} is not in [A-Za-z0-9-]")));
+        }
+        let ns = Self { run_id };
+        ns.try_iceoryx_config().map_err(invalid)?;
+        Ok(ns)
+    }
+
+    /// The run id.
+    pub fn run_id(&self) -> &str {
+        &self.run_id
+    }
+
+    /// `/tmp/quadswarm/<run_id>/` (with the trailing slash iceoryx2 wants).
+    pub fn root_path(&self) -> PathBuf {
+        PathBuf::from(format!("{ROOT_BASE}/{}/", self.run_id))
+    }
+
+    /// `qs<run_id>_`, the prefix of every file of this run.
+    pub fn prefix(&self) -> String {
+        format!("qs{}_", self.run_id)
+    }
+
+    fn try_iceoryx_config(&self) -> std::result::Result<Config, String> {
+        // `Config::default()`, not `Config::global_config()`: the latter reads config files
+        // relative to the current directory and the home directory.
+        let mut cfg = Config::default();
+        cfg.global.prefix = FileName::new(self.prefix().as_bytes())
+            .map_err(|e| format!("prefix not accepted by iceoryx2: {e:?}"))?;
+        let root = self.root_path();
+        let root = IoxPath::new(root.to_string_lossy().as_bytes())
+            .map_err(|e| format!("root path not accepted by iceoryx2: {e:?}"))?;
+        cfg.global.set_root_path(&root);
+        // Defaults, spelled out: a process restarted after kill -9 cleans up after its dead
+        // predecessor.
+        cfg.global.node.cleanup_dead_nodes_on_creation = true;
+        cfg.global.node.cleanup_dead_nodes_on_destruction = true;
+        cfg.global.service.cleanup_dead_nodes_on_open = true;
+        Ok(cfg)
+    }
+
+    /// The iceoryx2 configuration of this run, built in code from `Config::default()` with
+    /// this namespace's prefix and root path.
+    pub(crate) fn iceoryx_config(&self) -> Config {
+        self.try_iceoryx_config()
+            .expect("validated in RunNamespace::new")
+    }
+
+    /// Removes every `/dev/shm/<prefix>*` file and the root directory. Call it only when no
+    /// process of the run is alive any more (iceoryx2's maintainers warn that deleting the
+    /// files of live processes breaks them). Files that disappear concurrently are ignored.
+    pub fn cleanup(&self) -> io::Result<CleanupReport> {
+        let mut report = CleanupReport::default();
+        for path in self.shm_files()? {
+            match std::fs::remove_file(&path) {
+                Ok(()) => report.shm_files += 1,
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+                Err(e) => return Err(with_path(e, &path)),
+            }
+        }
+        let root = self.root_path();
+        if root.exists() {
+            let mut entries = Vec::new();
+            walk(&root, &mut entries)?;
+            report.root_files = entries.iter().filter(|p| !p.is_dir()).count();
+            match std::fs::remove_dir_all(&root) {
+                Ok(()) => report.root_removed = true,
+                Err(e) if e.kind() == io::ErrorKind::NotFound => {}
+                Err(e) => return Err(with_path(e, &root)),
+            }
+        }
+        Ok(report)
+    }
+
+    /// Everything of this run still on disk: `/dev/shm/<prefix>*` files, the root directory
+    /// and everything below it. Empty after a successful [`cleanup`](Self::cleanup).
+    pub fn leftovers(&self) -> Vec<PathBuf> {
+        let mut out = self.shm_files().unwrap_or_default();
+        let root = self.root_path();
+        if root.exists() {
+            out.push(root.clone());
+            let _ = walk(&root, &mut out);
+        }
+        out
+    }
+
+    /// Whether any node of this run belongs to a live process (iceoryx2 detects dead nodes
+    /// through a file lock the kernel drops when a process dies).
+    pub fn is_alive(&self) -> Result<bool> {
+        if !self.root_path().exists() {
+            return Ok(false);
+        }
+        let mut alive = false;
+        Node::<ipc::Service>::list(&self.iceoryx_config(), |state| {
+            if matches!(state, NodeState::Alive(_)) {
+                alive = true;
+                CallbackProgression::Stop
+            } else {
+                CallbackProgression::Continue
+            }
+        })
+        .map_err(|e| TransportError::Node {
+            process: "<namespace>".into(),
+            run_id: self.run_id.clone(),
+            source: Box::new(e),
+        })?;
+        Ok(alive)
+    }
+
+    /// The namespaces that have a root directory under [`ROOT_BASE`].
+    pub fn list_runs() -> io::Result<Vec<RunNamespace>> {
+        let dir = match std::fs::read_dir(ROOT_BASE) {
+            Ok(d) => d,
+            Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
+            Err(e) => return Err(e),
+        };
+        let mut runs = Vec::new();
+        for entry in dir {
+            let entry = entry?;
+            if let Some(name) = entry.file_name().to_str()
+                && let Ok(ns) = RunNamespace::new(name)
+            {
+                runs.push(ns);
+            }
+        }
+        runs.sort_by(|a, b| a.run_id.cmp(&b.run_id));
+        Ok(runs)
+    }
+
+    /// Cleans up every run under [`ROOT_BASE`] whose root directory was last modified at least
+    /// `min_age` ago and that has no live node. `min_age` protects a run that is starting up
+    /// (its directory exists before its first node). Returns the runs removed.
+    /// Orphaned `/dev/shm/qs*` files of runs whose root directory is already gone are not found.
+    pub fn cleanup_stale(min_age: Duration) -> io::Result<Vec<(RunNamespace, CleanupReport)>> {
+        let mut removed = Vec::new();
+        for ns in Self::list_runs()? {
+            let age = std::fs::metadata(ns.root_path())
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.elapsed().ok());
+            let Some(age) = age else { continue };
+            if age < min_age || ns.is_alive().unwrap_or(true) {
+                continue;
+            }
+            let report = ns.cleanup()?;
+            removed.push((ns, report));
+        }
+        Ok(removed)
+    }
+
+    fn shm_files(&self) -> io::Result<Vec<PathBuf>> {
+        let prefix = self.prefix();
+        let mut out = Vec::new();
+        for entry in std::fs::read_dir(SHM_DIR)? {
+            let entry = entry?;
+            if entry
+                .file_name()
+                .to_str()
+                .is_some_and(|n| n.starts_with(&prefix))
+            {
+                out.push(entry.path());
+            }
+        }
+        out.sort();
+        Ok(out)
+    }
+}
+
+fn walk(dir: &StdPath, out: &mut Vec<PathBuf>) -> io::Result<()> {
+    for entry in std::fs::read_dir(dir)? {
+        let entry = entry?;
+        let path = entry.path();
+        let is_dir = entry.file_type()?.is_dir();
+        out.push(path.clone());
+        if is_dir {
+            walk(&path, out)?;
+        }
+    }
+    Ok(())
+}
+
+fn with_path(e: io::Error, path: &StdPath) -> io::Error {
+    io::Error::new(e.kind(), format!("{}: {e}", path.display()))
+}
