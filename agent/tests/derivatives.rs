@@ -382,7 +382,7 @@ fn beta_partials_match_finite_differences() {
 }
 
 /// The check can fail: a transposed coupling Jacobian, a lost sign of the reference partial,
-/// or a diagonal `d eps` put on the wrong column is rejected at almost every point.
+/// a row shifted by one column, or a missing coupling term is rejected at every point.
 #[test]
 fn beta_check_rejects_wrong_partials() {
     let mut rng = StdRng::seed_from_u64(0xbad_be7a);
@@ -429,8 +429,8 @@ fn beta_check_rejects_wrong_partials() {
     .zip(tally)
     {
         assert!(applicable >= 100, "{name}: only {applicable} cases");
-        assert!(
-            rejected * 10 >= applicable * 9,
+        assert_eq!(
+            rejected, applicable,
             "{name}: rejected at only {rejected} of {applicable}"
         );
     }

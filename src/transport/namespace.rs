@@ -77,7 +77,9 @@ impl RunNamespace {
         {
             return Err(invalid(format!("character {c:?} is not in [A-Za-z0-9-]")));
         }
-        let ns = Self { run_id };
+        let ns = Self {
+            run_id: run_id.clone(),
+        };
         ns.try_iceoryx_config().map_err(invalid)?;
         Ok(ns)
     }

@@ -36,7 +36,7 @@ pub enum WaitOutcome {
 }
 
 impl WaitOutcome {
-    /// `true` unless the wait timed out.
+    /// `true` if the timeout expired without a notification.
     pub fn is_timeout(&self) -> bool {
         matches!(self, WaitOutcome::TimedOut)
     }
