@@ -4,6 +4,7 @@
 
 pub mod config;
 pub mod graph;
+pub mod lockstep;
 pub mod math;
 pub mod messages;
 pub mod scenario;

@@ -115,3 +115,39 @@ pub struct ControllerTelemetry {
     /// `Phihat_1` (3), `Phihat_2` (3), `Phihat_3` (2).
     pub phi_hat: [f64; 8],
 }
+
+/// The orchestrator's grant: processes may publish ticks `< tick_limit`; `stop != 0` ends the
+/// run early.
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadswarm::RunControl")]
+pub struct RunControl {
+    pub tick_limit: u64,
+    pub stop: u32,
+    pub _pad: u32,
+}
+
+/// A process announces that all its ports exist (the start-up barrier).
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[repr(C)]
+#[type_name("quadswarm::Ready")]
+pub struct Ready {
+    pub pid: u32,
+    pub _pad: u32,
+}
+
+/// Messages that belong to one tick.
+pub trait Ticked {
+    fn tick(&self) -> u64;
+}
+
+macro_rules! ticked {
+    ($($t:ty),*) => { $( impl Ticked for $t { fn tick(&self) -> u64 { self.tick } } )* };
+}
+ticked!(
+    PlantState,
+    Reference,
+    SharedData,
+    Command,
+    ControllerTelemetry
+);

@@ -10,7 +10,9 @@ use quadswarm_orchestrator::monitor::{Outcome, Summary};
 use quadswarm_orchestrator::runtime::drive;
 
 fn run(config: &str) -> Summary {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs").join(config);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("configs")
+        .join(config);
     let scenario = Scenario::load(&path).expect("shipped config loads");
     let out = std::env::temp_dir().join(format!("qs-test-{}-{config}", std::process::id()));
     let mut swarm = InProcessSwarm::new(&scenario);
@@ -49,7 +51,12 @@ fn disturbed_swarm_with_remedies_stays_bounded_for_120_s() {
     for u in &s.uavs {
         // The bound is 1 m; this swarm reaches 0.14 m (docs/control.md), so a
         // regression beyond 0.3 m is a real change of behaviour.
-        assert!(u.window_max < 0.3, "UAV {}: {} m over [110, 120] s", u.uav, u.window_max);
+        assert!(
+            u.window_max < 0.3,
+            "UAV {}: {} m over [110, 120] s",
+            u.uav,
+            u.window_max
+        );
         assert!(u.final_error < 0.1, "UAV {} final {}", u.uav, u.final_error);
     }
 }

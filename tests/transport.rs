@@ -117,7 +117,10 @@ fn ping_pong(tag: &str, strategy: WaitStrategy, ticks: u64) -> f64 {
             let mut last = None;
             for k in 0..ticks {
                 let st = recv_one(&ep, &state, strategy, "controller");
-                assert_eq!(st.tick, k, "controller expected state of tick {k}, got {st:?}");
+                assert_eq!(
+                    st.tick, k,
+                    "controller expected state of tick {k}, got {st:?}"
+                );
                 let n = cmd
                     .send(Command {
                         tick: st.tick,
@@ -170,7 +173,10 @@ fn cleanup_leaves_nothing_behind() {
         assert_eq!(inp.try_recv().unwrap(), Some(Command::default()));
         assert!(ns.is_alive().unwrap());
     }
-    assert!(!ns.is_alive().unwrap(), "no node should be alive after drop");
+    assert!(
+        !ns.is_alive().unwrap(),
+        "no node should be alive after drop"
+    );
     let before = ns.leftovers();
     assert!(
         !before.is_empty(),
@@ -447,7 +453,10 @@ fn run_id_validation() {
         "a b".into(),
     ] {
         assert!(
-            matches!(RunNamespace::new(bad.clone()), Err(TransportError::InvalidRunId { .. })),
+            matches!(
+                RunNamespace::new(bad.clone()),
+                Err(TransportError::InvalidRunId { .. })
+            ),
             "{bad:?}"
         );
     }

@@ -5,7 +5,12 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
 use quadswarm::Scenario;
+use quadswarm::transport::WaitStrategy;
 
 use crate::monitor::Outcome;
 
@@ -41,7 +46,7 @@ pub enum Command {
     },
 }
 
-#[derive(Debug, Clone, clap::Args, Default)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct RunArgs {
     /// Scenario file (TOML); the built-in default scenario if omitted.
     pub config: Option<PathBuf>,
@@ -54,12 +59,39 @@ pub struct RunArgs {
     /// Do not show the progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// How the processes wait for messages: block, spin, or spin:<duration> (e.g. spin:20us).
+    #[arg(long, default_value = "block")]
+    pub wait: WaitStrategy,
+    /// Stop the run when no process made progress for this long (s).
+    #[arg(long, default_value_t = 30.0)]
+    pub watchdog: f64,
 }
 
-fn load(config: Option<&PathBuf>) -> Result<Scenario> {
+impl Default for RunArgs {
+    fn default() -> Self {
+        Self {
+            config: None,
+            inproc: false,
+            out: None,
+            quiet: false,
+            wait: WaitStrategy::Block,
+            watchdog: 30.0,
+        }
+    }
+}
+
+/// The scenario and its text (written into the output folder for the processes).
+fn load(config: Option<&PathBuf>) -> Result<(Scenario, String)> {
     Ok(match config {
-        Some(p) => Scenario::load(p)?,
-        None => Scenario::from_toml(DEFAULT_SCENARIO, DEFAULT_SCENARIO_NAME.as_ref())?,
+        Some(p) => {
+            let s = Scenario::load(p)?;
+            let text = std::fs::read_to_string(p)?;
+            (s, text)
+        }
+        None => (
+            Scenario::from_toml(DEFAULT_SCENARIO, DEFAULT_SCENARIO_NAME.as_ref())?,
+            DEFAULT_SCENARIO.to_string(),
+        ),
     })
 }
 
@@ -78,7 +110,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
         Command::Run(args) => run(&args),
         Command::Check { config } => {
-            let s = load(Some(&config))?;
+            let (s, _) = load(Some(&config))?;
             let ev = s.graph.lemma1_eigenvalues();
             println!(
                 "{}: scenario `{}`, {} UAVs, {} ticks of {} s",
@@ -95,18 +127,35 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
 }
 
 fn run(args: &RunArgs) -> Result<ExitCode> {
-    let scenario = load(args.config.as_ref())?;
+    let (scenario, text) = load(args.config.as_ref())?;
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| crate::output::default_out_dir(&scenario.spec.name));
-    if !args.inproc {
-        tracing::warn!("the multi-process runtime is not built yet; running in process");
-    }
-    let mut swarm = crate::inproc::InProcessSwarm::new(&scenario);
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    let config_copy = out.join("scenario.toml");
+    std::fs::write(&config_copy, &text)
+        .with_context(|| format!("cannot write {}", config_copy.display()))?;
     let show = !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let result = crate::runtime::drive(&scenario, &mut swarm, &out, show)
-        .with_context(|| format!("run of {}", scenario.file.display()))?;
+    let result = if args.inproc {
+        let mut swarm = crate::inproc::InProcessSwarm::new(&scenario);
+        crate::runtime::drive(&scenario, &mut swarm, &out, show)
+    } else {
+        let interrupted = Arc::new(AtomicBool::new(false));
+        let flag = interrupted.clone();
+        // Ctrl-C: stop at the next wait, stop the children, clean up, report.
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+        let opts = crate::processes::ProcessOptions {
+            wait: args.wait,
+            watchdog: Duration::from_secs_f64(args.watchdog.max(0.1)),
+            bin_dir: None,
+        };
+        let config_abs = std::fs::canonicalize(&config_copy).unwrap_or(config_copy);
+        crate::processes::ProcessSwarm::start(&scenario, &config_abs, &out, opts, interrupted)
+            .and_then(|mut swarm| crate::runtime::drive(&scenario, &mut swarm, &out, show))
+    }
+    .with_context(|| format!("run of {}", scenario.file.display()))?;
     println!(
         "scenario `{}`: {} ticks in {:.2} s wall ({:.1}x real time); outputs in {}",
         scenario.spec.name,

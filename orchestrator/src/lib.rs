@@ -6,5 +6,6 @@ pub mod frame;
 pub mod inproc;
 pub mod monitor;
 pub mod output;
+pub mod processes;
 pub mod report;
 pub mod runtime;

@@ -1,0 +1,407 @@
+//! The swarm as OS processes: one per agent, one per plant, one leader, spawned and supervised
+//! here, talking over the transport seam in lockstep (see `quadswarm::lockstep`).
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command as Process, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use quadswarm::Scenario;
+use quadswarm::lockstep::{self, LockstepError, ORCHESTRATOR, TickInlet, WINDOW};
+use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Ready, Reference, RunControl};
+use quadswarm::transport::{Endpoint, Inlet, Outlet, RunNamespace, WaitStrategy};
+
+use crate::runtime::{FrameBuffers, SwarmRuntime};
+
+/// Options of a process run.
+#[derive(Debug, Clone)]
+pub struct ProcessOptions {
+    pub wait: WaitStrategy,
+    /// Give up when no progress was made for this long.
+    pub watchdog: Duration,
+    /// Where the role binaries are (default: beside this executable).
+    pub bin_dir: Option<PathBuf>,
+}
+
+/// One spawned role process.
+struct Role {
+    name: String,
+    child: Option<Child>,
+    log: PathBuf,
+}
+
+/// The orchestrator's own ports (dropped before the run's shared memory is removed).
+struct Ports {
+    states: Vec<TickInlet<PlantState>>,
+    commands: Vec<TickInlet<Command>>,
+    telemetry: Vec<TickInlet<ControllerTelemetry>>,
+    reference: TickInlet<Reference>,
+    control: Outlet<RunControl>,
+    endpoint: Endpoint,
+}
+
+/// The running swarm. Dropping it stops every child and removes the run's shared memory.
+pub struct ProcessSwarm {
+    ns: RunNamespace,
+    roles: Vec<Role>,
+    ports: Option<Ports>,
+    opts: ProcessOptions,
+    interrupted: Arc<AtomicBool>,
+    last_tick_reached: Option<u64>,
+}
+
+static RUN_COUNTER: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+
+/// A run id unique on this machine: pid, a counter and the clock (short: socket paths).
+fn new_run_id() -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.subsec_nanos())
+        .unwrap_or(0);
+    let k = RUN_COUNTER.fetch_add(1, Ordering::Relaxed);
+    format!("{}-{k}-{:x}", std::process::id(), nanos % 0xfffff)
+}
+
+fn bin_dir(opts: &ProcessOptions) -> Result<PathBuf> {
+    if let Some(d) = &opts.bin_dir {
+        return Ok(d.clone());
+    }
+    if let Some(d) = std::env::var_os("QUADSWARM_BIN_DIR") {
+        return Ok(PathBuf::from(d));
+    }
+    let exe = std::env::current_exe().context("cannot locate the running executable")?;
+    let mut dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
+    // Test executables live in target/<profile>/deps.
+    if dir.file_name().is_some_and(|n| n == "deps") {
+        dir.pop();
+    }
+    Ok(dir)
+}
+
+impl ProcessSwarm {
+    /// Creates the orchestrator's ports, spawns every role process with the scenario file
+    /// `config` (already validated), and waits until all have joined.
+    pub fn start(
+        scenario: &Scenario,
+        config: &Path,
+        out_dir: &Path,
+        opts: ProcessOptions,
+        interrupted: Arc<AtomicBool>,
+    ) -> Result<Self> {
+        // Runs that crashed before cleaning up leave namespaces nobody uses.
+        if let Ok(stale) = RunNamespace::cleanup_stale(Duration::from_secs(60)) {
+            for (ns, report) in stale {
+                tracing::info!(
+                    run = ns.run_id(),
+                    files = report.files(),
+                    "removed a stale run"
+                );
+            }
+        }
+        let n = scenario.uavs();
+        let ns = RunNamespace::new(new_run_id())?;
+        let endpoint = Endpoint::new(&ns, ORCHESTRATOR, lockstep::sizing(n))?;
+        let mut names: Vec<String> = vec![lockstep::LEADER.to_string()];
+        for i in 1..=n {
+            names.push(lockstep::plant_name(i));
+            names.push(lockstep::agent_name(i));
+        }
+        let wake: Vec<&str> = names.iter().map(String::as_str).collect();
+        let control = endpoint.publisher(lockstep::CONTROL, &wake)?;
+        let states = (1..=n)
+            .map(|i| tick_inlet(&endpoint, lockstep::state_service(i)))
+            .collect::<Result<_>>()?;
+        let commands = (1..=n)
+            .map(|i| tick_inlet(&endpoint, lockstep::command_service(i)))
+            .collect::<Result<_>>()?;
+        let telemetry = (1..=n)
+            .map(|i| tick_inlet(&endpoint, lockstep::telemetry_service(i)))
+            .collect::<Result<_>>()?;
+        let reference = tick_inlet(&endpoint, lockstep::REFERENCE.to_string())?;
+        let ready: Vec<Inlet<Ready>> = names
+            .iter()
+            .map(|p| endpoint.subscriber(&lockstep::ready_service(p)))
+            .collect::<Result<_, _>>()?;
+
+        let logs = out_dir.join("logs");
+        std::fs::create_dir_all(&logs)
+            .with_context(|| format!("cannot create {}", logs.display()))?;
+        let mut swarm = Self {
+            ns,
+            roles: Vec::new(),
+            ports: Some(Ports {
+                states,
+                commands,
+                telemetry,
+                reference,
+                control,
+                endpoint,
+            }),
+            opts,
+            interrupted,
+            last_tick_reached: None,
+        };
+        let dir = bin_dir(&swarm.opts)?;
+        for name in &names {
+            let (bin, id) = match name.split_once('-') {
+                Some((role, id)) => (format!("quadswarm-{role}"), Some(id.to_string())),
+                None => ("quadswarm-leader".to_string(), None),
+            };
+            let mut args = vec![
+                "--config".to_string(),
+                config.display().to_string(),
+                "--run-id".to_string(),
+                swarm.ns.run_id().to_string(),
+                "--wait".to_string(),
+                swarm.opts.wait.to_string(),
+                "--watchdog".to_string(),
+                swarm.opts.watchdog.as_secs_f64().to_string(),
+            ];
+            if let Some(id) = id {
+                args.splice(0..0, ["--id".to_string(), id]);
+            }
+            let path = dir.join(&bin);
+            let log = logs.join(format!("{name}.log"));
+            let file =
+                File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
+            tracing::debug!("spawn {} {}", path.display(), args.join(" "));
+            let child = Process::new(&path)
+                .args(&args)
+                .stdin(Stdio::null())
+                .stdout(file.try_clone()?)
+                .stderr(file)
+                .spawn()
+                .with_context(|| {
+                    format!(
+                        "cannot start {name} ({}); build the workspace first \
+                         (cargo build --release --workspace) or set QUADSWARM_BIN_DIR",
+                        path.display()
+                    )
+                })?;
+            swarm.roles.push(Role {
+                name: name.clone(),
+                child: Some(child),
+                log,
+            });
+        }
+        swarm.join(&ready, &names)?;
+        swarm.ports()?.control.send(RunControl {
+            tick_limit: WINDOW,
+            stop: 0,
+            _pad: 0,
+        })?;
+        Ok(swarm)
+    }
+
+    fn ports(&mut self) -> Result<&mut Ports> {
+        self.ports.as_mut().context("the run was shut down")
+    }
+
+    /// The start-up barrier: every process has created all its ports.
+    fn join(&mut self, ready: &[Inlet<Ready>], names: &[String]) -> Result<()> {
+        let mut joined = vec![false; ready.len()];
+        let start = Instant::now();
+        while !joined.iter().all(|&j| j) {
+            for (j, inlet) in joined.iter_mut().zip(ready) {
+                if inlet.try_recv()?.is_some() {
+                    *j = true;
+                }
+            }
+            self.check_children()?;
+            if start.elapsed() > self.opts.watchdog {
+                let missing: Vec<&str> = joined
+                    .iter()
+                    .zip(names)
+                    .filter(|(j, _)| !**j)
+                    .map(|(_, n)| n.as_str())
+                    .collect();
+                bail!(
+                    "start-up: {} never joined within {:.0} s",
+                    missing.join(", "),
+                    self.opts.watchdog.as_secs_f64()
+                );
+            }
+            if !joined.iter().all(|&j| j) {
+                self.ports()?
+                    .endpoint
+                    .wait(WaitStrategy::Block, Duration::from_millis(100))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Fails if a child has exited before the end of the run, naming it.
+    fn check_children(&mut self) -> Result<()> {
+        if self.interrupted.load(Ordering::Relaxed) {
+            bail!("interrupted");
+        }
+        for role in &mut self.roles {
+            if let Some(child) = role.child.as_mut()
+                && let Some(status) = child.try_wait()?
+            {
+                role.child = None;
+                let tail = log_tail(&role.log, 10);
+                bail!(
+                    "{} exited early ({status}) at tick {}; last lines of {}:\n{tail}",
+                    role.name,
+                    self.last_tick_reached.map_or("-".into(), |t| t.to_string()),
+                    role.log.display()
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// Stops every child (politely, then by force), reports their exits and removes the
+    /// run's shared memory.
+    pub fn shutdown(&mut self) {
+        let Some(ports) = self.ports.take() else {
+            return;
+        };
+        let _ = ports.control.send(RunControl {
+            tick_limit: 0,
+            stop: 1,
+            _pad: 0,
+        });
+        drop(ports);
+        let deadline = Instant::now() + Duration::from_secs(3);
+        for role in &mut self.roles {
+            let Some(mut child) = role.child.take() else {
+                continue;
+            };
+            let status = loop {
+                match child.try_wait() {
+                    Ok(Some(s)) => break Some(s),
+                    Ok(None) if Instant::now() < deadline => {
+                        std::thread::sleep(Duration::from_millis(5));
+                    }
+                    _ => {
+                        let _ = child.kill();
+                        break child.wait().ok();
+                    }
+                }
+            };
+            match status {
+                Some(s) if s.success() => tracing::debug!(process = %role.name, "exited"),
+                Some(s) => tracing::warn!(process = %role.name, "exited: {s}"),
+                None => tracing::warn!(process = %role.name, "could not be reaped"),
+            }
+        }
+        match self.ns.cleanup() {
+            Ok(r) => tracing::debug!(files = r.files(), "removed the run's shared memory"),
+            Err(e) => tracing::warn!("cleanup of run {}: {e}", self.ns.run_id()),
+        }
+    }
+
+    fn wait_round(&mut self, what: &dyn Fn() -> String, start: Instant) -> Result<()> {
+        self.check_children()?;
+        if start.elapsed() > self.opts.watchdog {
+            bail!(
+                "no progress for {:.0} s: waiting for {}",
+                self.opts.watchdog.as_secs_f64(),
+                what()
+            );
+        }
+        let wait = self.opts.wait;
+        self.ports()?
+            .endpoint
+            .wait(wait, Duration::from_millis(200))?;
+        Ok(())
+    }
+}
+
+impl Drop for ProcessSwarm {
+    fn drop(&mut self) {
+        self.shutdown();
+    }
+}
+
+fn tick_inlet<T: quadswarm::transport::Message + quadswarm::messages::Ticked>(
+    endpoint: &Endpoint,
+    service: String,
+) -> Result<TickInlet<T>> {
+    Ok(TickInlet::new(endpoint.subscriber(&service)?, ORCHESTRATOR))
+}
+
+fn log_tail(path: &Path, lines: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let all: Vec<&str> = text.lines().collect();
+    all[all.len().saturating_sub(lines)..].join("\n")
+}
+
+/// Fills `slots` from `inlets` with tick `k`; true when all are there.
+fn gather<T: quadswarm::transport::Message + quadswarm::messages::Ticked>(
+    inlets: &mut [TickInlet<T>],
+    slots: &mut [Option<T>],
+    k: u64,
+) -> Result<bool, LockstepError> {
+    for (slot, inlet) in slots.iter_mut().zip(inlets.iter_mut()) {
+        if slot.is_none() {
+            *slot = inlet.take(k)?;
+        }
+    }
+    Ok(slots.iter().all(Option::is_some))
+}
+
+impl SwarmRuntime for ProcessSwarm {
+    fn tick(&mut self, k: u64, out: &mut FrameBuffers) -> Result<()> {
+        let n = self.ports()?.states.len();
+        let mut states = vec![None; n];
+        let mut commands = vec![None; n];
+        let mut telemetry = vec![None; n];
+        let mut reference = None;
+        let start = Instant::now();
+        loop {
+            let p = self.ports()?;
+            let a = gather(&mut p.states, &mut states, k)?;
+            let b = gather(&mut p.commands, &mut commands, k)?;
+            let c = gather(&mut p.telemetry, &mut telemetry, k)?;
+            if reference.is_none() {
+                reference = p.reference.take(k)?;
+            }
+            if a && b && c && reference.is_some() {
+                break;
+            }
+            let missing = || {
+                let mut m: Vec<String> = Vec::new();
+                let mut add = |slots_missing: Vec<usize>, service: fn(usize) -> String| {
+                    m.extend(slots_missing.into_iter().map(|i| service(i + 1)));
+                };
+                add(missing_ids(&states), lockstep::state_service);
+                add(missing_ids(&commands), lockstep::command_service);
+                add(missing_ids(&telemetry), lockstep::telemetry_service);
+                if reference.is_none() {
+                    m.push(lockstep::REFERENCE.to_string());
+                }
+                format!("tick {k} on {}", m.join(", "))
+            };
+            self.wait_round(&missing, start)?;
+        }
+        self.last_tick_reached = Some(k);
+        self.ports()?.control.send(RunControl {
+            tick_limit: k + 1 + WINDOW,
+            stop: 0,
+            _pad: 0,
+        })?;
+        out.states.clear();
+        out.states.extend(states.into_iter().flatten());
+        out.commands.clear();
+        out.commands.extend(commands.into_iter().flatten());
+        out.telemetry.clear();
+        out.telemetry.extend(telemetry.into_iter().flatten());
+        out.reference = reference.unwrap_or_default();
+        Ok(())
+    }
+}
+
+fn missing_ids<T>(slots: &[Option<T>]) -> Vec<usize> {
+    slots
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| s.is_none())
+        .map(|(i, _)| i)
+        .collect()
+}

@@ -1,0 +1,237 @@
+//! The lockstep protocol between the processes of one run: process and service names, the
+//! command line every role process takes, and the wait loop with its watchdog.
+//!
+//! One tick `k`: each plant publishes `state/i` for `k`; the leader publishes `reference` for
+//! `k` once the orchestrator's grant allows it; each agent, once it has its own state (and the
+//! reference iff `d_i > 0`), publishes `shared/i`; once it has every neighbour's shared data it
+//! publishes `telemetry/i` and `command/i`; each plant integrates and publishes `k + 1`. The
+//! orchestrator reads states, reference, commands and telemetry, and grants the leader
+//! `window` ticks ahead of what it has fully received. Since every agent depends on the
+//! reference, directly or through its neighbours, that grant bounds how far anyone runs ahead.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use crate::messages::{Ready, RunControl, Ticked};
+use crate::transport::{
+    Endpoint, Inlet, Message, Outlet, RunNamespace, ServiceSizing, WaitStrategy,
+};
+
+pub const ORCHESTRATOR: &str = "orchestrator";
+pub const LEADER: &str = "leader";
+pub const REFERENCE: &str = "reference";
+pub const CONTROL: &str = "control";
+
+/// Ticks the leader may run ahead of the orchestrator.
+pub const WINDOW: u64 = 2;
+
+pub fn plant_name(uav: usize) -> String {
+    format!("plant-{uav}")
+}
+
+pub fn agent_name(uav: usize) -> String {
+    format!("agent-{uav}")
+}
+
+pub fn state_service(uav: usize) -> String {
+    format!("state/{uav}")
+}
+
+pub fn shared_service(uav: usize) -> String {
+    format!("shared/{uav}")
+}
+
+pub fn command_service(uav: usize) -> String {
+    format!("command/{uav}")
+}
+
+pub fn telemetry_service(uav: usize) -> String {
+    format!("telemetry/{uav}")
+}
+
+pub fn ready_service(process: &str) -> String {
+    format!("ready/{process}")
+}
+
+/// The sizing of every service of a run of `uavs` vehicles. Buffers hold the grant window
+/// plus the one tick a neighbour may be ahead, plus one spare. The widest fan-out is the
+/// orchestrator's `control`, read by all `2N + 1` role processes.
+pub fn sizing(uavs: usize) -> ServiceSizing {
+    let mut s = ServiceSizing::for_swarm(uavs, WINDOW as usize + 2);
+    s.max_subscribers = s.max_subscribers.max(2 * uavs + 1 + 4);
+    s
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum LockstepError {
+    #[error(transparent)]
+    Transport(#[from] crate::transport::TransportError),
+    #[error("{process}: waited {seconds:.1} s for {waiting_for}")]
+    Timeout {
+        process: String,
+        waiting_for: String,
+        seconds: f64,
+    },
+    #[error("{process}: on `{service}` got tick {got} while at tick {expected}")]
+    WrongTick {
+        process: String,
+        service: String,
+        expected: u64,
+        got: u64,
+    },
+}
+
+/// The command line every role process (agent, plant, leader) shares. The orchestrator
+/// prints it in full, so a process can be started by hand.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RoleArgs {
+    /// Scenario file (the orchestrator writes the one of the run into its output folder).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Run id: isolates this run's shared memory from every other run.
+    #[arg(long)]
+    pub run_id: String,
+    /// How to wait for messages: block, spin, or spin:<duration> (e.g. spin:20us).
+    #[arg(long, default_value = "block")]
+    pub wait: WaitStrategy,
+    /// Give up after waiting this long (s) for one input; 0 waits for ever.
+    #[arg(long, default_value_t = 30.0)]
+    pub watchdog: f64,
+}
+
+/// One tick-checked input: keeps one message of lookahead, refuses stale ticks.
+pub struct TickInlet<T: Message + Ticked> {
+    inlet: Inlet<T>,
+    slot: Option<T>,
+    process: String,
+}
+
+impl<T: Message + Ticked> TickInlet<T> {
+    pub fn new(inlet: Inlet<T>, process: &str) -> Self {
+        Self {
+            inlet,
+            slot: None,
+            process: process.to_string(),
+        }
+    }
+
+    /// The message of tick `k` if it has arrived. Samples of one publisher arrive in order,
+    /// so a message of an earlier tick means a lockstep violation.
+    pub fn take(&mut self, k: u64) -> Result<Option<T>, LockstepError> {
+        if self.slot.is_none() {
+            self.slot = self.inlet.try_recv()?;
+        }
+        match self.slot {
+            Some(m) if m.tick() == k => Ok(self.slot.take()),
+            Some(m) if m.tick() < k => Err(LockstepError::WrongTick {
+                process: self.process.clone(),
+                service: self.inlet.service().to_string(),
+                expected: k,
+                got: m.tick(),
+            }),
+            _ => Ok(None),
+        }
+    }
+
+    pub fn service(&self) -> &str {
+        self.inlet.service()
+    }
+}
+
+/// A role process's connection to the run: its endpoint, the orchestrator's grants, and the
+/// wait loop.
+pub struct RoleLink {
+    pub endpoint: Endpoint,
+    control: Inlet<RunControl>,
+    ready: Outlet<Ready>,
+    wait: WaitStrategy,
+    watchdog: Option<Duration>,
+    granted: u64,
+    stopped: bool,
+}
+
+impl RoleLink {
+    pub fn new(args: &RoleArgs, process: &str, uavs: usize) -> Result<Self, LockstepError> {
+        let ns = RunNamespace::new(args.run_id.clone())?;
+        let endpoint = Endpoint::new(&ns, process, sizing(uavs))?;
+        let control = endpoint.subscriber(CONTROL)?;
+        let ready = endpoint.publisher(&ready_service(process), &[ORCHESTRATOR])?;
+        Ok(Self {
+            endpoint,
+            control,
+            ready,
+            wait: args.wait,
+            watchdog: (args.watchdog > 0.0).then(|| Duration::from_secs_f64(args.watchdog)),
+            granted: 0,
+            stopped: false,
+        })
+    }
+
+    /// Call once every port exists: the orchestrator starts tick 0 when all processes did.
+    pub fn announce_ready(&self) -> Result<(), LockstepError> {
+        self.ready.send(Ready {
+            pid: std::process::id(),
+            _pad: 0,
+        })?;
+        Ok(())
+    }
+
+    fn drain_control(&mut self) -> Result<(), LockstepError> {
+        while let Some(c) = self.control.try_recv()? {
+            self.granted = self.granted.max(c.tick_limit);
+            self.stopped |= c.stop != 0;
+        }
+        Ok(())
+    }
+
+    /// Waits until `poll` yields a value; `None` if the orchestrator stopped the run.
+    /// `what` names the awaited input for the watchdog's message.
+    pub fn wait_for<T>(
+        &mut self,
+        what: impl Fn() -> String,
+        mut poll: impl FnMut(&Self) -> Result<Option<T>, LockstepError>,
+    ) -> Result<Option<T>, LockstepError> {
+        let start = Instant::now();
+        loop {
+            self.drain_control()?;
+            if self.stopped {
+                return Ok(None);
+            }
+            if let Some(x) = poll(self)? {
+                return Ok(Some(x));
+            }
+            if let Some(limit) = self.watchdog
+                && start.elapsed() > limit
+            {
+                return Err(LockstepError::Timeout {
+                    process: self.endpoint.name().to_string(),
+                    waiting_for: what(),
+                    seconds: start.elapsed().as_secs_f64(),
+                });
+            }
+            self.endpoint.wait(self.wait, Duration::from_millis(500))?;
+        }
+    }
+
+    /// Waits until the orchestrator allows tick `k`; false if it stopped the run.
+    pub fn wait_for_grant(&mut self, k: u64) -> Result<bool, LockstepError> {
+        Ok(self
+            .wait_for(
+                || format!("the orchestrator's grant of tick {k}"),
+                |link| Ok((link.granted > k).then_some(())),
+            )?
+            .is_some())
+    }
+}
+
+/// Logs of a role process: `tracing` to stderr (the orchestrator sends it to the run's log
+/// folder); `RUST_LOG` sets the level (default `info`).
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .try_init();
+}
