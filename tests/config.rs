@@ -359,14 +359,21 @@ fn eigenvalues_below(m: &[Vec<f64>], lambda: f64) -> usize {
             pivot = -1e-300; // lambda is (numerically) an eigenvalue: count it as below
         }
         negative += usize::from(pivot < 0.0);
-        for i in k + 1..n {
-            let f = a[i][k] / pivot;
-            for j in k + 1..n {
-                a[i][j] -= f * a[k][j];
-            }
-        }
+        eliminate_below(&mut a, k, pivot);
     }
     negative
+}
+
+/// Subtracts multiples of row `k` from the rows below it, zeroing column `k` there.
+fn eliminate_below(a: &mut [Vec<f64>], k: usize, pivot: f64) {
+    let (top, bottom) = a.split_at_mut(k + 1);
+    let pivot_row = &top[k];
+    for row in bottom {
+        let f = row[k] / pivot;
+        for (x, p) in row[k..].iter_mut().zip(&pivot_row[k..]) {
+            *x -= f * p;
+        }
+    }
 }
 
 /// `det(m - lambda I)` by Gaussian elimination with partial pivoting.
@@ -392,12 +399,8 @@ fn det_shifted(m: &[Vec<f64>], lambda: f64) -> f64 {
         if a[k][k] == 0.0 {
             return 0.0;
         }
-        for i in k + 1..n {
-            let f = a[i][k] / a[k][k];
-            for j in k..n {
-                a[i][j] -= f * a[k][j];
-            }
-        }
+        let pivot = a[k][k];
+        eliminate_below(&mut a, k, pivot);
     }
     det
 }
@@ -500,7 +503,8 @@ fn five_ring_with_one_leader_link() {
 
 #[test]
 fn unreachable_uavs_are_listed_exactly() {
-    let cases: [(usize, &[[usize; 2]], &[usize], &[usize]); 4] = [
+    type Case<'a> = (usize, &'a [[usize; 2]], &'a [usize], &'a [usize]);
+    let cases: [Case; 4] = [
         (5, &[[1, 2], [3, 4]], &[1], &[3, 4, 5]),
         (6, &[[1, 2], [2, 3], [4, 5]], &[5], &[1, 2, 3, 6]),
         (5, &[[1, 2], [4, 5]], &[1, 4], &[3]),

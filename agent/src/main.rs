@@ -1,128 +1,17 @@
-//! The agent process of one UAV: its distributed controller, fed over shared memory.
+//! The agent process binary (a thin shell over `quadswarm_agent::process`).
 
-use std::cell::RefCell;
-
-use anyhow::{Context, Result};
 use clap::Parser;
-use quadswarm::Scenario;
-use quadswarm::lockstep::{self, RoleArgs, RoleLink, TickInlet};
-use quadswarm::messages::SharedData;
-use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
 
-/// quadswarm's controller process for one UAV (started by `quadswarm run`, or by hand from
-/// the command line it prints).
+/// quadswarm's agent process (started by `quadswarm run`, or by hand from the command line it
+/// prints).
 #[derive(Debug, Parser)]
 #[command(version)]
-struct Args {
-    /// UAV id (1-based).
-    #[arg(long)]
-    id: usize,
+struct Cli {
     #[command(flatten)]
-    role: RoleArgs,
+    args: quadswarm_agent::process::ProcessArgs,
 }
 
-fn main() -> Result<()> {
-    lockstep::init_logging();
-    let args = Args::parse();
-    let scenario = Scenario::load(&args.role.config)?;
-    let n = scenario.uavs();
-    anyhow::ensure!(
-        (1..=n).contains(&args.id),
-        "--id {}: the scenario has UAVs 1..={n}",
-        args.id
-    );
-    let i = args.id;
-    let name = lockstep::agent_name(i);
-    let _span = tracing::info_span!("agent", id = i).entered();
-    let mut link =
-        RoleLink::new(&args.role, &name, n).with_context(|| format!("{name}: connecting"))?;
-    let cfg = AgentConfig::from_scenario(&scenario, i - 1);
-    let ep = &link.endpoint;
-    // Only the subscriptions the graph allows: own plant, neighbours, leader iff d_i > 0.
-    let mut state = TickInlet::new(ep.subscriber(&lockstep::state_service(i))?, &name);
-    let mut reference = if cfg.d_i > 0.0 {
-        Some(TickInlet::new(ep.subscriber(lockstep::REFERENCE)?, &name))
-    } else {
-        None
-    };
-    let mut neighbours: Vec<TickInlet<SharedData>> = cfg
-        .neighbours
-        .iter()
-        .map(|&j| {
-            Ok(TickInlet::new(
-                ep.subscriber(&lockstep::shared_service(j + 1))?,
-                &name,
-            ))
-        })
-        .collect::<Result<_>>()?;
-    let neighbour_names: Vec<String> = cfg
-        .neighbours
-        .iter()
-        .map(|&j| lockstep::agent_name(j + 1))
-        .collect();
-    let wake: Vec<&str> = neighbour_names.iter().map(String::as_str).collect();
-    let shared = ep.publisher(&lockstep::shared_service(i), &wake)?;
-    let plant = lockstep::plant_name(i);
-    let command = ep.publisher(
-        &lockstep::command_service(i),
-        &[&plant, lockstep::ORCHESTRATOR],
-    )?;
-    let telemetry = ep.publisher(&lockstep::telemetry_service(i), &[])?;
-    link.announce_ready()?;
-
-    let mut agent = Agent::new(cfg);
-    // Shared by the poll (fills it) and the watchdog message (names who is missing).
-    let got: RefCell<Vec<Option<SharedData>>> = RefCell::new(vec![None; neighbours.len()]);
-    let stopped = || {
-        tracing::info!("stopped by the orchestrator");
-        Ok(())
-    };
-    for k in 0..scenario.ticks {
-        let Some(own) = link.wait_for(|| format!("state {k} from {plant}"), |_| state.take(k))?
-        else {
-            return stopped();
-        };
-        let leader = match reference.as_mut() {
-            Some(r) => match link.wait_for(|| format!("reference {k}"), |_| r.take(k))? {
-                Some(x) => Some(x),
-                None => return stopped(),
-            },
-            None => None,
-        };
-        shared.send(agent.shared_data(&own))?;
-        got.borrow_mut().iter_mut().for_each(|g| *g = None);
-        let all = link.wait_for(
-            || {
-                let got = got.borrow();
-                let missing: Vec<&str> = got
-                    .iter()
-                    .zip(&neighbour_names)
-                    .filter(|(g, _)| g.is_none())
-                    .map(|(_, n)| n.as_str())
-                    .collect();
-                format!("shared data {k} from {missing:?}")
-            },
-            |_| {
-                let mut got = got.borrow_mut();
-                for (slot, inlet) in got.iter_mut().zip(neighbours.iter_mut()) {
-                    if slot.is_none() {
-                        *slot = inlet.take(k)?;
-                    }
-                }
-                Ok(got.iter().copied().collect::<Option<Vec<SharedData>>>())
-            },
-        )?;
-        let Some(all) = all else {
-            return stopped();
-        };
-        let out = agent.step(&AgentInputs {
-            own: &own,
-            neighbours: &all,
-            leader: leader.as_ref(),
-        })?;
-        telemetry.send(out.telemetry)?;
-        command.send(out.command)?;
-    }
-    tracing::info!(ticks = scenario.ticks, "done");
-    Ok(())
+fn main() -> anyhow::Result<()> {
+    quadswarm::lockstep::init_logging();
+    quadswarm_agent::process::run(Cli::parse().args)
 }

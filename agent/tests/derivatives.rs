@@ -180,7 +180,10 @@ fn alpha_partials_match_finite_differences() {
         near_zero >= POINTS / 5,
         "only {near_zero} points near chi = 0"
     );
-    assert!(leaders >= POINTS / 3 && leaders <= 2 * POINTS / 3);
+    assert!(
+        (POINTS / 3..=2 * POINTS / 3).contains(&leaders),
+        "{leaders} leaders"
+    );
     assert!(
         isolated >= 10,
         "only {isolated} points with no neighbour and d_i = 0"
@@ -370,9 +373,8 @@ fn beta_partials_match_finite_differences() {
     let mut near_zero = 0;
     for k in 0..POINTS {
         let b = random_beta_point(&mut rng);
-        let eps = b.eps();
-        for l in 0..3 {
-            near_zero += usize::from(eps[l].abs() < 3.0 * b.delta);
+        for (l, eps) in b.eps().into_iter().enumerate() {
+            near_zero += usize::from(eps.abs() < 3.0 * b.delta);
             if let Err(e) = check_beta(&b, l, &b.partials(l)) {
                 panic!("point {k}, axis {l}: {e}\n{b:?}");
             }
@@ -390,12 +392,12 @@ fn beta_check_rejects_wrong_partials() {
     let mut tally = [(0usize, 0usize); 4];
     for b in &points {
         let jf = kinematic_coupling_jacobian(b.m, b.n);
-        for l in 0..3 {
+        for (l, row) in jf.iter().enumerate() {
             let good = b.partials(l);
             // Replace the coupling row -jf[l][.] by the column -jf[.][l].
             let mut transposed = good.clone();
-            for k in 0..3 {
-                transposed.m[k] += jf[l][k] - jf[k][l];
+            for (k, (t, other)) in transposed.m.iter_mut().zip(&jf).enumerate() {
+                *t += row[k] - other[l];
             }
             let negated_ref = BetaPartials {
                 reference: -good.reference,
@@ -404,7 +406,7 @@ fn beta_check_rejects_wrong_partials() {
             let mut shifted = good.clone();
             shifted.m.rotate_left(1);
             let without_coupling = BetaPartials {
-                m: std::array::from_fn(|k| good.m[k] + jf[l][k]),
+                m: std::array::from_fn(|k| good.m[k] + row[k]),
                 ..good.clone()
             };
             for (t, bad) in

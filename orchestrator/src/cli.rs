@@ -44,6 +44,12 @@ pub enum Command {
         /// Scenario file (TOML).
         config: PathBuf,
     },
+    /// Run one agent process (spawned by `run`; start it by hand to debug it).
+    Agent(quadswarm_agent::process::ProcessArgs),
+    /// Run one plant process (spawned by `run`; start it by hand to debug it).
+    Plant(quadswarm_plant::process::ProcessArgs),
+    /// Run the leader process (spawned by `run`; start it by hand to debug it).
+    Leader(quadswarm_leader::process::ProcessArgs),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -107,7 +113,20 @@ pub fn main() -> ExitCode {
 }
 
 fn dispatch(cli: Cli) -> Result<ExitCode> {
+    let role = |r: Result<()>| r.map(|()| ExitCode::SUCCESS);
     match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
+        Command::Agent(a) => {
+            quadswarm::lockstep::init_logging();
+            role(quadswarm_agent::process::run(a))
+        }
+        Command::Plant(a) => {
+            quadswarm::lockstep::init_logging();
+            role(quadswarm_plant::process::run(a))
+        }
+        Command::Leader(a) => {
+            quadswarm::lockstep::init_logging();
+            role(quadswarm_leader::process::run(a))
+        }
         Command::Run(args) => run(&args),
         Command::Check { config } => {
             let (s, _) = load(Some(&config))?;
@@ -127,6 +146,12 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
 }
 
 fn run(args: &RunArgs) -> Result<ExitCode> {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
     let (scenario, text) = load(args.config.as_ref())?;
     let out = args
         .out
@@ -149,7 +174,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         let opts = crate::processes::ProcessOptions {
             wait: args.wait,
             watchdog: Duration::from_secs_f64(args.watchdog.max(0.1)),
-            bin_dir: None,
+            executable: None,
         };
         let config_abs = std::fs::canonicalize(&config_copy).unwrap_or(config_copy);
         crate::processes::ProcessSwarm::start(&scenario, &config_abs, &out, opts, interrupted)

@@ -22,8 +22,9 @@ pub struct ProcessOptions {
     pub wait: WaitStrategy,
     /// Give up when no progress was made for this long.
     pub watchdog: Duration,
-    /// Where the role binaries are (default: beside this executable).
-    pub bin_dir: Option<PathBuf>,
+    /// The executable to start the role processes with (default: this one, which has the
+    /// `agent`, `plant` and `leader` subcommands).
+    pub executable: Option<PathBuf>,
 }
 
 /// One spawned role process.
@@ -63,22 +64,6 @@ fn new_run_id() -> String {
         .unwrap_or(0);
     let k = RUN_COUNTER.fetch_add(1, Ordering::Relaxed);
     format!("{}-{k}-{:x}", std::process::id(), nanos % 0xfffff)
-}
-
-fn bin_dir(opts: &ProcessOptions) -> Result<PathBuf> {
-    if let Some(d) = &opts.bin_dir {
-        return Ok(d.clone());
-    }
-    if let Some(d) = std::env::var_os("QUADSWARM_BIN_DIR") {
-        return Ok(PathBuf::from(d));
-    }
-    let exe = std::env::current_exe().context("cannot locate the running executable")?;
-    let mut dir = exe.parent().map(Path::to_path_buf).unwrap_or_default();
-    // Test executables live in target/<profile>/deps.
-    if dir.file_name().is_some_and(|n| n == "deps") {
-        dir.pop();
-    }
-    Ok(dir)
 }
 
 impl ProcessSwarm {
@@ -144,13 +129,18 @@ impl ProcessSwarm {
             interrupted,
             last_tick_reached: None,
         };
-        let dir = bin_dir(&swarm.opts)?;
+        let exe = match &swarm.opts.executable {
+            Some(p) => p.clone(),
+            None => std::env::current_exe().context("cannot locate the running executable")?,
+        };
+        let mut commands = String::new();
         for name in &names {
-            let (bin, id) = match name.split_once('-') {
-                Some((role, id)) => (format!("quadswarm-{role}"), Some(id.to_string())),
-                None => ("quadswarm-leader".to_string(), None),
+            let (role, id) = match name.split_once('-') {
+                Some((role, id)) => (role.to_string(), Some(id.to_string())),
+                None => (name.clone(), None),
             };
             let mut args = vec![
+                role,
                 "--config".to_string(),
                 config.display().to_string(),
                 "--run-id".to_string(),
@@ -161,32 +151,31 @@ impl ProcessSwarm {
                 swarm.opts.watchdog.as_secs_f64().to_string(),
             ];
             if let Some(id) = id {
-                args.splice(0..0, ["--id".to_string(), id]);
+                args.splice(1..1, ["--id".to_string(), id]);
             }
-            let path = dir.join(&bin);
+            let path = &exe;
             let log = logs.join(format!("{name}.log"));
             let file =
                 File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
-            tracing::debug!("spawn {} {}", path.display(), args.join(" "));
-            let child = Process::new(&path)
+            let line = format!("{} {}", path.display(), args.join(" "));
+            tracing::info!("spawn {line}");
+            commands.push_str(&line);
+            commands.push('\n');
+            let child = Process::new(path)
                 .args(&args)
                 .stdin(Stdio::null())
                 .stdout(file.try_clone()?)
                 .stderr(file)
                 .spawn()
-                .with_context(|| {
-                    format!(
-                        "cannot start {name} ({}); build the workspace first \
-                         (cargo build --release --workspace) or set QUADSWARM_BIN_DIR",
-                        path.display()
-                    )
-                })?;
+                .with_context(|| format!("cannot start {name} ({})", path.display()))?;
             swarm.roles.push(Role {
                 name: name.clone(),
                 child: Some(child),
                 log,
             });
         }
+        // Every command line, complete: any process can be started by hand from it.
+        let _ = std::fs::write(out_dir.join("commands.txt"), commands);
         swarm.join(&ready, &names)?;
         swarm.ports()?.control.send(RunControl {
             tick_limit: WINDOW,

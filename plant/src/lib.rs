@@ -1,6 +1,8 @@
 //! The vehicle: a quadrotor with its true parameters, its rotor mixer and the disturbances.
 //! Pure logic, no IPC: the plant process and the in-process run both drive [`QuadrotorPlant`].
 
+pub mod process;
+
 mod dynamics;
 mod mixer;
 

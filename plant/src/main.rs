@@ -1,65 +1,17 @@
-//! The plant process of one UAV: integrates its vehicle with the commands of its agent.
+//! The plant process binary (a thin shell over `quadswarm_plant::process`).
 
-use anyhow::{Context, Result};
 use clap::Parser;
-use quadswarm::Scenario;
-use quadswarm::lockstep::{self, RoleArgs, RoleLink, TickInlet};
-use quadswarm_plant::QuadrotorPlant;
 
-/// quadswarm's vehicle process for one UAV (started by `quadswarm run`, or by hand from the
-/// command line it prints).
+/// quadswarm's plant process (started by `quadswarm run`, or by hand from the command line it
+/// prints).
 #[derive(Debug, Parser)]
 #[command(version)]
-struct Args {
-    /// UAV id (1-based).
-    #[arg(long)]
-    id: usize,
+struct Cli {
     #[command(flatten)]
-    role: RoleArgs,
+    args: quadswarm_plant::process::ProcessArgs,
 }
 
-fn main() -> Result<()> {
-    lockstep::init_logging();
-    let args = Args::parse();
-    let scenario = Scenario::load(&args.role.config)?;
-    let n = scenario.uavs();
-    anyhow::ensure!(
-        (1..=n).contains(&args.id),
-        "--id {}: the scenario has UAVs 1..={n}",
-        args.id
-    );
-    let i = args.id;
-    let name = lockstep::plant_name(i);
-    let _span = tracing::info_span!("plant", id = i).entered();
-    let mut link =
-        RoleLink::new(&args.role, &name, n).with_context(|| format!("{name}: connecting"))?;
-    let agent = lockstep::agent_name(i);
-    let state = link.endpoint.publisher(
-        &lockstep::state_service(i),
-        &[&agent, lockstep::ORCHESTRATOR],
-    )?;
-    let mut command = TickInlet::new(
-        link.endpoint.subscriber(&lockstep::command_service(i))?,
-        &name,
-    );
-    link.announce_ready()?;
-    let mut plant = QuadrotorPlant::from_scenario(&scenario, i - 1);
-    if !link.wait_for_grant(0)? {
-        return Ok(());
-    }
-    state.send(plant.report())?;
-    for k in 0..scenario.ticks {
-        let Some(cmd) =
-            link.wait_for(|| format!("command {k} from {agent}"), |_| command.take(k))?
-        else {
-            tracing::info!(tick = k, "stopped by the orchestrator");
-            return Ok(());
-        };
-        plant.step(&cmd, scenario.time(k), scenario.dt());
-        if k + 1 < scenario.ticks {
-            state.send(plant.report())?;
-        }
-    }
-    tracing::info!(ticks = scenario.ticks, "done");
-    Ok(())
+fn main() -> anyhow::Result<()> {
+    quadswarm::lockstep::init_logging();
+    quadswarm_plant::process::run(Cli::parse().args)
 }

@@ -73,13 +73,11 @@ fn exact_hover_stays_put() {
     let (dt, steps) = (0.01, 1000); // 10 s
     let p = run(p, &hover(), dt, steps);
     let s = p.state();
-    for l in 0..3 {
-        assert!(
-            (s.position[l] - h0[l]).abs() < 1e-9,
-            "position {:?}",
-            s.position
-        );
-        assert!(s.velocity[l].abs() < 1e-10, "velocity {:?}", s.velocity);
+    for (x, x0) in s.position.iter().zip(h0) {
+        assert!((x - x0).abs() < 1e-9, "position {:?}", s.position);
+    }
+    for v in s.velocity {
+        assert!(v.abs() < 1e-10, "velocity {:?}", s.velocity);
     }
     // Equal rotors: no torque, no imbalance, the attitude does not move at all.
     assert_eq!(s.attitude, [0.0; 3]);
@@ -255,8 +253,8 @@ fn tilted_thrust_follows_zyx_rotation() {
     let e = thrust_axis(att[0], att[1], att[2]);
     let s = p.state();
     assert_eq!(s.attitude, att);
-    for l in 0..3 {
-        let a = us * e[l] - if l == 2 { G } else { 0.0 };
+    for (l, e) in e.iter().enumerate() {
+        let a = us * e - if l == 2 { G } else { 0.0 };
         let v = -a * (-k * t).exp_m1() / k;
         assert!(
             rel_err(s.velocity[l], v) < 1e-9,
@@ -369,11 +367,11 @@ fn mixer_round_trip_inside_limits() {
         let out = mixer.mix(&c);
         assert!(!out.saturated, "{c:?}");
         assert!((out.thrust - c.thrust).abs() < 1e-10);
-        for k in 0..3 {
-            assert!((out.torque[k] - c.torque[k]).abs() < 1e-10);
+        for (u, uc) in out.torque.iter().zip(c.torque) {
+            assert!((u - uc).abs() < 1e-10);
         }
-        for k in 0..4 {
-            assert!((out.rotor_speeds[k].powi(2) - w2[k]).abs() < 1e-6);
+        for (w, w2) in out.rotor_speeds.iter().zip(w2) {
+            assert!((w * w - w2).abs() < 1e-6);
         }
         let w = out.rotor_speeds;
         assert_eq!(out.imbalance, w[0] - w[1] + w[2] - w[3]);

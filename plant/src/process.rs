@@ -1,0 +1,62 @@
+//! The plant process of one UAV: integrates its vehicle with the commands of its agent.
+
+use crate::QuadrotorPlant;
+use anyhow::{Context, Result};
+use quadswarm::Scenario;
+use quadswarm::lockstep::{self, RoleArgs, RoleLink, TickInlet};
+
+/// quadswarm's vehicle process for one UAV (started by `quadswarm run`, or by hand from the
+/// command line it prints).
+#[derive(Debug, Clone, clap::Args)]
+pub struct ProcessArgs {
+    /// UAV id (1-based).
+    #[arg(long)]
+    pub id: usize,
+    #[command(flatten)]
+    pub role: RoleArgs,
+}
+
+/// Runs the process until the run ends or the orchestrator stops it.
+pub fn run(args: ProcessArgs) -> Result<()> {
+    let scenario = Scenario::load(&args.role.config)?;
+    let n = scenario.uavs();
+    anyhow::ensure!(
+        (1..=n).contains(&args.id),
+        "--id {}: the scenario has UAVs 1..={n}",
+        args.id
+    );
+    let i = args.id;
+    let name = lockstep::plant_name(i);
+    let _span = tracing::info_span!("plant", id = i).entered();
+    let mut link =
+        RoleLink::new(&args.role, &name, n).with_context(|| format!("{name}: connecting"))?;
+    let agent = lockstep::agent_name(i);
+    let state = link.endpoint.publisher(
+        &lockstep::state_service(i),
+        &[&agent, lockstep::ORCHESTRATOR],
+    )?;
+    let mut command = TickInlet::new(
+        link.endpoint.subscriber(&lockstep::command_service(i))?,
+        &name,
+    );
+    link.announce_ready()?;
+    let mut plant = QuadrotorPlant::from_scenario(&scenario, i - 1);
+    if !link.wait_for_grant(0)? {
+        return Ok(());
+    }
+    state.send(plant.report())?;
+    for k in 0..scenario.ticks {
+        let Some(cmd) =
+            link.wait_for(|| format!("command {k} from {agent}"), |_| command.take(k))?
+        else {
+            tracing::info!(tick = k, "stopped by the orchestrator");
+            return Ok(());
+        };
+        plant.step(&cmd, scenario.time(k), scenario.dt());
+        if k + 1 < scenario.ticks {
+            state.send(plant.report())?;
+        }
+    }
+    tracing::info!(ticks = scenario.ticks, "done");
+    Ok(())
+}
