@@ -71,3 +71,12 @@ fn calm_swarm_converges_below_5_cm() {
         assert!(u.window_max < 0.1 * error_at(&s, i, 10.0));
     }
 }
+
+#[test]
+fn untuned_line8_converges() {
+    let s = run("line8.toml");
+    assert_eq!(s.outcome, Outcome::Converged);
+    for u in &s.uavs {
+        assert!(u.window_max < 0.05, "UAV {}: {} m", u.uav, u.window_max);
+    }
+}

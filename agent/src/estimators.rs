@@ -104,9 +104,9 @@ impl CommandFilter {
     }
 
     pub fn euler_step(&mut self, acceleration: [f64; 3], dt: f64) {
-        for l in 0..3 {
-            self.value[l] += dt * self.rate[l];
-            self.rate[l] += dt * acceleration[l];
+        for ((x, v), a) in self.value.iter_mut().zip(&mut self.rate).zip(acceleration) {
+            *x += dt * *v;
+            *v += dt * a;
         }
     }
 }

@@ -94,7 +94,7 @@ impl RunRecorder {
     /// Records the frame if it is one of the kept ticks. Numbers are written in Rust's
     /// shortest round-trip form, so equal runs give byte-identical files.
     pub fn record(&mut self, frame: &SwarmFrame, monitor: &SwarmMonitor) -> Result<()> {
-        if frame.tick % self.every != 0 {
+        if !frame.tick.is_multiple_of(self.every) {
             return Ok(());
         }
         self.row.clear();

@@ -1,0 +1,232 @@
+//! End-to-end tests of the real `quadswarm` binary over processes (iceoryx2, lockstep).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_quadswarm");
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn out_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("qs-proc-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn quadswarm(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the quadswarm binary runs")
+}
+
+fn run(config: &str, out: &Path, inproc: bool) -> Output {
+    let out_s = out.display().to_string();
+    let mut args = vec!["run", config, "--out", &out_s, "--quiet"];
+    if inproc {
+        args.push("--inproc");
+    }
+    quadswarm(&args)
+}
+
+fn summary(out: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("valid JSON")
+}
+
+/// The run id the orchestrator used, from the command lines it wrote.
+fn run_id(out: &Path) -> String {
+    let cmds = std::fs::read_to_string(out.join("commands.txt")).expect("commands.txt");
+    let words: Vec<&str> = cmds.split_whitespace().collect();
+    let k = words
+        .iter()
+        .position(|w| *w == "--run-id")
+        .expect("--run-id");
+    words[k + 1].to_string()
+}
+
+/// Nothing of the run is left in /dev/shm or under the run's root folder.
+fn assert_cleaned_up(out: &Path) {
+    let id = run_id(out);
+    let prefix = format!("qs{id}_");
+    let shm: Vec<_> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(
+        shm.is_empty(),
+        "leftover shared memory of run {id}: {shm:?}"
+    );
+    assert!(
+        !Path::new("/tmp/quadswarm").join(&id).exists(),
+        "leftover root folder of run {id}"
+    );
+}
+
+fn uav_errors(s: &serde_json::Value, key: &str) -> Vec<f64> {
+    s["uavs"]
+        .as_array()
+        .expect("uavs")
+        .iter()
+        .map(|u| u[key].as_f64().expect("number"))
+        .collect()
+}
+
+/// Two process runs started at the same time, and an in-process run, of paper5: the same
+/// bytes, the verdict "within bound", and nothing left behind.
+#[test]
+fn process_runs_are_byte_identical_to_inproc_and_to_each_other() {
+    let (a, b, c) = (out_dir("p5-a"), out_dir("p5-b"), out_dir("p5-inproc"));
+    let (ra, rb) = std::thread::scope(|s| {
+        let ha = s.spawn(|| run("configs/paper5.toml", &a, false));
+        let hb = s.spawn(|| run("configs/paper5.toml", &b, false));
+        (ha.join().expect("thread"), hb.join().expect("thread"))
+    });
+    for (r, d) in [(&ra, &a), (&rb, &b)] {
+        assert_eq!(
+            r.status.code(),
+            Some(0),
+            "{}: {}",
+            d.display(),
+            String::from_utf8_lossy(&r.stderr)
+        );
+        assert_cleaned_up(d);
+    }
+    assert_ne!(run_id(&a), run_id(&b), "concurrent runs must be isolated");
+    let rc = run("configs/paper5.toml", &c, true);
+    assert_eq!(rc.status.code(), Some(0));
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
+    let (ca, cb, cc) = (csv(&a), csv(&b), csv(&c));
+    assert!(ca.len() > 1_000_000, "a full 120 s series");
+    assert!(ca == cc, "process run differs from the in-process run");
+    assert!(ca == cb, "two process runs differ");
+    // The disturbed swarm stays within its bound for the whole run.
+    let s = summary(&a);
+    assert_eq!(s["outcome"], "converged");
+    assert_eq!(s["ticks_run"], 120_000);
+    for e in uav_errors(&s, "window_max") {
+        assert!(e < 0.3, "window max {e} m");
+    }
+    for d in [&a, &b, &c] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// The CI convergence test: the calm swarm over processes converges below 5 cm.
+#[test]
+fn calm_swarm_converges_over_processes() {
+    let d = out_dir("calm");
+    let r = run("configs/paper5-calm.toml", &d, false);
+    assert_eq!(
+        r.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(stdout.contains("CONVERGED"), "{stdout}");
+    let s = summary(&d);
+    for (w, f) in uav_errors(&s, "window_max")
+        .into_iter()
+        .zip(uav_errors(&s, "final_error"))
+    {
+        assert!(w < 0.05, "window max {w} m");
+        assert!(f < 0.01, "final error {f} m");
+    }
+    assert_cleaned_up(&d);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The printed law over processes: diverged, exit code 3, outputs written.
+#[test]
+fn printed_law_diverges_over_processes() {
+    let d = out_dir("printed");
+    let r = run("configs/paper5-printed.toml", &d, false);
+    assert_eq!(
+        r.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&r.stdout);
+    assert!(stdout.contains("DIVERGED: UAV"), "{stdout}");
+    assert!(d.join("timeseries.csv").is_file());
+    assert_eq!(summary(&d)["outcome"], "diverged");
+    assert_cleaned_up(&d);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A child killed mid-run is named, the run fails, every other child is stopped and the
+/// shared memory removed.
+#[test]
+fn killed_agent_is_reported_and_cleaned_up() {
+    let d = out_dir("kill");
+    let out_s = d.display().to_string();
+    let child = Command::new(BIN)
+        .args(["run", "configs/paper5.toml", "--out", &out_s, "--quiet"])
+        .current_dir(repo())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    // Wait until the run is under way, then kill agent 2.
+    let log = d.join("logs").join("agent-2.log");
+    let mut killed = false;
+    for _ in 0..200 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        if log.exists() && d.join("commands.txt").exists() {
+            std::thread::sleep(std::time::Duration::from_millis(500));
+            let pattern = format!(
+                "agent --id 2 --config {}",
+                d.join("scenario.toml")
+                    .canonicalize()
+                    .expect("path")
+                    .display()
+            );
+            let st = Command::new("pkill")
+                .args(["-KILL", "-f", &pattern])
+                .status()
+                .expect("pkill");
+            killed = st.success();
+            break;
+        }
+    }
+    assert!(killed, "could not kill agent 2");
+    let out = child.wait_with_output().expect("wait");
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("agent-2 exited early"), "{err}");
+    assert_cleaned_up(&d);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A bad config is refused before anything starts, naming the file and the key.
+#[test]
+fn bad_config_names_file_and_key() {
+    let d = out_dir("bad");
+    std::fs::create_dir_all(&d).expect("mkdir");
+    let text = std::fs::read_to_string(repo().join("configs/paper5.toml"))
+        .expect("config")
+        .replace("dt = 0.001", "dt = -0.001");
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, text).expect("write");
+    let r = quadswarm(&[
+        "run",
+        &bad.display().to_string(),
+        "--out",
+        &d.join("o").display().to_string(),
+    ]);
+    assert_eq!(r.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("bad.toml") && err.contains("`dt`") && err.contains("> 0"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
