@@ -232,6 +232,10 @@ impl ProcessSwarm {
                 && let Some(status) = child.try_wait()?
             {
                 role.child = None;
+                // A role exits with success only once it has published its last tick.
+                if status.success() {
+                    continue;
+                }
                 let tail = log_tail(&role.log, 10);
                 bail!(
                     "{} exited early ({status}) at tick {}; last lines of {}:\n{tail}",
