@@ -12,6 +12,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use crate::Scenario;
 use crate::messages::{Ready, RunControl, Ticked};
 use crate::transport::{
     Endpoint, Inlet, Message, Outlet, RunNamespace, ServiceSizing, WaitStrategy,
@@ -97,6 +98,36 @@ pub struct RoleArgs {
     /// Give up after waiting this long (s) for one input; 0 waits for ever.
     #[arg(long, default_value_t = 30.0)]
     pub watchdog: f64,
+}
+
+/// The command line of a per-UAV role process (agent, plant).
+#[derive(Debug, Clone, clap::Args)]
+pub struct UavRoleArgs {
+    /// UAV id (1-based).
+    #[arg(long)]
+    pub id: usize,
+    #[command(flatten)]
+    pub role: RoleArgs,
+}
+
+impl UavRoleArgs {
+    /// Loads the scenario and checks that `--id` names one of its UAVs.
+    pub fn load(&self) -> Result<Scenario, RoleSetupError> {
+        let scenario = Scenario::load(&self.role.config)?;
+        let n = scenario.uavs();
+        if !(1..=n).contains(&self.id) {
+            return Err(RoleSetupError::IdOutOfRange { id: self.id, n });
+        }
+        Ok(scenario)
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RoleSetupError {
+    #[error(transparent)]
+    Config(#[from] crate::ConfigError),
+    #[error("--id {id}: the scenario has UAVs 1..={n}")]
+    IdOutOfRange { id: usize, n: usize },
 }
 
 /// One tick-checked input: keeps one message of lookahead, refuses stale ticks.

@@ -4,30 +4,16 @@ use std::cell::RefCell;
 
 use crate::{Agent, AgentConfig, AgentInputs};
 use anyhow::{Context, Result};
-use quadswarm::Scenario;
-use quadswarm::lockstep::{self, RoleArgs, RoleLink, TickInlet};
+use quadswarm::lockstep::{self, RoleLink, TickInlet};
 use quadswarm::messages::SharedData;
 
-/// quadswarm's controller process for one UAV (started by `quadswarm run`, or by hand from
-/// the command line it prints).
-#[derive(Debug, Clone, clap::Args)]
-pub struct ProcessArgs {
-    /// UAV id (1-based).
-    #[arg(long)]
-    pub id: usize,
-    #[command(flatten)]
-    pub role: RoleArgs,
-}
+/// The command line of quadswarm's controller process for one UAV: `--id` and the common role arguments.
+pub type ProcessArgs = lockstep::UavRoleArgs;
 
 /// Runs the process until the run ends or the orchestrator stops it.
 pub fn run(args: ProcessArgs) -> Result<()> {
-    let scenario = Scenario::load(&args.role.config)?;
+    let scenario = args.load()?;
     let n = scenario.uavs();
-    anyhow::ensure!(
-        (1..=n).contains(&args.id),
-        "--id {}: the scenario has UAVs 1..={n}",
-        args.id
-    );
     let i = args.id;
     let name = lockstep::agent_name(i);
     let _span = tracing::info_span!("agent", id = i).entered();
