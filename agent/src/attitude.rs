@@ -39,18 +39,22 @@ pub struct AttitudeController {
     k_n: f64,
     pub mu_m: [AdaptiveEstimate; 3],
     pub mu_n: [AdaptiveEstimate; 3],
-    /// `Phihat_1` (3), `Phihat_2` (3), `Phihat_3` (2).
-    pub phi_hat: [Vec<AdaptiveEstimate>; 3],
+    /// `Phihat_1` (3), `Phihat_2` (3), `Phihat_3` (2): axis `l` uses the first
+    /// `REGRESSOR_LEN[l]` entries.
+    pub phi_hat: [[AdaptiveEstimate; 3]; 3],
     observer: Option<DisturbanceObserver>,
     filter: Option<CommandFilter>,
 }
 
-/// The regressors `xi_il` of (29).
-fn regressors(n: [f64; 3], o: f64) -> [Vec<f64>; 3] {
+/// Length of the regressor `xi_il` per axis.
+const REGRESSOR_LEN: [usize; 3] = [3, 3, 2];
+
+/// The regressors `xi_il` of (29) (axis 3 uses the first two entries).
+fn regressors(n: [f64; 3], o: f64) -> [[f64; 3]; 3] {
     [
-        vec![n[1] * n[2], o * n[1], n[0]],
-        vec![n[0] * n[2], o * n[0], n[1]],
-        vec![n[0] * n[1], n[2]],
+        [n[1] * n[2], o * n[1], n[0]],
+        [n[0] * n[2], o * n[0], n[1]],
+        [n[0] * n[1], n[2], 0.0],
     ]
 }
 
@@ -63,7 +67,7 @@ impl AttitudeController {
             k_n: gains.k_n,
             mu_m: [AdaptiveEstimate::new(gains.lambda_m, lk.mu_m, pj.mu_m, true); 3],
             mu_n: [AdaptiveEstimate::new(gains.lambda_n, lk.mu_n, pj.mu_n, true); 3],
-            phi_hat: [vec![phi; 3], vec![phi; 3], vec![phi; 2]],
+            phi_hat: [[phi; 3]; 3],
             observer: remedies
                 .disturbance_observer
                 .attitude
@@ -72,6 +76,14 @@ impl AttitudeController {
                 .attitude_command_filter
                 .map(|c| CommandFilter::new(c.omega, c.zeta)),
         }
+    }
+
+    /// Every `Phihat` entry in the order `Phihat_1, Phihat_2, Phihat_3`.
+    pub fn phi_hat_values(&self) -> impl Iterator<Item = f64> + '_ {
+        self.phi_hat
+            .iter()
+            .zip(REGRESSOR_LEN)
+            .flat_map(|(row, len)| row[..len].iter().map(|e| e.value))
     }
 
     /// Computes `U_n` for this tick, then advances every state of the loop by one Euler step.
@@ -128,9 +140,10 @@ impl AttitudeController {
             // Robust weight psi_il = 1 + (d beta_l / d m_l)^2 (MODEL.md §9.6).
             let psi = 1.0 + p.m[l] * p.m[l];
             let rp = rho * psi;
-            let regression: f64 = self.phi_hat[l]
+            let len = REGRESSOR_LEN[l];
+            let regression: f64 = self.phi_hat[l][..len]
                 .iter()
-                .zip(&xi[l])
+                .zip(&xi[l][..len])
                 .map(|(e, x)| e.value * x)
                 .sum();
             // (38).
@@ -151,12 +164,9 @@ impl AttitudeController {
         }
         for l in 0..3 {
             let rho = out.rho[l];
-            let phi_dots: Vec<f64> = self.phi_hat[l]
-                .iter()
-                .zip(&xi[l])
-                .map(|(e, x)| e.derivative(rho * x))
-                .collect();
-            for (e, d) in self.phi_hat[l].iter_mut().zip(phi_dots) {
+            let len = REGRESSOR_LEN[l];
+            for (e, x) in self.phi_hat[l][..len].iter_mut().zip(&xi[l][..len]) {
+                let d = e.derivative(rho * x);
                 e.euler_step(d, dt);
             }
             self.mu_m[l].euler_step(mu_m_dot[l], dt);

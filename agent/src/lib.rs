@@ -165,10 +165,14 @@ impl Agent {
         if inp.own.tick != self.tick {
             return Err(wrong_tick(inp.own.tick));
         }
-        let expected: Vec<u32> = self.cfg.neighbours.iter().map(|&j| j as u32 + 1).collect();
-        let got: Vec<u32> = inp.neighbours.iter().map(|s| s.uav).collect();
-        if expected != got {
-            return Err(AgentError::WrongNeighbours { uav, expected, got });
+        let expected = self.cfg.neighbours.iter().map(|&j| j as u32 + 1);
+        let got = inp.neighbours.iter().map(|s| s.uav);
+        if !expected.clone().eq(got.clone()) {
+            return Err(AgentError::WrongNeighbours {
+                uav,
+                expected: expected.collect(),
+                got: got.collect(),
+            });
         }
         if let Some(s) = inp.neighbours.iter().find(|s| s.tick != self.tick) {
             return Err(wrong_tick(s.tick));
@@ -249,8 +253,8 @@ impl Agent {
         let p = &self.position;
         let a = &self.attitude;
         let mut phi_hat = [0.0; 8];
-        for (slot, e) in phi_hat.iter_mut().zip(a.phi_hat.iter().flatten()) {
-            *slot = e.value;
+        for (slot, e) in phi_hat.iter_mut().zip(a.phi_hat_values()) {
+            *slot = e;
         }
         let telemetry = ControllerTelemetry {
             tick: self.tick,

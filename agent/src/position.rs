@@ -48,6 +48,8 @@ pub struct FormationController {
     pub leader_velocity: Option<[SignConsensusEstimator; 3]>,
     position_observer: Option<DisturbanceObserver>,
     velocity_observer: Option<DisturbanceObserver>,
+    /// `(h_j, F_j)` of the axis being computed, kept to avoid an allocation per tick.
+    neighbour_buf: Vec<(f64, f64)>,
 }
 
 impl FormationController {
@@ -72,6 +74,7 @@ impl FormationController {
                 .disturbance_observer
                 .velocity
                 .map(DisturbanceObserver::new),
+            neighbour_buf: Vec::new(),
         }
     }
 
@@ -89,32 +92,30 @@ impl FormationController {
         let w_v = self.velocity_observer.as_ref().map(|o| o.estimate(inp.v));
         let mut derivs = [[0.0; 3]; 4]; // mu_h', mu_v', Theta', nu_hat'
         let mut u_raw = [0.0; 3];
+        let mut nb = std::mem::take(&mut self.neighbour_buf);
         for l in 0..3 {
-            let nb: Vec<(f64, f64)> = inp
-                .neighbours
-                .iter()
-                .map(|s| (s.position[l], s.formation[l]))
-                .collect();
-            // The velocity feed-forward of (11) and its known time derivative.
-            let (leader_velocity, leader_velocity_dot) = match (inp.leader, &self.leader_velocity) {
-                (Some(r), _) => (self.d_i * r.n_dot[l], self.d_i * r.n_ddot[l]),
-                (None, Some(est)) => {
-                    let d = est[l].derivative(
-                        inp.neighbours.iter().map(|s| s.leader_velocity_estimate[l]),
-                        None,
-                    );
-                    (est[l].value, d)
-                }
-                (None, None) => (0.0, 0.0),
-            };
-            if let (Some(est), Some(r)) = (&self.leader_velocity, inp.leader) {
-                derivs[3][l] = est[l].derivative(
+            nb.clear();
+            nb.extend(
+                inp.neighbours
+                    .iter()
+                    .map(|s| (s.position[l], s.formation[l])),
+            );
+            // Remedy: the leader-velocity estimator's derivative; it also feeds a follower's
+            // velocity feed-forward.
+            let nu_dot = self.leader_velocity.as_ref().map(|est| {
+                est[l].derivative(
                     inp.neighbours.iter().map(|s| s.leader_velocity_estimate[l]),
-                    Some(r.n_dot[l]),
-                );
-            } else if self.leader_velocity.is_some() {
-                derivs[3][l] = leader_velocity_dot;
-            }
+                    inp.leader.map(|r| r.n_dot[l]),
+                )
+            });
+            derivs[3][l] = nu_dot.unwrap_or(0.0);
+            // The velocity feed-forward of (11) and its known time derivative.
+            let (leader_velocity, leader_velocity_dot) =
+                match (inp.leader, &self.leader_velocity, nu_dot) {
+                    (Some(r), _, _) => (self.d_i * r.n_dot[l], self.d_i * r.n_ddot[l]),
+                    (None, Some(est), Some(d)) => (est[l].value, d),
+                    _ => (0.0, 0.0),
+                };
             let args = AlphaArgs {
                 h_i: inp.h[l],
                 f_i: inp.formation.f[l],
@@ -174,6 +175,7 @@ impl FormationController {
             out.chi[l] = chi;
             out.eta[l] = eta;
         }
+        self.neighbour_buf = nb;
         out.u = self.limit(u_raw);
 
         // Explicit Euler on every state of this loop (MODEL.md §9.1).
