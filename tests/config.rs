@@ -341,17 +341,23 @@ fn shipped_configs_load() {
 // ---------------------------------------------------------------------------------------------
 // The communication graph
 
-/// Number of eigenvalues of the symmetric `m` below `lambda`: by Sylvester's law of inertia,
-/// the number of negative pivots of the LDL^T factorisation of `m - lambda I`.
-fn eigenvalues_below(m: &[Vec<f64>], lambda: f64) -> usize {
+/// `m - lambda I`.
+fn shifted(m: &[Vec<f64>], lambda: f64) -> Vec<Vec<f64>> {
     let n = m.len();
-    let mut a: Vec<Vec<f64>> = (0..n)
+    (0..n)
         .map(|i| {
             (0..n)
                 .map(|j| m[i][j] - if i == j { lambda } else { 0.0 })
                 .collect()
         })
-        .collect();
+        .collect()
+}
+
+/// Number of eigenvalues of the symmetric `m` below `lambda`: by Sylvester's law of inertia,
+/// the number of negative pivots of the LDL^T factorisation of `m - lambda I`.
+fn eigenvalues_below(m: &[Vec<f64>], lambda: f64) -> usize {
+    let n = m.len();
+    let mut a = shifted(m, lambda);
     let mut negative = 0;
     for k in 0..n {
         let mut pivot = a[k][k];
@@ -379,13 +385,7 @@ fn eliminate_below(a: &mut [Vec<f64>], k: usize, pivot: f64) {
 /// `det(m - lambda I)` by Gaussian elimination with partial pivoting.
 fn det_shifted(m: &[Vec<f64>], lambda: f64) -> f64 {
     let n = m.len();
-    let mut a: Vec<Vec<f64>> = (0..n)
-        .map(|i| {
-            (0..n)
-                .map(|j| m[i][j] - if i == j { lambda } else { 0.0 })
-                .collect()
-        })
-        .collect();
+    let mut a = shifted(m, lambda);
     let mut det = 1.0;
     for k in 0..n {
         let p = (k..n)

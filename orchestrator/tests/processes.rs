@@ -32,6 +32,19 @@ fn run(config: &str, out: &Path, inproc: bool) -> Output {
     quadswarm(&args)
 }
 
+/// A process run that must end with exit code `code` (stderr shown otherwise).
+fn run_expecting(config: &str, out: &Path, code: i32) -> Output {
+    let r = run(config, out, false);
+    assert_eq!(
+        r.status.code(),
+        Some(code),
+        "{}: {}",
+        out.display(),
+        String::from_utf8_lossy(&r.stderr)
+    );
+    r
+}
+
 fn summary(out: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
     serde_json::from_str(&text).expect("valid JSON")
@@ -122,13 +135,7 @@ fn process_runs_are_byte_identical_to_inproc_and_to_each_other() {
 #[test]
 fn calm_swarm_converges_over_processes() {
     let d = out_dir("calm");
-    let r = run("configs/paper5-calm.toml", &d, false);
-    assert_eq!(
-        r.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+    let r = run_expecting("configs/paper5-calm.toml", &d, 0);
     let stdout = String::from_utf8_lossy(&r.stdout);
     assert!(stdout.contains("CONVERGED"), "{stdout}");
     let s = summary(&d);
@@ -147,13 +154,7 @@ fn calm_swarm_converges_over_processes() {
 #[test]
 fn printed_law_diverges_over_processes() {
     let d = out_dir("printed");
-    let r = run("configs/paper5-printed.toml", &d, false);
-    assert_eq!(
-        r.status.code(),
-        Some(3),
-        "{}",
-        String::from_utf8_lossy(&r.stderr)
-    );
+    let r = run_expecting("configs/paper5-printed.toml", &d, 3);
     let stdout = String::from_utf8_lossy(&r.stdout);
     assert!(stdout.contains("DIVERGED: UAV"), "{stdout}");
     assert!(d.join("timeseries.csv").is_file());
