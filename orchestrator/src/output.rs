@@ -42,7 +42,7 @@ pub struct RunRecorder {
     row: Vec<String>,
 }
 
-const PER_UAV: [&str; 20] = [
+const PER_UAV: [&str; 24] = [
     "x",
     "y",
     "z",
@@ -63,6 +63,10 @@ const PER_UAV: [&str; 20] = [
     "Up",
     "Uq",
     "Ur",
+    "W1",
+    "W2",
+    "W3",
+    "W4",
 ];
 
 impl RunRecorder {
@@ -73,7 +77,7 @@ impl RunRecorder {
         let file =
             File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut csv = csv::Writer::from_writer(BufWriter::new(file));
-        let mut header = vec!["t".to_string()];
+        let mut header: Vec<String> = ["t", "nx", "ny", "nz"].map(String::from).to_vec();
         for i in 1..=scenario.uavs() {
             header.extend(PER_UAV.iter().map(|c| format!("{c}_{i}")));
         }
@@ -99,6 +103,8 @@ impl RunRecorder {
         }
         self.row.clear();
         self.row.push(frame.t.to_string());
+        self.row
+            .extend(frame.reference.n.iter().map(|x| x.to_string()));
         for i in 0..self.uavs {
             let s = &frame.states[i];
             let e = monitor.error(frame, i);
@@ -112,7 +118,8 @@ impl RunRecorder {
                 .chain(&e)
                 .chain(&e_norm)
                 .chain(&frame.telemetry[i].eps)
-                .chain(&cmd);
+                .chain(&cmd)
+                .chain(&s.rotor_speeds);
             self.row.extend(values.map(|x| x.to_string()));
         }
         self.csv.write_record(&self.row)?;
