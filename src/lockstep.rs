@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use crate::Scenario;
 use crate::messages::{Ready, RunControl, Ticked};
 use crate::transport::{
-    Endpoint, Inlet, Message, Outlet, RunNamespace, ServiceSizing, WaitStrategy,
+    Endpoint, Inlet, Message, Outlet, RunNamespace, ServiceSizing, TransportError, WaitStrategy,
 };
 
 pub const ORCHESTRATOR: &str = "orchestrator";
@@ -240,7 +240,7 @@ impl RoleLink {
                     seconds: start.elapsed().as_secs_f64(),
                 });
             }
-            self.endpoint.wait(self.wait, Duration::from_millis(500))?;
+            wait(&self.endpoint, self.wait, Duration::from_millis(500))?;
         }
     }
 
@@ -252,6 +252,21 @@ impl RoleLink {
                 |link| Ok((link.granted > k).then_some(())),
             )?
             .is_some())
+    }
+}
+
+/// One wait on the process's inbox. A wait interrupted by a signal (a process stopped by a
+/// debugger or SIGSTOP and continued sees `EINTR`) is a spurious wake-up: the caller drains
+/// its inlets and checks again, as after any wake-up. Terminating signals keep their default
+/// action, so they never get here.
+pub fn wait(
+    endpoint: &Endpoint,
+    strategy: WaitStrategy,
+    timeout: Duration,
+) -> Result<(), LockstepError> {
+    match endpoint.wait(strategy, timeout) {
+        Ok(_) | Err(TransportError::Interrupted { .. }) => Ok(()),
+        Err(e) => Err(e.into()),
     }
 }
 

@@ -61,6 +61,7 @@ pub fn run(args: ProcessArgs) -> Result<()> {
         Ok(())
     };
     for k in 0..scenario.ticks {
+        let _tick = tracing::debug_span!("tick", k).entered();
         let Some(own) = link.wait_for(|| format!("state {k} from {plant}"), |_| state.take(k))?
         else {
             return stopped();

@@ -71,6 +71,25 @@ pub struct RunArgs {
     /// Stop the run when no process made progress for this long (s).
     #[arg(long, default_value_t = 30.0)]
     pub watchdog: f64,
+    /// Do not spawn this process (agent:<id>, plant:<id> or leader; repeatable): print its
+    /// command line, to start it by hand (e.g. under `rust-gdb --args`), and wait for it.
+    #[arg(long, value_name = "ROLE", value_parser = crate::processes::process_name)]
+    pub external: Vec<String>,
+    /// Spawn this process under a tool: ROLE=PREFIX, e.g. agent:3='valgrind --tool=callgrind'
+    /// (repeatable).
+    #[arg(long, value_name = "ROLE=PREFIX", value_parser = parse_wrap)]
+    pub wrap: Vec<(String, Vec<String>)>,
+}
+
+fn parse_wrap(s: &str) -> Result<(String, Vec<String>), String> {
+    let (role, prefix) = s
+        .split_once('=')
+        .ok_or_else(|| format!("`{s}`: expected ROLE=PREFIX, e.g. agent:3='perf record'"))?;
+    let words = shlex::split(prefix).ok_or_else(|| format!("`{prefix}`: unbalanced quotes"))?;
+    if words.is_empty() {
+        return Err(format!("`{s}`: the prefix is empty"));
+    }
+    Ok((crate::processes::process_name(role)?, words))
 }
 
 impl Default for RunArgs {
@@ -82,6 +101,8 @@ impl Default for RunArgs {
             quiet: false,
             wait: WaitStrategy::Block,
             watchdog: 30.0,
+            external: Vec::new(),
+            wrap: Vec::new(),
         }
     }
 }
@@ -152,6 +173,9 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .try_init();
+    if args.inproc && (!args.external.is_empty() || !args.wrap.is_empty()) {
+        anyhow::bail!("--external and --wrap need the process runtime: drop --inproc");
+    }
     let (scenario, text) = load(args.config.as_ref())?;
     let out = args
         .out
@@ -175,6 +199,8 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             wait: args.wait,
             watchdog: Duration::from_secs_f64(args.watchdog.max(0.1)),
             executable: None,
+            external: args.external.clone(),
+            wrap: args.wrap.clone(),
         };
         let config_abs = std::fs::canonicalize(&config_copy).unwrap_or(config_copy);
         crate::processes::ProcessSwarm::start(&scenario, &config_abs, &out, opts, interrupted)

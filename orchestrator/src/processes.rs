@@ -25,7 +25,80 @@ pub struct ProcessOptions {
     /// The executable to start the role processes with (default: this one, which has the
     /// `agent`, `plant` and `leader` subcommands).
     pub executable: Option<PathBuf>,
+    /// Processes (by name, e.g. `agent-3`) the user starts by hand: not spawned; their command
+    /// lines are printed.
+    pub external: Vec<String>,
+    /// Processes spawned under a tool: name and the command prefix (e.g. `valgrind ...`).
+    pub wrap: Vec<(String, Vec<String>)>,
 }
+
+impl ProcessOptions {
+    /// With an external or wrapped process the run may pause for any time (a breakpoint, a
+    /// slow tool): watchdogs then report whom they wait for instead of failing.
+    fn patient(&self) -> bool {
+        !self.external.is_empty() || !self.wrap.is_empty()
+    }
+}
+
+/// A process name from the user's `agent:3`, `plant:2` or `leader`.
+pub fn process_name(spec: &str) -> Result<String, String> {
+    match spec.split_once(':') {
+        None if spec == lockstep::LEADER => Ok(spec.to_string()),
+        Some((role @ ("agent" | "plant"), id)) if id.parse::<usize>().is_ok_and(|i| i > 0) => {
+            Ok(format!("{role}-{id}"))
+        }
+        _ => Err(format!(
+            "`{spec}`: expected agent:<id>, plant:<id> or leader"
+        )),
+    }
+}
+
+/// Fails (or, when patient, reports every few seconds) once no progress was made for the
+/// watchdog's time.
+struct Watchdog {
+    start: Instant,
+    last_report: Instant,
+    limit: Duration,
+    patient: bool,
+}
+
+impl Watchdog {
+    fn new(opts: &ProcessOptions) -> Self {
+        let now = Instant::now();
+        Self {
+            start: now,
+            last_report: now,
+            limit: opts.watchdog,
+            patient: opts.patient(),
+        }
+    }
+
+    fn check(&mut self, what: &dyn Fn() -> String) -> Result<()> {
+        let waited = self.start.elapsed();
+        if self.patient {
+            if self.last_report.elapsed() >= PATIENT_REPORT {
+                self.last_report = Instant::now();
+                eprintln!(
+                    "still waiting ({:.0} s) for {}",
+                    waited.as_secs_f64(),
+                    what()
+                );
+            }
+            return Ok(());
+        }
+        if waited > self.limit {
+            bail!(
+                "no progress for {:.0} s: waiting for {}",
+                waited.as_secs_f64(),
+                what()
+            );
+        }
+        Ok(())
+    }
+}
+
+/// How often a patient watchdog says whom it waits for.
+const PATIENT_REPORT: Duration = Duration::from_secs(3);
 
 /// One spawned role process.
 struct Role {
@@ -133,6 +206,22 @@ impl ProcessSwarm {
             Some(p) => p.clone(),
             None => std::env::current_exe().context("cannot locate the running executable")?,
         };
+        for name in swarm
+            .opts
+            .external
+            .iter()
+            .chain(swarm.opts.wrap.iter().map(|(n, _)| n))
+        {
+            if !names.contains(name) {
+                bail!("there is no process `{name}` in this scenario ({n} UAVs)");
+            }
+        }
+        // With a process paused in a debugger the others must wait for ever.
+        let watchdog = if swarm.opts.patient() {
+            0.0
+        } else {
+            swarm.opts.watchdog.as_secs_f64()
+        };
         let mut commands = String::new();
         for name in &names {
             let (role, id) = match name.split_once('-') {
@@ -148,26 +237,46 @@ impl ProcessSwarm {
                 "--wait".to_string(),
                 swarm.opts.wait.to_string(),
                 "--watchdog".to_string(),
-                swarm.opts.watchdog.as_secs_f64().to_string(),
+                watchdog.to_string(),
             ];
             if let Some(id) = id {
                 args.splice(1..1, ["--id".to_string(), id]);
             }
-            let path = &exe;
-            let log = logs.join(format!("{name}.log"));
-            let file =
-                File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
-            let line = format!("{} {}", path.display(), args.join(" "));
-            tracing::info!("spawn {line}");
+            let prefix: &[String] = swarm
+                .opts
+                .wrap
+                .iter()
+                .find(|(n, _)| n == name)
+                .map_or(&[], |(_, p)| p.as_slice());
+            let mut words: Vec<String> = prefix.to_vec();
+            words.push(exe.display().to_string());
+            words.extend(args);
+            let line = shlex::try_join(words.iter().map(String::as_str))
+                .unwrap_or_else(|_| words.join(" "));
             commands.push_str(&line);
             commands.push('\n');
-            let child = Process::new(path)
-                .args(&args)
+            let log = logs.join(format!("{name}.log"));
+            if swarm.opts.external.contains(name) {
+                println!(
+                    "external process {name}: start it yourself (the swarm waits for it):\n  {line}"
+                );
+                swarm.roles.push(Role {
+                    name: name.clone(),
+                    child: None,
+                    log,
+                });
+                continue;
+            }
+            tracing::info!("spawn {line}");
+            let file =
+                File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
+            let child = Process::new(&words[0])
+                .args(&words[1..])
                 .stdin(Stdio::null())
                 .stdout(file.try_clone()?)
                 .stderr(file)
                 .spawn()
-                .with_context(|| format!("cannot start {name} ({})", path.display()))?;
+                .with_context(|| format!("cannot start {name} ({})", words[0]))?;
             swarm.roles.push(Role {
                 name: name.clone(),
                 child: Some(child),
@@ -192,7 +301,7 @@ impl ProcessSwarm {
     /// The start-up barrier: every process has created all its ports.
     fn join(&mut self, ready: &[Inlet<Ready>], names: &[String]) -> Result<()> {
         let mut joined = vec![false; ready.len()];
-        let start = Instant::now();
+        let mut watchdog = Watchdog::new(&self.opts);
         while !joined.iter().all(|&j| j) {
             for (j, inlet) in joined.iter_mut().zip(ready) {
                 if inlet.try_recv()?.is_some() {
@@ -200,23 +309,19 @@ impl ProcessSwarm {
                 }
             }
             self.check_children()?;
-            if start.elapsed() > self.opts.watchdog {
-                let missing: Vec<&str> = joined
+            let missing = || {
+                let m: Vec<String> = joined
                     .iter()
                     .zip(names)
                     .filter(|(j, _)| !**j)
-                    .map(|(_, n)| n.as_str())
+                    .map(|(_, n)| self.describe(n))
                     .collect();
-                bail!(
-                    "start-up: {} never joined within {:.0} s",
-                    missing.join(", "),
-                    self.opts.watchdog.as_secs_f64()
-                );
-            }
+                format!("start-up: {} to join", m.join(", "))
+            };
+            watchdog.check(&missing)?;
             if !joined.iter().all(|&j| j) {
-                self.ports()?
-                    .endpoint
-                    .wait(WaitStrategy::Block, Duration::from_millis(100))?;
+                let ep = &self.ports()?.endpoint;
+                lockstep::wait(ep, WaitStrategy::Block, Duration::from_millis(100))?;
             }
         }
         Ok(())
@@ -289,19 +394,20 @@ impl ProcessSwarm {
         }
     }
 
-    fn wait_round(&mut self, what: &dyn Fn() -> String, start: Instant) -> Result<()> {
-        self.check_children()?;
-        if start.elapsed() > self.opts.watchdog {
-            bail!(
-                "no progress for {:.0} s: waiting for {}",
-                self.opts.watchdog.as_secs_f64(),
-                what()
-            );
+    /// A process name, marked if the user runs it by hand.
+    fn describe(&self, name: &str) -> String {
+        if self.opts.external.iter().any(|e| e == name) {
+            format!("{name} (external)")
+        } else {
+            name.to_string()
         }
+    }
+
+    fn wait_round(&mut self, what: &dyn Fn() -> String, watchdog: &mut Watchdog) -> Result<()> {
+        self.check_children()?;
+        watchdog.check(what)?;
         let wait = self.opts.wait;
-        self.ports()?
-            .endpoint
-            .wait(wait, Duration::from_millis(200))?;
+        lockstep::wait(&self.ports()?.endpoint, wait, Duration::from_millis(200))?;
         Ok(())
     }
 }
@@ -346,7 +452,8 @@ impl SwarmRuntime for ProcessSwarm {
         let mut commands = vec![None; n];
         let mut telemetry = vec![None; n];
         let mut reference = None;
-        let start = Instant::now();
+        let mut watchdog = Watchdog::new(&self.opts);
+        let external = self.opts.external.clone();
         loop {
             let p = self.ports()?;
             let a = gather(&mut p.states, &mut states, k)?;
@@ -358,20 +465,42 @@ impl SwarmRuntime for ProcessSwarm {
             if a && b && c && reference.is_some() {
                 break;
             }
+            let external = &external;
             let missing = || {
                 let mut m: Vec<String> = Vec::new();
-                let mut add = |slots_missing: Vec<usize>, service: fn(usize) -> String| {
-                    m.extend(slots_missing.into_iter().map(|i| service(i + 1)));
-                };
-                add(missing_ids(&states), lockstep::state_service);
-                add(missing_ids(&commands), lockstep::command_service);
-                add(missing_ids(&telemetry), lockstep::telemetry_service);
+                let mut add =
+                    |slots: Vec<usize>, service: fn(usize) -> String, from: fn(usize) -> String| {
+                        m.extend(slots.into_iter().map(|i| {
+                            let p = from(i + 1);
+                            let ext = if external.contains(&p) {
+                                " (external)"
+                            } else {
+                                ""
+                            };
+                            format!("{} from {p}{ext}", service(i + 1))
+                        }));
+                    };
+                add(
+                    missing_ids(&states),
+                    lockstep::state_service,
+                    lockstep::plant_name,
+                );
+                add(
+                    missing_ids(&commands),
+                    lockstep::command_service,
+                    lockstep::agent_name,
+                );
+                add(
+                    missing_ids(&telemetry),
+                    lockstep::telemetry_service,
+                    lockstep::agent_name,
+                );
                 if reference.is_none() {
-                    m.push(lockstep::REFERENCE.to_string());
+                    m.push(format!("{} from {}", lockstep::REFERENCE, lockstep::LEADER));
                 }
-                format!("tick {k} on {}", m.join(", "))
+                format!("tick {k}: {}", m.join(", "))
             };
-            self.wait_round(&missing, start)?;
+            self.wait_round(&missing, &mut watchdog)?;
         }
         self.last_tick_reached = Some(k);
         self.ports()?.control.send(RunControl {

@@ -231,3 +231,121 @@ fn bad_config_names_file_and_key() {
     );
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Debugging one process: with `--external agent:2` the orchestrator prints the agent's
+/// command line and waits; we start it after a delay, pause it (SIGSTOP, as a breakpoint
+/// would), and the results are byte-identical to a normal run (the in-process run, which the
+/// first test shows equal to a process run).
+#[test]
+fn external_agent_started_by_hand_gives_identical_results() {
+    use std::io::{BufRead, BufReader};
+    let (d, reference) = (out_dir("external"), out_dir("external-ref"));
+    let out_s = d.display().to_string();
+    let mut orchestrator = Command::new(BIN)
+        .args([
+            "run",
+            "configs/paper5-calm.toml",
+            "--out",
+            &out_s,
+            "--quiet",
+            "--external",
+            "agent:2",
+        ])
+        .current_dir(repo())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let mut stdout = BufReader::new(orchestrator.stdout.take().expect("stdout"));
+    let mut line = String::new();
+    let mut printed = None;
+    while stdout.read_line(&mut line).expect("read") > 0 {
+        if line.starts_with("external process agent-2") {
+            let mut cmd = String::new();
+            stdout.read_line(&mut cmd).expect("read");
+            printed = Some(cmd.trim().to_string());
+            break;
+        }
+        line.clear();
+    }
+    let printed = printed.expect("the orchestrator printed the agent's command line");
+    assert!(printed.contains(" agent --id 2 "), "{printed}");
+    // The swarm waits for the missing agent.
+    std::thread::sleep(std::time::Duration::from_secs(2));
+    let mut agent = Command::new("sh")
+        .args(["-c", &format!("exec {printed}")])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("start the agent by hand");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let pid = agent.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-STOP", &pid])
+            .status()
+            .expect("kill")
+            .success()
+    );
+    std::thread::sleep(std::time::Duration::from_secs(7));
+    assert!(
+        Command::new("kill")
+            .args(["-CONT", &pid])
+            .status()
+            .expect("kill")
+            .success()
+    );
+    assert!(agent.wait().expect("agent").success());
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut stdout, &mut rest).expect("read");
+    let out = orchestrator.wait_with_output().expect("wait");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(rest.contains("CONVERGED"), "{rest}");
+    // While paused, the orchestrator said whom it waits for instead of giving up.
+    assert!(
+        err.contains("still waiting") && err.contains("agent-2"),
+        "{err}"
+    );
+    let r = run("configs/paper5-calm.toml", &reference, true);
+    assert_eq!(r.status.code(), Some(0));
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
+    assert!(csv(&d) == csv(&reference), "the external run differs");
+    assert_cleaned_up(&d);
+    for x in [&d, &reference] {
+        let _ = std::fs::remove_dir_all(x);
+    }
+}
+
+/// `--wrap` spawns one process under a prefix; `env` is a prefix every machine has.
+#[test]
+fn wrapped_process_runs_under_its_prefix() {
+    let d = out_dir("wrap");
+    let out_s = d.display().to_string();
+    let r = quadswarm(&[
+        "run",
+        "configs/paper5-printed.toml",
+        "--out",
+        &out_s,
+        "--quiet",
+        "--wrap",
+        "plant:3=env QUADSWARM_WRAPPED=1",
+    ]);
+    assert_eq!(
+        r.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let cmds = std::fs::read_to_string(d.join("commands.txt")).expect("commands.txt");
+    let plant3 = cmds
+        .lines()
+        .find(|l| l.contains(" plant --id 3 "))
+        .expect("plant 3's command line");
+    assert!(
+        plant3.starts_with("env ") && plant3.contains("QUADSWARM_WRAPPED=1"),
+        "{plant3}"
+    );
+    assert_cleaned_up(&d);
+    let _ = std::fs::remove_dir_all(&d);
+}

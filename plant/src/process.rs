@@ -32,6 +32,7 @@ pub fn run(args: ProcessArgs) -> Result<()> {
     }
     state.send(plant.report())?;
     for k in 0..scenario.ticks {
+        let _tick = tracing::debug_span!("tick", k).entered();
         let Some(cmd) =
             link.wait_for(|| format!("command {k} from {agent}"), |_| command.take(k))?
         else {
