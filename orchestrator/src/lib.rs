@@ -7,5 +7,6 @@ pub mod inproc;
 pub mod monitor;
 pub mod output;
 pub mod processes;
+pub mod recording;
 pub mod report;
 pub mod runtime;

@@ -12,6 +12,7 @@ use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
 use crate::frame::SwarmFrame;
 use crate::monitor::{Summary, SwarmMonitor};
 use crate::output::RunRecorder;
+use crate::recording::McapRecorder;
 
 /// Reusable per-tick buffers filled by a runtime.
 #[derive(Debug, Default)]
@@ -44,6 +45,7 @@ pub fn drive(
 ) -> Result<RunResult> {
     let mut monitor = SwarmMonitor::new(scenario);
     let mut recorder = RunRecorder::create(out_dir, scenario)?;
+    let mut mcap = McapRecorder::create(out_dir, scenario)?;
     let mut buf = FrameBuffers::default();
     let progress = if show_progress {
         ProgressBar::new(scenario.ticks)
@@ -73,6 +75,7 @@ pub fn drive(
             telemetry: &buf.telemetry,
         };
         recorder.record(&frame, &monitor)?;
+        mcap.record(&frame)?;
         let diverged = monitor.observe(&frame).is_some();
         if tick % 1000 == 0 {
             progress.set_position(tick);
@@ -90,6 +93,7 @@ pub fn drive(
     let completed = result.is_ok();
     let summary = monitor.finish(completed);
     recorder.finish(&summary)?;
+    mcap.finish()?;
     result?;
     Ok(RunResult {
         summary,
