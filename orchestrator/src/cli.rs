@@ -44,6 +44,11 @@ pub enum Command {
         /// Scenario file (TOML).
         config: PathBuf,
     },
+    /// Write the figures of a finished run (PNG and SVG) into <OUT>/plots/.
+    Plot {
+        /// A run's output folder.
+        out: PathBuf,
+    },
     /// Run one agent process (spawned by `run`; start it by hand to debug it).
     Agent(quadswarm_agent::process::ProcessArgs),
     /// Run one plant process (spawned by `run`; start it by hand to debug it).
@@ -149,6 +154,12 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             role(quadswarm_leader::process::run(a))
         }
         Command::Run(args) => run(&args),
+        Command::Plot { out } => {
+            for f in crate::plot::plot_run(&out)? {
+                println!("{}", f.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Check { config } => {
             let (s, _) = load(Some(&config))?;
             let ev = s.graph.lemma1_eigenvalues();
@@ -216,6 +227,17 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         out.display()
     );
     print!("{}", crate::report::render(&result.summary));
+    // Figures help most when a run went wrong: a plotting failure never changes the verdict.
+    match crate::plot::plot_run(&out) {
+        Ok(files) if !files.is_empty() => {
+            println!("figures in {}", out.join("plots").display());
+        }
+        Ok(_) => {}
+        Err(e) => eprintln!("warning: no figures: {e:#}"),
+    }
+    if !args.inproc {
+        println!("process logs in {}", out.join("logs").display());
+    }
     Ok(ExitCode::from(match result.summary.outcome {
         Outcome::Converged => 0,
         Outcome::NotConverged => 2,

@@ -6,6 +6,7 @@ pub mod frame;
 pub mod inproc;
 pub mod monitor;
 pub mod output;
+pub mod plot;
 pub mod processes;
 pub mod recording;
 pub mod report;
