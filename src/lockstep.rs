@@ -2,12 +2,40 @@
 //! command line every role process takes, and the wait loop with its watchdog.
 //!
 //! One tick `k`: each plant publishes `state/i` for `k`; the leader publishes `reference` for
-//! `k` once the orchestrator's grant allows it; each agent, once it has its own state (and the
-//! reference iff `d_i > 0`), publishes `shared/i`; once it has every neighbour's shared data it
-//! publishes `telemetry/i` and `command/i`; each plant integrates and publishes `k + 1`. The
-//! orchestrator reads states, reference, commands and telemetry, and grants the leader
-//! `window` ticks ahead of what it has fully received. Since every agent depends on the
-//! reference, directly or through its neighbours, that grant bounds how far anyone runs ahead.
+//! `k`; each agent, once it has its own state (and the reference iff `d_i > 0`), publishes
+//! `shared/i`; once it has every neighbour's shared data it publishes `telemetry/i` and
+//! `command/i`; each plant integrates and publishes `k + 1`. The orchestrator reads states,
+//! reference, commands and telemetry.
+//!
+//! # The bound on running ahead, for every graph
+//!
+//! The data flow alone does not bound how far a process runs ahead: an agent that does not see
+//! the leader waits only for its own state and its neighbours' shared data, so an agent `h`
+//! hops from the nearest leader-linked agent can be `h` ticks ahead of the reference, and on
+//! a path of 8 UAVs its queues to the orchestrator overflow. So the bound is enforced, the
+//! same for every process and every graph, by the orchestrator's **grant**:
+//!
+//! * Let `r` be the number of ticks the orchestrator has received completely (every state,
+//!   command, telemetry and the reference of ticks `0..r`). It sends a grant `G = r + WINDOW`
+//!   on `control` whenever `r` reaches a multiple of [`GRANT_STRIDE`] (and `G = WINDOW` at the
+//!   start), so at any time the latest grant satisfies `G <= r + WINDOW`.
+//! * The leader and every agent act on tick `k` only once they hold a grant `G > k`; a plant
+//!   integrates tick `k` only with `command k`, so it publishes states up to `state G` at most.
+//!
+//! Queue depths follow, for one publisher-to-subscriber connection, from who has consumed
+//! what: every agent's `command r-1` has reached the orchestrator, so each agent has consumed
+//! its state and all its neighbours' shared data up to tick `r - 1`, and the orchestrator has
+//! consumed everything of ticks `< r`. Hence a queue holds at most the ticks `r ..= r + WINDOW`
+//! of `state/i` (`WINDOW + 1` samples: states run one tick ahead of commands), the ticks
+//! `r - 1 .. r + WINDOW` of `command/i` at its plant (`WINDOW + 1`), and at most `WINDOW` of
+//! `reference`, `shared/j`, `telemetry/i`. `control` holds grants: a role process drains it at
+//! every tick, and between two of its drains `r` advances by at most `WINDOW + 2` ticks, so at
+//! most `(WINDOW + 2) / GRANT_STRIDE + 1` grants plus the stop message queue up. Every service
+//! is sized with [`QUEUE_DEPTH`], the largest of these, whatever the graph.
+//!
+//! Granting in strides keeps the cost of the bound low: the grant wakes every process, but only
+//! once per [`GRANT_STRIDE`] ticks, and `WINDOW = 2 * GRANT_STRIDE` lets everyone run
+//! `GRANT_STRIDE` ticks past the last grant before anyone waits for the next.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -23,8 +51,27 @@ pub const LEADER: &str = "leader";
 pub const REFERENCE: &str = "reference";
 pub const CONTROL: &str = "control";
 
-/// Ticks the leader may run ahead of the orchestrator.
-pub const WINDOW: u64 = 2;
+/// Ticks any process may run ahead of what the orchestrator has fully received.
+pub const WINDOW: u64 = 2 * GRANT_STRIDE;
+
+/// The orchestrator grants new ticks when it has received this many more.
+pub const GRANT_STRIDE: u64 = 4;
+
+/// Samples a connection may hold (module docs: `WINDOW + 1` for states and commands, fewer
+/// for the grants).
+pub const QUEUE_DEPTH: usize = {
+    let data = WINDOW + 1;
+    let grants = (WINDOW + 2) / GRANT_STRIDE + 2;
+    (if data > grants { data } else { grants }) as usize
+};
+
+/// The grant sent after the orchestrator has received `received` ticks completely, if one
+/// is due (module docs).
+pub fn grant_after(received: u64) -> Option<u64> {
+    received
+        .is_multiple_of(GRANT_STRIDE)
+        .then_some(received + WINDOW)
+}
 
 pub fn plant_name(uav: usize) -> String {
     format!("plant-{uav}")
@@ -54,11 +101,11 @@ pub fn ready_service(process: &str) -> String {
     format!("ready/{process}")
 }
 
-/// The sizing of every service of a run of `uavs` vehicles. Buffers hold the grant window
-/// plus the one tick a neighbour may be ahead, plus one spare. The widest fan-out is the
-/// orchestrator's `control`, read by all `2N + 1` role processes.
+/// The sizing of every service of a run of `uavs` vehicles: queues of [`QUEUE_DEPTH`]
+/// (module docs). The widest fan-out is the orchestrator's `control`, read by all `2N + 1`
+/// role processes.
 pub fn sizing(uavs: usize) -> ServiceSizing {
-    let mut s = ServiceSizing::for_swarm(uavs, WINDOW as usize + 2);
+    let mut s = ServiceSizing::for_swarm(uavs, QUEUE_DEPTH);
     s.max_subscribers = s.max_subscribers.max(2 * uavs + 1 + 4);
     s
 }

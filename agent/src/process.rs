@@ -62,6 +62,10 @@ pub fn run(args: ProcessArgs) -> Result<()> {
     };
     for k in 0..scenario.ticks {
         let _tick = tracing::debug_span!("tick", k).entered();
+        // The lockstep bound (quadswarm::lockstep): never more than WINDOW ahead.
+        if !link.wait_for_grant(k)? {
+            return stopped();
+        }
         let Some(own) = link.wait_for(|| format!("state {k} from {plant}"), |_| state.take(k))?
         else {
             return stopped();

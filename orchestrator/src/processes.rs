@@ -503,11 +503,13 @@ impl SwarmRuntime for ProcessSwarm {
             self.wait_round(&missing, &mut watchdog)?;
         }
         self.last_tick_reached = Some(k);
-        self.ports()?.control.send(RunControl {
-            tick_limit: k + 1 + WINDOW,
-            stop: 0,
-            _pad: 0,
-        })?;
+        if let Some(tick_limit) = lockstep::grant_after(k + 1) {
+            self.ports()?.control.send(RunControl {
+                tick_limit,
+                stop: 0,
+                _pad: 0,
+            })?;
+        }
         out.states.clear();
         out.states.extend(states.into_iter().flatten());
         out.commands.clear();
