@@ -134,6 +134,32 @@ impl CommGraph {
         self.lemma1_eigenvalues()[0]
     }
 
+    /// Per UAV (0-based), the fewest edges to a UAV that sees the leader (0 for those that do):
+    /// how many relays the leader's information needs, which bounds how fast it spreads.
+    /// A valid graph has every UAV reachable, so every entry is finite.
+    pub fn hops_from_leader(&self) -> Vec<usize> {
+        let mut hops = vec![usize::MAX; self.len()];
+        let mut queue = std::collections::VecDeque::new();
+        for i in (0..self.len()).filter(|&i| self.sees_leader(i)) {
+            hops[i] = 0;
+            queue.push_back(i);
+        }
+        while let Some(i) = queue.pop_front() {
+            for &j in &self.neighbours[i] {
+                if hops[j] == usize::MAX {
+                    hops[j] = hops[i] + 1;
+                    queue.push_back(j);
+                }
+            }
+        }
+        hops
+    }
+
+    /// The largest of [`Self::hops_from_leader`]: the graph's depth seen from the leader.
+    pub fn max_hops_from_leader(&self) -> usize {
+        self.hops_from_leader().into_iter().max().unwrap_or(0)
+    }
+
     /// UAVs (0-based) with no path to a UAV that sees the leader.
     fn unreachable_from_leader(&self) -> Vec<usize> {
         let n = self.len();

@@ -41,6 +41,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use crate::Scenario;
+use crate::fault::{Fault, FaultKind};
 use crate::messages::{Ready, RunControl, Ticked};
 use crate::transport::{
     Endpoint, Inlet, Message, Outlet, RunNamespace, ServiceSizing, TransportError, WaitStrategy,
@@ -71,6 +72,85 @@ pub fn grant_after(received: u64) -> Option<u64> {
     received
         .is_multiple_of(GRANT_STRIDE)
         .then_some(received + WINDOW)
+}
+
+/// One process of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ProcessId {
+    Leader,
+    /// The plant of UAV `i` (1-based).
+    Plant(usize),
+    /// The agent of UAV `i` (1-based).
+    Agent(usize),
+}
+
+impl ProcessId {
+    /// Every role process of a swarm of `uavs`, in spawn order.
+    pub fn all(uavs: usize) -> Vec<ProcessId> {
+        std::iter::once(ProcessId::Leader)
+            .chain((1..=uavs).flat_map(|i| [ProcessId::Plant(i), ProcessId::Agent(i)]))
+            .collect()
+    }
+
+    /// The subcommand that runs this role.
+    pub fn role(self) -> &'static str {
+        match self {
+            ProcessId::Leader => LEADER,
+            ProcessId::Plant(_) => "plant",
+            ProcessId::Agent(_) => "agent",
+        }
+    }
+
+    /// The UAV of a plant or agent.
+    pub fn uav(self) -> Option<usize> {
+        match self {
+            ProcessId::Leader => None,
+            ProcessId::Plant(i) | ProcessId::Agent(i) => Some(i),
+        }
+    }
+
+    /// Whether this process exists in a swarm of `uavs`.
+    pub fn exists_in(self, uavs: usize) -> bool {
+        self.uav().is_none_or(|i| (1..=uavs).contains(&i))
+    }
+}
+
+/// Process names (`agent-3`) are node, inbox and log names.
+impl std::fmt::Display for ProcessId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ProcessId::Leader => f.write_str(LEADER),
+            ProcessId::Plant(i) => write!(f, "plant-{i}"),
+            ProcessId::Agent(i) => write!(f, "agent-{i}"),
+        }
+    }
+}
+
+/// The user's spelling: `agent:3`, `plant:2` or `leader`.
+impl std::str::FromStr for ProcessId {
+    type Err = String;
+
+    fn from_str(spec: &str) -> Result<Self, String> {
+        let uav = |id: &str| id.parse::<usize>().ok().filter(|&i| i > 0);
+        match spec.split_once(':') {
+            None if spec == LEADER => Ok(ProcessId::Leader),
+            Some(("agent", id)) if uav(id).is_some() => Ok(ProcessId::Agent(uav(id).unwrap_or(1))),
+            Some(("plant", id)) if uav(id).is_some() => Ok(ProcessId::Plant(uav(id).unwrap_or(1))),
+            _ => Err(format!("`{spec}`: expected agent:<id>, plant:<id> or leader")),
+        }
+    }
+}
+
+/// A fault for one process, as the orchestrator's hidden `--inject KIND:ROLE@TICK` takes it.
+pub fn parse_targeted_fault(spec: &str) -> Result<(ProcessId, Fault), String> {
+    let (kind, rest) = spec
+        .split_once(':')
+        .ok_or_else(|| format!("`{spec}`: expected KIND:ROLE@TICK, e.g. kill:agent:3@500"))?;
+    let (role, tick) = rest
+        .rsplit_once('@')
+        .ok_or_else(|| format!("`{spec}`: expected KIND:ROLE@TICK, e.g. kill:agent:3@500"))?;
+    let fault: Fault = format!("{kind}@{tick}").parse().map_err(|e| format!("{e}"))?;
+    Ok((role.parse()?, fault))
 }
 
 pub fn plant_name(uav: usize) -> String {
@@ -120,6 +200,8 @@ pub enum LockstepError {
         waiting_for: String,
         seconds: f64,
     },
+    #[error("{process}: injected failure at tick {tick}")]
+    InjectedFailure { process: String, tick: u64 },
     #[error("{process}: on `{service}` got tick {got} while at tick {expected}")]
     WrongTick {
         process: String,
@@ -145,6 +227,9 @@ pub struct RoleArgs {
     /// Give up after waiting this long (s) for one input; 0 waits for ever.
     #[arg(long, default_value_t = 30.0)]
     pub watchdog: f64,
+    /// A fault to carry out (tests only): KIND@TICK, KIND one of kill, stop, hang, fail, nan.
+    #[arg(long, hide = true)]
+    pub inject: Option<Fault>,
 }
 
 /// The command line of a per-UAV role process (agent, plant).
@@ -226,6 +311,7 @@ pub struct RoleLink {
     watchdog: Option<Duration>,
     granted: u64,
     stopped: bool,
+    fault: Option<Fault>,
 }
 
 impl RoleLink {
@@ -242,6 +328,7 @@ impl RoleLink {
             watchdog: (args.watchdog > 0.0).then(|| Duration::from_secs_f64(args.watchdog)),
             granted: 0,
             stopped: false,
+            fault: args.inject,
         })
     }
 
@@ -291,6 +378,44 @@ impl RoleLink {
         }
     }
 
+    /// Starts tick `k`: waits for the orchestrator's grant (the lockstep bound, module docs)
+    /// and carries out a process fault injected at `k`. False if the run was stopped.
+    pub fn begin_tick(&mut self, k: u64) -> Result<bool, LockstepError> {
+        if !self.wait_for_grant(k)? {
+            return Ok(false);
+        }
+        match self.fault {
+            Some(f) if f.tick == k => self.carry_out(f.kind, k)?,
+            _ => {}
+        }
+        Ok(true)
+    }
+
+    /// Whether a NaN fault is due at tick `k` (the role corrupts its own numbers).
+    pub fn nan_at(&self, k: u64) -> bool {
+        Fault::nan_at(self.fault, k)
+    }
+
+    fn carry_out(&self, kind: FaultKind, k: u64) -> Result<(), LockstepError> {
+        let name = self.endpoint.name();
+        tracing::warn!(tick = k, "injected fault: {kind:?}");
+        match kind {
+            FaultKind::Kill => raise(libc::SIGKILL),
+            FaultKind::Stop => raise(libc::SIGSTOP),
+            FaultKind::Hang => loop {
+                std::hint::spin_loop();
+            },
+            FaultKind::Fail => {
+                return Err(LockstepError::InjectedFailure {
+                    process: name.to_string(),
+                    tick: k,
+                });
+            }
+            FaultKind::Nan => {}
+        }
+        Ok(())
+    }
+
     /// Waits until the orchestrator allows tick `k`; false if it stopped the run.
     pub fn wait_for_grant(&mut self, k: u64) -> Result<bool, LockstepError> {
         Ok(self
@@ -299,6 +424,13 @@ impl RoleLink {
                 |link| Ok((link.granted > k).then_some(())),
             )?
             .is_some())
+    }
+}
+
+fn raise(signal: libc::c_int) {
+    // SAFETY: raise has no preconditions; the default actions of SIGKILL and SIGSTOP apply.
+    unsafe {
+        libc::raise(signal);
     }
 }
 
@@ -317,11 +449,17 @@ pub fn wait(
     }
 }
 
+/// iceoryx2's own log (its `tracing` target) is quieter than ours: its warnings about the
+/// dead nodes of crashed runs it cleans up are not the user's business.
+pub const DEFAULT_ROLE_LOG: &str = "info,iceoryx2_bb_loggers=error";
+/// The orchestrator's default filter.
+pub const DEFAULT_ORCHESTRATOR_LOG: &str = "warn,iceoryx2_bb_loggers=error";
+
 /// Logs of a role process: `tracing` to stderr (the orchestrator sends it to the run's log
 /// folder); `RUST_LOG` sets the level (default `info`).
 pub fn init_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_ROLE_LOG));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

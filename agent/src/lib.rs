@@ -132,6 +132,12 @@ impl Agent {
         self.tick
     }
 
+    /// Fault injection (tests of the runtimes' NaN detection): the adaptive estimate
+    /// `theta_hat` of (13) becomes NaN.
+    pub fn inject_nan(&mut self) {
+        self.position.theta_hat[0].value = f64::NAN;
+    }
+
     /// What this agent shares with its neighbours at the current tick (MODEL.md §9.1).
     pub fn shared_data(&self, own: &PlantState) -> SharedData {
         let t = self.tick as f64 * self.cfg.dt;

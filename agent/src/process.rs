@@ -63,8 +63,11 @@ pub fn run(args: ProcessArgs) -> Result<()> {
     for k in 0..scenario.ticks {
         let _tick = tracing::debug_span!("tick", k).entered();
         // The lockstep bound (quadswarm::lockstep): never more than WINDOW ahead.
-        if !link.wait_for_grant(k)? {
+        if !link.begin_tick(k)? {
             return stopped();
+        }
+        if link.nan_at(k) {
+            agent.inject_nan();
         }
         let Some(own) = link.wait_for(|| format!("state {k} from {plant}"), |_| state.take(k))?
         else {

@@ -30,7 +30,7 @@ pub fn run(args: ProcessArgs) -> Result<()> {
     let leader = VirtualLeader::new(&scenario);
     for k in 0..scenario.ticks {
         let _tick = tracing::debug_span!("tick", k).entered();
-        if !link.wait_for_grant(k)? {
+        if !link.begin_tick(k)? {
             tracing::info!(tick = k, "stopped by the orchestrator");
             return Ok(());
         }

@@ -10,9 +10,28 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use quadswarm::Scenario;
-use quadswarm::transport::WaitStrategy;
+use quadswarm::fault::{Fault, FaultKind};
+use quadswarm::lockstep::ProcessId;
+use quadswarm::transport::{RunNamespace, WaitStrategy};
 
 use crate::monitor::Outcome;
+use crate::runtime::Interrupted;
+
+/// Set once stdout is closed (a pipe into `head`): later output is dropped quietly.
+static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// Prints a line to stdout. A closed stdout is not an error of the run: the run goes on and
+/// writes its files, and nothing more is printed.
+pub fn say(args: std::fmt::Arguments) {
+    use std::io::Write;
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    if writeln!(out, "{args}").and_then(|()| out.flush()).is_err() {
+        STDOUT_CLOSED.store(true, Ordering::Relaxed);
+    }
+}
 
 /// The built-in default scenario (`configs/paper5.toml`), so that a bare `quadswarm` works from
 /// any directory.
@@ -28,7 +47,7 @@ pub const DEFAULT_SCENARIO_NAME: &str = "configs/paper5.toml (built in)";
                   see docs/control.md) and check that the formation errors converge.\n\n\
                   With no command, runs the built-in default scenario (configs/paper5.toml).",
     after_help = "Exit codes: 0 converged, 1 error (bad input, failed process), \
-                  2 not converged, 3 diverged."
+                  2 not converged, 3 diverged, 130 interrupted (Ctrl-C)."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -44,11 +63,16 @@ pub enum Command {
         /// Scenario file (TOML).
         config: PathBuf,
     },
+    /// Remove the shared memory and files of runs whose orchestrator died (never a live run).
+    Clean,
     /// Write the figures of a finished run (PNG and SVG) into <OUT>/plots/.
     Plot {
         /// A run's output folder.
         out: PathBuf,
     },
+    /// Write a new scenario file for any swarm: N UAVs, a graph, a trajectory (generated,
+    /// commented, accepted by `check`).
+    New(NewArgs),
     /// Run one agent process (spawned by `run`; start it by hand to debug it).
     Agent(quadswarm_agent::process::ProcessArgs),
     /// Run one plant process (spawned by `run`; start it by hand to debug it).
@@ -73,20 +97,28 @@ pub struct RunArgs {
     /// How the processes wait for messages: block, spin, or spin:<duration> (e.g. spin:20us).
     #[arg(long, default_value = "block")]
     pub wait: WaitStrategy,
-    /// Stop the run when no process made progress for this long (s).
-    #[arg(long, default_value_t = 30.0)]
+    /// Stop the run when no tick completed for this long (s), naming the process the swarm
+    /// waits for. A tick takes well under a millisecond; 5 s allows for a loaded machine.
+    #[arg(long, default_value_t = DEFAULT_WATCHDOG)]
     pub watchdog: f64,
     /// Do not spawn this process (agent:<id>, plant:<id> or leader; repeatable): print its
     /// command line, to start it by hand (e.g. under `rust-gdb --args`), and wait for it.
-    #[arg(long, value_name = "ROLE", value_parser = crate::processes::process_name)]
-    pub external: Vec<String>,
+    #[arg(long, value_name = "ROLE")]
+    pub external: Vec<ProcessId>,
     /// Spawn this process under a tool: ROLE=PREFIX, e.g. agent:3='valgrind --tool=callgrind'
     /// (repeatable).
     #[arg(long, value_name = "ROLE=PREFIX", value_parser = parse_wrap)]
-    pub wrap: Vec<(String, Vec<String>)>,
+    pub wrap: Vec<(ProcessId, Vec<String>)>,
+    /// Inject a fault (tests): KIND:ROLE@TICK, e.g. kill:agent:3@500, stop:plant:2@800,
+    /// nan:plant:4@300; KIND is kill, stop, hang, fail or nan (repeatable).
+    #[arg(long, hide = true, value_parser = quadswarm::lockstep::parse_targeted_fault)]
+    pub inject: Vec<(ProcessId, Fault)>,
 }
 
-fn parse_wrap(s: &str) -> Result<(String, Vec<String>), String> {
+/// Seconds without a completed tick before a run is stopped.
+pub const DEFAULT_WATCHDOG: f64 = 5.0;
+
+fn parse_wrap(s: &str) -> Result<(ProcessId, Vec<String>), String> {
     let (role, prefix) = s
         .split_once('=')
         .ok_or_else(|| format!("`{s}`: expected ROLE=PREFIX, e.g. agent:3='perf record'"))?;
@@ -94,7 +126,7 @@ fn parse_wrap(s: &str) -> Result<(String, Vec<String>), String> {
     if words.is_empty() {
         return Err(format!("`{s}`: the prefix is empty"));
     }
-    Ok((crate::processes::process_name(role)?, words))
+    Ok((role.parse()?, words))
 }
 
 impl Default for RunArgs {
@@ -105,9 +137,10 @@ impl Default for RunArgs {
             out: None,
             quiet: false,
             wait: WaitStrategy::Block,
-            watchdog: 30.0,
+            watchdog: DEFAULT_WATCHDOG,
             external: Vec::new(),
             wrap: Vec::new(),
+            inject: Vec::new(),
         }
     }
 }
@@ -131,6 +164,10 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     match dispatch(cli) {
         Ok(code) => code,
+        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
+            eprintln!("interrupted: outputs of the ticks run are kept");
+            ExitCode::from(130)
+        }
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::from(1)
@@ -154,24 +191,28 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             role(quadswarm_leader::process::run(a))
         }
         Command::Run(args) => run(&args),
+        Command::New(args) => new_scenario(&args),
         Command::Plot { out } => {
             for f in crate::plot::plot_run(&out)? {
-                println!("{}", f.display());
+                say(format_args!("{}", f.display()));
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Clean => clean(),
         Command::Check { config } => {
             let (s, _) = load(Some(&config))?;
             let ev = s.graph.lemma1_eigenvalues();
-            println!(
+            say(format_args!(
                 "{}: scenario `{}`, {} UAVs, {} ticks of {} s",
                 config.display(),
                 s.spec.name,
                 s.uavs(),
                 s.ticks,
                 s.dt()
-            );
-            println!("eigenvalues of L + D (Lemma 1: all > 0): {ev:.4?}");
+            ));
+            say(format_args!(
+                "eigenvalues of L + D (Lemma 1: all > 0): {ev:.4?}"
+            ));
             Ok(ExitCode::SUCCESS)
         }
     }
@@ -179,7 +220,9 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
 
 fn run(args: &RunArgs) -> Result<ExitCode> {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(
+            quadswarm::lockstep::DEFAULT_ORCHESTRATOR_LOG,
+        ));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
@@ -198,45 +241,74 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
     std::fs::write(&config_copy, &text)
         .with_context(|| format!("cannot write {}", config_copy.display()))?;
     let show = !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    // Ctrl-C or SIGTERM: stop at the next tick (or wait), stop the children, clean up, keep
+    // the outputs so far, exit 130.
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     let result = if args.inproc {
-        let mut swarm = crate::inproc::InProcessSwarm::new(&scenario);
-        crate::runtime::drive(&scenario, &mut swarm, &out, show)
+        if let Some((id, f)) = args.inject.iter().find(|(_, f)| f.kind != FaultKind::Nan) {
+            anyhow::bail!("--inject {f} for {id}: only nan faults exist in process");
+        }
+        let mut swarm = crate::inproc::InProcessSwarm::with_faults(&scenario, &args.inject)?;
+        crate::runtime::drive_until(&scenario, &mut swarm, &out, show, &interrupted)
     } else {
-        let interrupted = Arc::new(AtomicBool::new(false));
-        let flag = interrupted.clone();
-        // Ctrl-C: stop at the next wait, stop the children, clean up, report.
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
         let opts = crate::processes::ProcessOptions {
             wait: args.wait,
             watchdog: Duration::from_secs_f64(args.watchdog.max(0.1)),
             executable: None,
             external: args.external.clone(),
             wrap: args.wrap.clone(),
+            inject: args.inject.clone(),
         };
         let config_abs = std::fs::canonicalize(&config_copy).unwrap_or(config_copy);
-        crate::processes::ProcessSwarm::start(&scenario, &config_abs, &out, opts, interrupted)
-            .and_then(|mut swarm| crate::runtime::drive(&scenario, &mut swarm, &out, show))
-    }
-    .with_context(|| format!("run of {}", scenario.file.display()))?;
-    println!(
+        crate::processes::ProcessSwarm::start(
+            &scenario,
+            &config_abs,
+            &out,
+            opts,
+            interrupted.clone(),
+        )
+        .and_then(|mut swarm| {
+            crate::runtime::drive_until(&scenario, &mut swarm, &out, show, &interrupted)
+        })
+    };
+    // Figures help most when a run went wrong: drawn whenever the run recorded a tick, and a
+    // plotting failure never changes the verdict.
+    let figures = || match crate::plot::plot_run(&out) {
+        Ok(files) if !files.is_empty() => {
+            say(format_args!("figures in {}", out.join("plots").display()));
+        }
+        Ok(_) => {}
+        Err(e) => tracing::info!("no figures: {e:#}"),
+    };
+    let result = match result {
+        Ok(r) => r,
+        Err(e) => {
+            if out.join("timeseries.csv").exists() {
+                figures();
+            }
+            return Err(e.context(format!("run of {}", scenario.file.display())));
+        }
+    };
+    say(format_args!(
         "scenario `{}`: {} ticks in {:.2} s wall ({:.1}x real time); outputs in {}",
         scenario.spec.name,
         result.summary.ticks_run,
         result.wall_seconds,
         result.summary.simulated_time / result.wall_seconds.max(1e-9),
         out.display()
-    );
-    print!("{}", crate::report::render(&result.summary));
-    // Figures help most when a run went wrong: a plotting failure never changes the verdict.
-    match crate::plot::plot_run(&out) {
-        Ok(files) if !files.is_empty() => {
-            println!("figures in {}", out.join("plots").display());
-        }
-        Ok(_) => {}
-        Err(e) => eprintln!("warning: no figures: {e:#}"),
-    }
+    ));
+    say(format_args!(
+        "{}",
+        crate::report::render(&result.summary).trim_end()
+    ));
+    figures();
     if !args.inproc {
-        println!("process logs in {}", out.join("logs").display());
+        say(format_args!(
+            "process logs in {}",
+            out.join("logs").display()
+        ));
     }
     Ok(ExitCode::from(match result.summary.outcome {
         Outcome::Converged => 0,
@@ -244,4 +316,197 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         Outcome::Diverged => 3,
         Outcome::Incomplete => 1,
     }))
+}
+
+/// `quadswarm clean`: removes every run whose owner is gone, and says what it removed.
+fn clean() -> Result<ExitCode> {
+    let removed = RunNamespace::cleanup_stale().context("cleaning up stale runs")?;
+    if removed.is_empty() {
+        say(format_args!("no stale runs"));
+    }
+    for (ns, r) in &removed {
+        say(format_args!(
+            "removed run {}: {} files in /dev/shm, {} under {}",
+            ns.run_id(),
+            r.shm_files,
+            r.root_files,
+            ns.root_path().display()
+        ));
+    }
+    let live = RunNamespace::list_runs()
+        .map(|runs| runs.len())
+        .unwrap_or(0);
+    if live > 0 {
+        say(format_args!(
+            "{live} run(s) with a live owner left untouched"
+        ));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+// ---------------------------------------------------------------------------------------------
+// `quadswarm new` (the generator itself is `quadswarm::generate`)
+
+#[derive(Debug, Clone, clap::Args)]
+#[command(after_help = "Example: quadswarm new --uavs 12 --graph random --seed 7 -o configs/x.toml\n\
+                        Gains, delta, vehicle and remedies are paper5-calm's. The same flags give \
+                        the same file on every machine.")]
+pub struct NewArgs {
+    /// Number of UAVs (ids 1..=N).
+    #[arg(long, value_name = "N")]
+    pub uavs: usize,
+    /// Communication graph; random is a seeded spanning tree plus extra edges, so always
+    /// connected.
+    #[arg(long, default_value = "ring",
+          value_parser = choice(&quadswarm::generate::GraphKind::NAMES,
+                                str::parse::<quadswarm::generate::GraphKind>))]
+    pub graph: quadswarm::generate::GraphKind,
+    /// Seed of every random choice (random graph, masses, offset directions).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// UAVs that see the leader, as a comma list of ids (e.g. 1,5) [default: --leader-count 1].
+    #[arg(long, value_name = "IDS", value_delimiter = ',', conflicts_with = "leader_count")]
+    pub leaders: Vec<usize>,
+    /// How many UAVs see the leader, chosen for you: the star's hub first, otherwise evenly
+    /// spread over the ids [default: 1].
+    #[arg(long, value_name = "K")]
+    pub leader_count: Option<usize>,
+    /// The leader's trajectory n(t); polynomial is the paper's.
+    #[arg(long, default_value = "polynomial",
+          value_parser = choice(&quadswarm::generate::TrajectoryKind::NAMES,
+                                str::parse::<quadswarm::generate::TrajectoryKind>))]
+    pub trajectory: quadswarm::generate::TrajectoryKind,
+    /// Disturbances on every UAV: none (as paper5-calm) or the paper's (as paper5).
+    #[arg(long, default_value = "none",
+          value_parser = choice(&quadswarm::generate::DISTURBANCE_NAMES,
+                                quadswarm::generate::parse_disturbance))]
+    pub disturbance: quadswarm::config::DisturbanceKind,
+    /// Mass range (kg), MIN,MAX or MIN..MAX: each UAV's mass is drawn uniformly from it
+    /// [default: every UAV has vehicle.default's mass].
+    #[arg(long, value_name = "MIN,MAX", value_parser = parse_mass_range)]
+    pub mass: Option<[f64; 2]>,
+    /// Distance (m) of each UAV's start from its formation position n(0) + F_i(0), in a
+    /// seeded random direction.
+    #[arg(long, value_name = "METRES", default_value_t = 1.0)]
+    pub offset: f64,
+    /// Simulated time (s).
+    #[arg(long, value_name = "SECONDS", default_value_t = 120.0)]
+    pub duration: f64,
+    /// Tick length (s).
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.001)]
+    pub dt: f64,
+    /// Scenario name [default: <graph><N>-<trajectory>-s<seed>].
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Star only: the hub's id [default: 1].
+    #[arg(long, value_name = "ID")]
+    pub hub: Option<usize>,
+    /// Random only: probability of an edge between each pair the spanning tree leaves
+    /// unlinked [default: 0.1].
+    #[arg(long, value_name = "P", conflicts_with = "degree")]
+    pub extra_edges: Option<f64>,
+    /// Random only: the average degree to reach with extra edges instead (2(N-1)/N is the
+    /// tree alone, N-1 the complete graph).
+    #[arg(long, value_name = "D")]
+    pub degree: Option<f64>,
+    /// Output file; `-` or none prints the scenario to stdout.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Overwrite the output file if it exists.
+    #[arg(long)]
+    pub force: bool,
+}
+
+impl NewArgs {
+    fn spec(&self) -> quadswarm::generate::GenerateSpec {
+        use quadswarm::generate::{LeaderLinks, RandomDensity};
+        let leaders = if self.leaders.is_empty() {
+            LeaderLinks::Count(self.leader_count.unwrap_or(1))
+        } else {
+            LeaderLinks::Ids(self.leaders.clone())
+        };
+        let density = match (self.extra_edges, self.degree) {
+            (Some(p), _) => Some(RandomDensity::ExtraEdgeProbability(p)),
+            (None, Some(d)) => Some(RandomDensity::AverageDegree(d)),
+            (None, None) => None,
+        };
+        quadswarm::generate::GenerateSpec {
+            name: self.name.clone(),
+            uavs: self.uavs,
+            graph: self.graph,
+            seed: self.seed,
+            leaders,
+            density,
+            hub: self.hub,
+            trajectory: self.trajectory,
+            disturbance: self.disturbance,
+            mass: self.mass,
+            offset: self.offset,
+            duration: self.duration,
+            dt: self.dt,
+        }
+    }
+}
+
+/// A value parser that lists `names` in the help and parses with `parse`.
+fn choice<T: Clone + Send + Sync + 'static>(
+    names: &'static [&'static str],
+    parse: fn(&str) -> Result<T, quadswarm::generate::GenerateError>,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::TypedValueParser as _;
+    clap::builder::PossibleValuesParser::new(names).try_map(move |s| parse(&s))
+}
+
+/// `MIN,MAX` or `MIN..MAX` (kg); whether the range makes sense is the generator's to say.
+fn parse_mass_range(s: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("`{s}`: expected MIN,MAX or MIN..MAX in kg, e.g. 2.0,3.0");
+    let (lo, hi) = s.split_once("..").or_else(|| s.split_once(',')).ok_or_else(bad)?;
+    let parse = |x: &str| x.trim().parse::<f64>().map_err(|_| bad());
+    Ok([parse(lo)?, parse(hi)?])
+}
+
+fn new_scenario(args: &NewArgs) -> Result<ExitCode> {
+    let text = quadswarm::generate::generate(&args.spec()).context("cannot generate the scenario")?;
+    let file = args.output.as_deref().filter(|p| p.as_os_str() != "-");
+    let label = file.map_or_else(|| PathBuf::from("<stdout>"), PathBuf::from);
+    // Load it exactly as `check` will before writing, so a refused file is never handed out.
+    let scenario = Scenario::from_toml(&text, &label)
+        .context("the generated scenario does not load (a bug in `quadswarm new`)")?;
+    match file {
+        Some(path) => write_new_file(path, &text, args.force)?,
+        None => print!("{text}"),
+    }
+    let g = &scenario.graph;
+    eprintln!(
+        "{}: {} UAVs, {} edges, leader links {:?}, smallest eigenvalue of L + D {:.4}, \
+         max {} hops from the leader",
+        label.display(),
+        scenario.uavs(),
+        scenario.spec.graph.edges.len(),
+        scenario.spec.graph.leader,
+        g.lemma1_min_eigenvalue(),
+        g.max_hops_from_leader()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes `text` to `path`; an existing file only with `force`.
+fn write_new_file(path: &std::path::Path, text: &str, force: bool) -> Result<()> {
+    use std::io::Write as _;
+    let mut options = std::fs::OpenOptions::new();
+    if force {
+        options.write(true).create(true).truncate(true);
+    } else {
+        // create_new: no window between an existence check and the write.
+        options.write(true).create_new(true);
+    }
+    let mut f = options.open(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::AlreadyExists {
+            anyhow::anyhow!("{} exists: pass --force to overwrite it", path.display())
+        } else {
+            anyhow::Error::new(e).context(format!("cannot create {}", path.display()))
+        }
+    })?;
+    f.write_all(text.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))
 }

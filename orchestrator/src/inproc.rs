@@ -2,8 +2,10 @@
 //! (MODEL.md §9.1): plants report, the leader publishes, agents share, agents command,
 //! plants integrate.
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 use quadswarm::Scenario;
+use quadswarm::fault::{Fault, FaultKind};
+use quadswarm::lockstep::ProcessId;
 use quadswarm::messages::{Reference, SharedData};
 use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
 use quadswarm_leader::VirtualLeader;
@@ -18,6 +20,9 @@ pub struct InProcessSwarm {
     dt: f64,
     shared: Vec<SharedData>,
     neighbour_buf: Vec<SharedData>,
+    /// NaN faults (tests), per UAV: of the plant's state, of the agent's estimates.
+    plant_nan: Vec<Option<Fault>>,
+    agent_nan: Vec<Option<Fault>>,
 }
 
 impl InProcessSwarm {
@@ -34,13 +39,43 @@ impl InProcessSwarm {
             dt: s.dt(),
             shared: Vec::with_capacity(n),
             neighbour_buf: Vec::new(),
+            plant_nan: vec![None; n],
+            agent_nan: vec![None; n],
         }
+    }
+
+    /// With injected faults: only NaN faults mean anything in one process, and they act at
+    /// the same tick as in the process runtime.
+    pub fn with_faults(s: &Scenario, faults: &[(ProcessId, Fault)]) -> Result<Self> {
+        let mut swarm = Self::new(s);
+        for &(id, f) in faults {
+            let slot = match id {
+                ProcessId::Plant(i) if i <= s.uavs() => &mut swarm.plant_nan[i - 1],
+                ProcessId::Agent(i) if i <= s.uavs() => &mut swarm.agent_nan[i - 1],
+                _ => bail!("--inject {f} for {id}: no such UAV process in this scenario"),
+            };
+            if f.kind != FaultKind::Nan {
+                bail!("--inject {f} for {id}: only nan faults exist in process");
+            }
+            *slot = Some(f);
+        }
+        Ok(swarm)
     }
 }
 
 impl SwarmRuntime for InProcessSwarm {
     fn tick(&mut self, tick: u64, out: &mut FrameBuffers) -> Result<()> {
         let t = tick as f64 * self.dt;
+        for (plant, &f) in self.plants.iter_mut().zip(&self.plant_nan) {
+            if Fault::nan_at(f, tick) {
+                plant.inject_nan();
+            }
+        }
+        for (agent, &f) in self.agents.iter_mut().zip(&self.agent_nan) {
+            if Fault::nan_at(f, tick) {
+                agent.inject_nan();
+            }
+        }
         out.states.clear();
         out.states
             .extend(self.plants.iter().map(QuadrotorPlant::report));

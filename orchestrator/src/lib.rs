@@ -11,3 +11,4 @@ pub mod processes;
 pub mod recording;
 pub mod report;
 pub mod runtime;
+pub mod stall;

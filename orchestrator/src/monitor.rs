@@ -23,11 +23,19 @@ pub struct Divergence {
 
 impl std::fmt::Display for Divergence {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "UAV {} diverged at t = {:.3} s (tick {}): {} = {} crossed the bound {}",
-            self.uav, self.t, self.tick, self.signal, self.value, self.bound
-        )
+        if self.bound.is_finite() {
+            write!(
+                f,
+                "UAV {} diverged at t = {:.3} s (tick {}): {} = {} crossed the bound {}",
+                self.uav, self.t, self.tick, self.signal, self.value, self.bound
+            )
+        } else {
+            write!(
+                f,
+                "UAV {} diverged at t = {:.3} s (tick {}): {} is {}",
+                self.uav, self.t, self.tick, self.signal, self.value
+            )
+        }
     }
 }
 
@@ -169,16 +177,74 @@ impl SwarmMonitor {
             u.peak_tilt_deg = u.peak_tilt_deg.max(tilt.to_degrees());
             u.saturated_ticks = st.saturated_ticks;
             self.last_error[i] = e;
-            if self.divergence.is_none() {
-                self.divergence = self.check_bounds(frame, i, e, tilt);
+        }
+        if self.divergence.is_none() {
+            self.divergence = self.first_non_finite(frame);
+        }
+        for i in 0..frame.states.len() {
+            if self.divergence.is_some() {
+                break;
             }
+            let st = &frame.states[i];
+            let tilt = st.attitude[0].abs().max(st.attitude[1].abs());
+            self.divergence = self.check_bounds(frame, i, self.last_error[i], tilt);
         }
         self.divergence.as_ref()
     }
 
+    /// The first non-finite number of the frame, looking at every UAV's state before any
+    /// controller's internals and those before any command: a NaN spreads along the data flow
+    /// within the tick (a state to its agent and the neighbours' commands, an estimate to its
+    /// command), so the first in this order is where it started.
+    fn first_non_finite(&self, frame: &SwarmFrame) -> Option<Divergence> {
+        let n = frame.states.len();
+        for stage in 0..3 {
+            for i in 0..n {
+                let st = &frame.states[i];
+                let tm = &frame.telemetry[i];
+                let cmd = &frame.commands[i];
+                let torque = [cmd.thrust, cmd.torque[0], cmd.torque[1], cmd.torque[2]];
+                let named: &[(&str, &[f64])] = match stage {
+                    0 => &[
+                        ("position", &st.position),
+                        ("velocity", &st.velocity),
+                        ("attitude", &st.attitude),
+                        ("body rates", &st.body_rates),
+                        ("rotor speeds", &st.rotor_speeds),
+                    ],
+                    1 => &[
+                        ("adaptive estimate mu_h", &tm.mu_h),
+                        ("adaptive estimate mu_v", &tm.mu_v),
+                        ("adaptive estimate theta_hat", &tm.theta_hat),
+                        ("adaptive estimate mu_m", &tm.mu_m),
+                        ("adaptive estimate mu_n", &tm.mu_n),
+                        ("adaptive estimate Phi_hat", &tm.phi_hat),
+                        ("formation error chi", &tm.chi),
+                        ("velocity error eta", &tm.eta),
+                        ("attitude error eps", &tm.eps),
+                        ("body-rate error rho", &tm.rho),
+                    ],
+                    _ => &[("command", &torque)],
+                };
+                for (name, xs) in named {
+                    if let Some(&x) = xs.iter().find(|x| !x.is_finite()) {
+                        return Some(Divergence {
+                            uav: st.uav,
+                            tick: frame.tick,
+                            t: frame.t,
+                            signal: (*name).to_string(),
+                            value: x,
+                            bound: f64::INFINITY,
+                        });
+                    }
+                }
+            }
+        }
+        None
+    }
+
     fn check_bounds(&self, frame: &SwarmFrame, i: usize, e: f64, tilt: f64) -> Option<Divergence> {
         let st = &frame.states[i];
-        let cmd = &frame.commands[i];
         let diverged = |signal: &str, value: f64, bound: f64| {
             Some(Divergence {
                 uav: st.uav,
@@ -189,22 +255,6 @@ impl SwarmMonitor {
                 bound,
             })
         };
-        let named = [
-            ("position", st.position.as_slice()),
-            ("velocity", &st.velocity),
-            ("attitude", &st.attitude),
-            ("body rates", &st.body_rates),
-            ("rotor speeds", &st.rotor_speeds),
-            (
-                "command",
-                &[cmd.thrust, cmd.torque[0], cmd.torque[1], cmd.torque[2]],
-            ),
-        ];
-        for (name, xs) in named {
-            if let Some(&x) = xs.iter().find(|x| !x.is_finite()) {
-                return diverged(&format!("{name} (non-finite)"), x, f64::INFINITY);
-            }
-        }
         if e > self.divergence_error {
             return diverged("formation error |h - F - n| (m)", e, self.divergence_error);
         }

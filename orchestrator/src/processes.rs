@@ -2,19 +2,24 @@
 //! here, talking over the transport seam in lockstep (see `quadswarm::lockstep`).
 
 use std::fs::File;
+use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command as Process, Stdio};
+use std::process::{Child, Command as Process, ExitStatus, Stdio};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use quadswarm::Scenario;
-use quadswarm::lockstep::{self, LockstepError, ORCHESTRATOR, TickInlet, WINDOW};
-use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Ready, Reference, RunControl};
-use quadswarm::transport::{Endpoint, Inlet, Outlet, RunNamespace, WaitStrategy};
+use quadswarm::fault::Fault;
+use quadswarm::lockstep::{self, LockstepError, ORCHESTRATOR, ProcessId, TickInlet, WINDOW};
+use quadswarm::messages::{
+    Command, ControllerTelemetry, PlantState, Ready, Reference, RunControl, SharedData,
+};
+use quadswarm::transport::{Endpoint, Inlet, Outlet, RunNamespace, RunOwner, WaitStrategy};
+use quadswarm::{CommGraph, Scenario};
 
-use crate::runtime::{FrameBuffers, SwarmRuntime};
+use crate::runtime::{FrameBuffers, Interrupted, SwarmRuntime};
+use crate::stall::{self, ProcState, TickProgress};
 
 /// Options of a process run.
 #[derive(Debug, Clone)]
@@ -25,11 +30,12 @@ pub struct ProcessOptions {
     /// The executable to start the role processes with (default: this one, which has the
     /// `agent`, `plant` and `leader` subcommands).
     pub executable: Option<PathBuf>,
-    /// Processes (by name, e.g. `agent-3`) the user starts by hand: not spawned; their command
-    /// lines are printed.
-    pub external: Vec<String>,
-    /// Processes spawned under a tool: name and the command prefix (e.g. `valgrind ...`).
-    pub wrap: Vec<(String, Vec<String>)>,
+    /// Processes the user starts by hand: not spawned; their command lines are printed.
+    pub external: Vec<ProcessId>,
+    /// Processes spawned under a tool, with the command prefix (e.g. `valgrind ...`).
+    pub wrap: Vec<(ProcessId, Vec<String>)>,
+    /// Faults to inject (tests): each process carries out its own.
+    pub inject: Vec<(ProcessId, Fault)>,
 }
 
 impl ProcessOptions {
@@ -37,19 +43,6 @@ impl ProcessOptions {
     /// slow tool): watchdogs then report whom they wait for instead of failing.
     fn patient(&self) -> bool {
         !self.external.is_empty() || !self.wrap.is_empty()
-    }
-}
-
-/// A process name from the user's `agent:3`, `plant:2` or `leader`.
-pub fn process_name(spec: &str) -> Result<String, String> {
-    match spec.split_once(':') {
-        None if spec == lockstep::LEADER => Ok(spec.to_string()),
-        Some((role @ ("agent" | "plant"), id)) if id.parse::<usize>().is_ok_and(|i| i > 0) => {
-            Ok(format!("{role}-{id}"))
-        }
-        _ => Err(format!(
-            "`{spec}`: expected agent:<id>, plant:<id> or leader"
-        )),
     }
 }
 
@@ -74,6 +67,10 @@ impl Watchdog {
     }
 
     fn check(&mut self, what: &dyn Fn() -> String) -> Result<()> {
+        self.check_for(self.limit, what)
+    }
+
+    fn check_for(&mut self, limit: Duration, what: &dyn Fn() -> String) -> Result<()> {
         let waited = self.start.elapsed();
         if self.patient {
             if self.last_report.elapsed() >= PATIENT_REPORT {
@@ -86,9 +83,9 @@ impl Watchdog {
             }
             return Ok(());
         }
-        if waited > self.limit {
+        if waited > limit {
             bail!(
-                "no progress for {:.0} s: waiting for {}",
+                "no progress for {:.1} s: waiting for {}",
                 waited.as_secs_f64(),
                 what()
             );
@@ -100,16 +97,32 @@ impl Watchdog {
 /// How often a patient watchdog says whom it waits for.
 const PATIENT_REPORT: Duration = Duration::from_secs(3);
 
-/// One spawned role process.
+/// A tick that has not completed after this long is checked for a stopped process.
+const STOPPED_AFTER: Duration = Duration::from_millis(500);
+
+/// How long a role may take to stop after the stop message before it is killed.
+const STOP_GRACE: Duration = Duration::from_millis(400);
+
+/// The start-up barrier's patience: spawning and joining 2N + 1 processes on a loaded
+/// machine takes far longer than any tick.
+fn startup_limit(watchdog: Duration, uavs: usize) -> Duration {
+    watchdog.max(Duration::from_secs(20)) + Duration::from_millis(200) * uavs as u32
+}
+
+/// One role process.
 struct Role {
-    name: String,
+    id: ProcessId,
     child: Option<Child>,
+    /// From its `ready` message (also for a process started by hand).
+    pid: Option<u32>,
     log: PathBuf,
 }
 
 /// The orchestrator's own ports (dropped before the run's shared memory is removed).
 struct Ports {
     states: Vec<TickInlet<PlantState>>,
+    /// Read only to find who holds a stalled tick (stall.rs); sends to it wake nobody.
+    shared: Vec<TickInlet<SharedData>>,
     commands: Vec<TickInlet<Command>>,
     telemetry: Vec<TickInlet<ControllerTelemetry>>,
     reference: TickInlet<Reference>,
@@ -120,6 +133,9 @@ struct Ports {
 /// The running swarm. Dropping it stops every child and removes the run's shared memory.
 pub struct ProcessSwarm {
     ns: RunNamespace,
+    /// Held for the whole run: a run whose owner lock nobody holds is stale.
+    owner: Option<RunOwner>,
+    graph: CommGraph,
     roles: Vec<Role>,
     ports: Option<Ports>,
     opts: ProcessOptions,
@@ -149,8 +165,8 @@ impl ProcessSwarm {
         opts: ProcessOptions,
         interrupted: Arc<AtomicBool>,
     ) -> Result<Self> {
-        // Runs that crashed before cleaning up leave namespaces nobody uses.
-        if let Ok(stale) = RunNamespace::cleanup_stale(Duration::from_secs(60)) {
+        // Runs whose orchestrator died leave namespaces nobody uses.
+        if let Ok(stale) = RunNamespace::cleanup_stale() {
             for (ns, report) in stale {
                 tracing::info!(
                     run = ns.run_id(),
@@ -161,16 +177,19 @@ impl ProcessSwarm {
         }
         let n = scenario.uavs();
         let ns = RunNamespace::new(new_run_id())?;
+        let owner = ns
+            .claim()
+            .with_context(|| format!("cannot claim run {}", ns.run_id()))?;
         let endpoint = Endpoint::new(&ns, ORCHESTRATOR, lockstep::sizing(n))?;
-        let mut names: Vec<String> = vec![lockstep::LEADER.to_string()];
-        for i in 1..=n {
-            names.push(lockstep::plant_name(i));
-            names.push(lockstep::agent_name(i));
-        }
+        let ids = ProcessId::all(n);
+        let names: Vec<String> = ids.iter().map(ToString::to_string).collect();
         let wake: Vec<&str> = names.iter().map(String::as_str).collect();
         let control = endpoint.publisher(lockstep::CONTROL, &wake)?;
         let states = (1..=n)
             .map(|i| tick_inlet(&endpoint, lockstep::state_service(i)))
+            .collect::<Result<_>>()?;
+        let shared = (1..=n)
+            .map(|i| tick_inlet(&endpoint, lockstep::shared_service(i)))
             .collect::<Result<_>>()?;
         let commands = (1..=n)
             .map(|i| tick_inlet(&endpoint, lockstep::command_service(i)))
@@ -189,9 +208,12 @@ impl ProcessSwarm {
             .with_context(|| format!("cannot create {}", logs.display()))?;
         let mut swarm = Self {
             ns,
+            owner: Some(owner),
+            graph: scenario.graph.clone(),
             roles: Vec::new(),
             ports: Some(Ports {
                 states,
+                shared,
                 commands,
                 telemetry,
                 reference,
@@ -206,86 +228,44 @@ impl ProcessSwarm {
             Some(p) => p.clone(),
             None => std::env::current_exe().context("cannot locate the running executable")?,
         };
-        for name in swarm
+        for id in swarm
             .opts
             .external
             .iter()
-            .chain(swarm.opts.wrap.iter().map(|(n, _)| n))
+            .chain(swarm.opts.wrap.iter().map(|(id, _)| id))
+            .chain(swarm.opts.inject.iter().map(|(id, _)| id))
         {
-            if !names.contains(name) {
-                bail!("there is no process `{name}` in this scenario ({n} UAVs)");
+            if !id.exists_in(n) {
+                bail!("there is no process `{id}` in this scenario ({n} UAVs)");
             }
         }
-        // With a process paused in a debugger the others must wait for ever.
-        let watchdog = if swarm.opts.patient() {
-            0.0
-        } else {
-            swarm.opts.watchdog.as_secs_f64()
-        };
         let mut commands = String::new();
-        for name in &names {
-            let (role, id) = match name.split_once('-') {
-                Some((role, id)) => (role.to_string(), Some(id.to_string())),
-                None => (name.clone(), None),
-            };
-            let mut args = vec![
-                role,
-                "--config".to_string(),
-                config.display().to_string(),
-                "--run-id".to_string(),
-                swarm.ns.run_id().to_string(),
-                "--wait".to_string(),
-                swarm.opts.wait.to_string(),
-                "--watchdog".to_string(),
-                watchdog.to_string(),
-            ];
-            if let Some(id) = id {
-                args.splice(1..1, ["--id".to_string(), id]);
-            }
-            let prefix: &[String] = swarm
-                .opts
-                .wrap
-                .iter()
-                .find(|(n, _)| n == name)
-                .map_or(&[], |(_, p)| p.as_slice());
-            let mut words: Vec<String> = prefix.to_vec();
-            words.push(exe.display().to_string());
-            words.extend(args);
+        for &id in &ids {
+            let words = swarm.command_line(id, &exe, config);
             let line = shlex::try_join(words.iter().map(String::as_str))
                 .unwrap_or_else(|_| words.join(" "));
             commands.push_str(&line);
             commands.push('\n');
-            let log = logs.join(format!("{name}.log"));
-            if swarm.opts.external.contains(name) {
-                println!(
-                    "external process {name}: start it yourself (the swarm waits for it):\n  {line}"
-                );
-                swarm.roles.push(Role {
-                    name: name.clone(),
-                    child: None,
-                    log,
-                });
-                continue;
-            }
-            tracing::info!("spawn {line}");
-            let file =
-                File::create(&log).with_context(|| format!("cannot create {}", log.display()))?;
-            let child = Process::new(&words[0])
-                .args(&words[1..])
-                .stdin(Stdio::null())
-                .stdout(file.try_clone()?)
-                .stderr(file)
-                .spawn()
-                .with_context(|| format!("cannot start {name} ({})", words[0]))?;
+            let log = logs.join(format!("{id}.log"));
+            let child = if swarm.opts.external.contains(&id) {
+                crate::cli::say(format_args!(
+                    "external process {id}: start it yourself (the swarm waits for it):\n  {line}"
+                ));
+                None
+            } else {
+                tracing::info!("spawn {line}");
+                Some(spawn(&words, &log).with_context(|| format!("cannot start {id} ({})", words[0]))?)
+            };
             swarm.roles.push(Role {
-                name: name.clone(),
-                child: Some(child),
+                id,
+                child,
+                pid: None,
                 log,
             });
         }
         // Every command line, complete: any process can be started by hand from it.
         let _ = std::fs::write(out_dir.join("commands.txt"), commands);
-        swarm.join(&ready, &names)?;
+        swarm.join(&ready)?;
         swarm.ports()?.control.send(RunControl {
             tick_limit: WINDOW,
             stop: 0,
@@ -294,32 +274,63 @@ impl ProcessSwarm {
         Ok(swarm)
     }
 
+    /// The complete command line of role `id` (with any `--wrap` prefix).
+    fn command_line(&self, id: ProcessId, exe: &Path, config: &Path) -> Vec<String> {
+        let mut words: Vec<String> = self
+            .opts
+            .wrap
+            .iter()
+            .find(|(w, _)| *w == id)
+            .map_or_else(Vec::new, |(_, p)| p.clone());
+        words.push(exe.display().to_string());
+        words.push(id.role().to_string());
+        if let Some(uav) = id.uav() {
+            words.extend(["--id".to_string(), uav.to_string()]);
+        }
+        words.extend([
+            "--config".to_string(),
+            config.display().to_string(),
+            "--run-id".to_string(),
+            self.ns.run_id().to_string(),
+            "--wait".to_string(),
+            self.opts.wait.to_string(),
+            // The orchestrator supervises: it names the process a stall waits for, and a
+            // child dies with it (PR_SET_PDEATHSIG), so the roles need no watchdog of their own.
+            "--watchdog".to_string(),
+            "0".to_string(),
+        ]);
+        if let Some((_, f)) = self.opts.inject.iter().find(|(p, _)| *p == id) {
+            words.extend(["--inject".to_string(), f.to_string()]);
+        }
+        words
+    }
+
     fn ports(&mut self) -> Result<&mut Ports> {
         self.ports.as_mut().context("the run was shut down")
     }
 
     /// The start-up barrier: every process has created all its ports.
-    fn join(&mut self, ready: &[Inlet<Ready>], names: &[String]) -> Result<()> {
-        let mut joined = vec![false; ready.len()];
+    fn join(&mut self, ready: &[Inlet<Ready>]) -> Result<()> {
         let mut watchdog = Watchdog::new(&self.opts);
-        while !joined.iter().all(|&j| j) {
-            for (j, inlet) in joined.iter_mut().zip(ready) {
-                if inlet.try_recv()?.is_some() {
-                    *j = true;
+        let limit = startup_limit(self.opts.watchdog, self.graph.len());
+        while self.roles.iter().any(|r| r.pid.is_none()) {
+            for (role, inlet) in self.roles.iter_mut().zip(ready) {
+                if let Some(r) = inlet.try_recv()? {
+                    role.pid = Some(r.pid);
                 }
             }
             self.check_children()?;
             let missing = || {
-                let m: Vec<String> = joined
+                let m: Vec<String> = self
+                    .roles
                     .iter()
-                    .zip(names)
-                    .filter(|(j, _)| !**j)
-                    .map(|(_, n)| self.describe(n))
+                    .filter(|r| r.pid.is_none())
+                    .map(|r| self.describe(r.id))
                     .collect();
                 format!("start-up: {} to join", m.join(", "))
             };
-            watchdog.check(&missing)?;
-            if !joined.iter().all(|&j| j) {
+            watchdog.check_for(limit, &missing)?;
+            if self.roles.iter().any(|r| r.pid.is_none()) {
                 let ep = &self.ports()?.endpoint;
                 lockstep::wait(ep, WaitStrategy::Block, Duration::from_millis(100))?;
             }
@@ -330,8 +341,9 @@ impl ProcessSwarm {
     /// Fails if a child has exited before the end of the run, naming it.
     fn check_children(&mut self) -> Result<()> {
         if self.interrupted.load(Ordering::Relaxed) {
-            bail!("interrupted");
+            return Err(Interrupted.into());
         }
+        let tick = self.last_tick_reached.map_or(0, |t| t + 1);
         for role in &mut self.roles {
             if let Some(child) = role.child.as_mut()
                 && let Some(status) = child.try_wait()?
@@ -343,9 +355,9 @@ impl ProcessSwarm {
                 }
                 let tail = log_tail(&role.log, 10);
                 bail!(
-                    "{} exited early ({status}) at tick {}; last lines of {}:\n{tail}",
-                    role.name,
-                    self.last_tick_reached.map_or("-".into(), |t| t.to_string()),
+                    "{} exited early: it {} while the swarm was at tick {tick}; last lines of {}:\n{tail}",
+                    role.id,
+                    describe_exit(status),
                     role.log.display()
                 );
             }
@@ -365,7 +377,7 @@ impl ProcessSwarm {
             _pad: 0,
         });
         drop(ports);
-        let deadline = Instant::now() + Duration::from_secs(3);
+        let deadline = Instant::now() + STOP_GRACE;
         for role in &mut self.roles {
             let Some(mut child) = role.child.take() else {
                 continue;
@@ -383,32 +395,117 @@ impl ProcessSwarm {
                 }
             };
             match status {
-                Some(s) if s.success() => tracing::debug!(process = %role.name, "exited"),
-                Some(s) => tracing::warn!(process = %role.name, "exited: {s}"),
-                None => tracing::warn!(process = %role.name, "could not be reaped"),
+                Some(s) if s.success() => tracing::debug!(process = %role.id, "exited"),
+                Some(s) => tracing::info!(process = %role.id, "exited: {s}"),
+                None => tracing::warn!(process = %role.id, "could not be reaped"),
             }
         }
         match self.ns.cleanup() {
             Ok(r) => tracing::debug!(files = r.files(), "removed the run's shared memory"),
             Err(e) => tracing::warn!("cleanup of run {}: {e}", self.ns.run_id()),
         }
+        self.owner = None;
     }
 
     /// A process name, marked if the user runs it by hand.
-    fn describe(&self, name: &str) -> String {
-        if self.opts.external.iter().any(|e| e == name) {
-            format!("{name} (external)")
+    fn describe(&self, id: ProcessId) -> String {
+        if self.opts.external.contains(&id) {
+            format!("{id} (external)")
         } else {
-            name.to_string()
+            id.to_string()
         }
     }
 
-    fn wait_round(&mut self, what: &dyn Fn() -> String, watchdog: &mut Watchdog) -> Result<()> {
-        self.check_children()?;
-        watchdog.check(what)?;
-        let wait = self.opts.wait;
-        lockstep::wait(&self.ports()?.endpoint, wait, Duration::from_millis(200))?;
-        Ok(())
+    /// Whether a process the swarm waits for is stopped (SIGSTOP, a tracer).
+    fn a_root_is_stopped(&self, progress: &TickProgress) -> bool {
+        stall::analyse(&self.graph, progress).roots.iter().any(|root| {
+            self.pid_of(root.process)
+                .and_then(ProcState::read)
+                .is_some_and(|s| s.is_stopped())
+        })
+    }
+
+    fn pid_of(&self, id: ProcessId) -> Option<u32> {
+        let role = self.roles.iter().find(|r| r.id == id)?;
+        role.child.as_ref().map(Child::id).or(role.pid)
+    }
+
+    /// Who holds tick `k`: the roots of the wait (stall.rs), what `/proc` says of each, and
+    /// who waits on them.
+    fn stall_report(&self, k: u64, progress: &TickProgress) -> String {
+        let report = stall::analyse(&self.graph, progress);
+        let mut parts: Vec<String> = report
+            .roots
+            .iter()
+            .map(|root| {
+                let state = self
+                    .pid_of(root.process)
+                    .and_then(ProcState::read)
+                    .map_or_else(|| "its state is unknown".to_string(), |s| s.to_string());
+                format!(
+                    "{} holds tick {k}: it has all its inputs but has not sent {} ({state})",
+                    self.describe(root.process),
+                    root.missing
+                )
+            })
+            .collect();
+        if !report.waiting.is_empty() {
+            let w: Vec<String> = report.waiting.iter().map(ToString::to_string).collect();
+            parts.push(format!("waiting on it: {}", w.join(", ")));
+        }
+        parts.join("; ")
+    }
+
+}
+
+/// Spawns one role with its output into `log`. The child gets SIGKILL when the orchestrator
+/// dies (PR_SET_PDEATHSIG), however it dies, so no role outlives its run.
+fn spawn(words: &[String], log: &Path) -> Result<Child> {
+    let file = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
+    let parent = std::process::id() as libc::pid_t;
+    let mut cmd = Process::new(&words[0]);
+    cmd.args(&words[1..])
+        .stdin(Stdio::null())
+        .stdout(file.try_clone()?)
+        .stderr(file);
+    // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid, kill).
+    unsafe {
+        cmd.pre_exec(move || {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            // The parent died before the prctl: nobody will send the signal.
+            if libc::getppid() != parent {
+                libc::kill(libc::getpid(), libc::SIGKILL);
+            }
+            Ok(())
+        });
+    }
+    Ok(cmd.spawn()?)
+}
+
+/// "was killed by SIGKILL", "exited with code 1".
+fn describe_exit(status: ExitStatus) -> String {
+    match (status.code(), status.signal()) {
+        (Some(c), _) => format!("exited with code {c}"),
+        (None, Some(sig)) => format!("was killed by signal {sig} ({})", signal_name(sig)),
+        _ => format!("ended ({status})"),
+    }
+}
+
+fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        libc::SIGKILL => "SIGKILL",
+        libc::SIGTERM => "SIGTERM",
+        libc::SIGINT => "SIGINT",
+        libc::SIGSEGV => "SIGSEGV",
+        libc::SIGABRT => "SIGABRT",
+        libc::SIGBUS => "SIGBUS",
+        libc::SIGFPE => "SIGFPE",
+        libc::SIGILL => "SIGILL",
+        libc::SIGPIPE => "SIGPIPE",
+        libc::SIGHUP => "SIGHUP",
+        _ => "another signal",
     }
 }
 
@@ -449,58 +546,47 @@ impl SwarmRuntime for ProcessSwarm {
     fn tick(&mut self, k: u64, out: &mut FrameBuffers) -> Result<()> {
         let n = self.ports()?.states.len();
         let mut states = vec![None; n];
+        let mut shared = vec![None; n];
         let mut commands = vec![None; n];
         let mut telemetry = vec![None; n];
         let mut reference = None;
         let mut watchdog = Watchdog::new(&self.opts);
-        let external = self.opts.external.clone();
         loop {
             let p = self.ports()?;
             let a = gather(&mut p.states, &mut states, k)?;
-            let b = gather(&mut p.commands, &mut commands, k)?;
-            let c = gather(&mut p.telemetry, &mut telemetry, k)?;
+            let b = gather(&mut p.shared, &mut shared, k)?;
+            let c = gather(&mut p.commands, &mut commands, k)?;
+            let d = gather(&mut p.telemetry, &mut telemetry, k)?;
             if reference.is_none() {
                 reference = p.reference.take(k)?;
             }
-            if a && b && c && reference.is_some() {
+            if a && b && c && d && reference.is_some() {
                 break;
             }
-            let external = &external;
-            let missing = || {
-                let mut m: Vec<String> = Vec::new();
-                let mut add =
-                    |slots: Vec<usize>, service: fn(usize) -> String, from: fn(usize) -> String| {
-                        m.extend(slots.into_iter().map(|i| {
-                            let p = from(i + 1);
-                            let ext = if external.contains(&p) {
-                                " (external)"
-                            } else {
-                                ""
-                            };
-                            format!("{} from {p}{ext}", service(i + 1))
-                        }));
-                    };
-                add(
-                    missing_ids(&states),
-                    lockstep::state_service,
-                    lockstep::plant_name,
-                );
-                add(
-                    missing_ids(&commands),
-                    lockstep::command_service,
-                    lockstep::agent_name,
-                );
-                add(
-                    missing_ids(&telemetry),
-                    lockstep::telemetry_service,
-                    lockstep::agent_name,
-                );
-                if reference.is_none() {
-                    m.push(format!("{} from {}", lockstep::REFERENCE, lockstep::LEADER));
-                }
-                format!("tick {k}: {}", m.join(", "))
+            let progress = TickProgress {
+                state: states.iter().map(Option::is_some).collect(),
+                shared: shared.iter().map(Option::is_some).collect(),
+                command: commands.iter().map(Option::is_some).collect(),
+                telemetry: telemetry.iter().map(Option::is_some).collect(),
+                reference: reference.is_some(),
             };
-            self.wait_round(&missing, &mut watchdog)?;
+            self.check_children()?;
+            let what = || self.stall_report(k, &progress);
+            // A stopped process will not go on by itself: say so without waiting for the
+            // watchdog (a stall of a running process may be a loaded machine).
+            if !self.opts.patient()
+                && watchdog.start.elapsed() >= STOPPED_AFTER
+                && self.a_root_is_stopped(&progress)
+            {
+                bail!(
+                    "stalled for {:.1} s: {}",
+                    watchdog.start.elapsed().as_secs_f64(),
+                    what()
+                );
+            }
+            watchdog.check(&what)?;
+            let wait = self.opts.wait;
+            lockstep::wait(&self.ports()?.endpoint, wait, Duration::from_millis(200))?;
         }
         self.last_tick_reached = Some(k);
         if let Some(tick_limit) = lockstep::grant_after(k + 1) {
@@ -519,13 +605,4 @@ impl SwarmRuntime for ProcessSwarm {
         out.reference = reference.unwrap_or_default();
         Ok(())
     }
-}
-
-fn missing_ids<T>(slots: &[Option<T>]) -> Vec<usize> {
-    slots
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| s.is_none())
-        .map(|(i, _)| i)
-        .collect()
 }

@@ -2,6 +2,7 @@
 //! one driver loop that turns ticks into outputs and a verdict.
 
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::Result;
@@ -23,6 +24,11 @@ pub struct FrameBuffers {
     pub telemetry: Vec<ControllerTelemetry>,
 }
 
+/// The run was stopped by Ctrl-C (or SIGTERM); the CLI exits with 130.
+#[derive(Debug, Clone, Copy, thiserror::Error)]
+#[error("interrupted (Ctrl-C)")]
+pub struct Interrupted;
+
 /// A runtime runs tick `k` of the swarm: it fills in the states and the reference of tick `k`
 /// and the commands computed from them, and lets the plants advance to `k + 1`.
 pub trait SwarmRuntime {
@@ -43,6 +49,18 @@ pub fn drive(
     out_dir: &Path,
     show_progress: bool,
 ) -> Result<RunResult> {
+    drive_until(scenario, runtime, out_dir, show_progress, &AtomicBool::new(false))
+}
+
+/// [`drive`], also stopping once `interrupted` is set (Ctrl-C). The outputs of the ticks
+/// run are written however the run ends.
+pub fn drive_until(
+    scenario: &Scenario,
+    runtime: &mut dyn SwarmRuntime,
+    out_dir: &Path,
+    show_progress: bool,
+    interrupted: &AtomicBool,
+) -> Result<RunResult> {
     let mut monitor = SwarmMonitor::new(scenario);
     let mut recorder = RunRecorder::create(out_dir, scenario)?;
     let mut mcap = McapRecorder::create(out_dir, scenario)?;
@@ -62,6 +80,10 @@ pub fn drive(
     let start = Instant::now();
     let mut result: Result<()> = Ok(());
     for tick in 0..scenario.ticks {
+        if interrupted.load(Ordering::Relaxed) {
+            result = Err(Interrupted.into());
+            break;
+        }
         if let Err(e) = runtime.tick(tick, &mut buf) {
             result = Err(e);
             break;

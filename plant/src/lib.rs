@@ -55,6 +55,11 @@ impl QuadrotorPlant {
     }
 
     /// The state message for the current tick.
+    /// Fault injection (tests of the runtimes' NaN detection): the velocity becomes NaN.
+    pub fn inject_nan(&mut self) {
+        self.state.velocity[0] = f64::NAN;
+    }
+
     pub fn report(&self) -> PlantState {
         PlantState {
             tick: self.tick,

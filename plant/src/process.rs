@@ -30,9 +30,16 @@ pub fn run(args: ProcessArgs) -> Result<()> {
     if !link.wait_for_grant(0)? {
         return Ok(());
     }
+    if link.nan_at(0) {
+        plant.inject_nan();
+    }
     state.send(plant.report())?;
     for k in 0..scenario.ticks {
         let _tick = tracing::debug_span!("tick", k).entered();
+        if !link.begin_tick(k)? {
+            tracing::info!(tick = k, "stopped by the orchestrator");
+            return Ok(());
+        }
         let Some(cmd) =
             link.wait_for(|| format!("command {k} from {agent}"), |_| command.take(k))?
         else {
@@ -40,6 +47,9 @@ pub fn run(args: ProcessArgs) -> Result<()> {
             return Ok(());
         };
         plant.step(&cmd, scenario.time(k), scenario.dt());
+        if link.nan_at(k + 1) {
+            plant.inject_nan();
+        }
         if k + 1 < scenario.ticks {
             state.send(plant.report())?;
         }

@@ -9,6 +9,11 @@
 //! iceoryx2 does not remove everything on a clean exit (a `…global_mgmt` file per prefix stays
 //! in `/dev/shm`, and empty directories stay under the root), and nothing at all after a
 //! crash, so whoever owns the run calls [`RunNamespace::cleanup`] when it ends.
+//!
+//! The owner of a run (the orchestrator) holds [`RunOwner`]: an exclusive `flock` on
+//! `<root>/owner.lock`, which the kernel releases when the owner dies however it dies. A run
+//! whose lock nobody holds is stale, and [`RunNamespace::cleanup_stale`] removes it; a run
+//! whose owner is alive is never touched.
 
 use std::io;
 use std::path::{Path as StdPath, PathBuf};
@@ -24,6 +29,12 @@ use super::error::{Result, TransportError};
 pub const ROOT_BASE: &str = "/tmp/quadswarm";
 /// Where Linux keeps POSIX shared memory.
 const SHM_DIR: &str = "/dev/shm";
+/// The lock file of a run's owner, in its root directory.
+const OWNER_LOCK: &str = "owner.lock";
+/// A run with no owner lock (made by something other than the orchestrator) counts as stale
+/// only when its root directory is this old and it has no live node: it may be starting up.
+const UNOWNED_MIN_AGE: Duration = Duration::from_secs(60);
+
 /// Longest accepted run id. The longest path iceoryx2 builds is a listener socket,
 /// `<root><prefix><listener id: up to 39 digits>.event`, i.e. `64 + 2 * len(run_id)` bytes
 /// with our root and prefix, and a Unix socket path must fit in 108 bytes.
@@ -205,23 +216,63 @@ impl RunNamespace {
         Ok(runs)
     }
 
-    /// Cleans up every run under [`ROOT_BASE`] whose root directory was last modified at least
-    /// `min_age` ago and that has no live node. `min_age` protects a run that is starting up
-    /// (its directory exists before its first node). Returns the runs removed.
-    /// Orphaned `/dev/shm/qs*` files of runs whose root directory is already gone are not found.
-    pub fn cleanup_stale(min_age: Duration) -> io::Result<Vec<(RunNamespace, CleanupReport)>> {
+    /// Creates the root directory and takes the owner lock: call it before any process of
+    /// the run creates a node, and keep the guard until every process of the run has exited.
+    pub fn claim(&self) -> io::Result<RunOwner> {
+        let root = self.root_path();
+        std::fs::create_dir_all(&root).map_err(|e| with_path(e, &root))?;
+        let path = root.join(OWNER_LOCK);
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(|e| with_path(e, &path))?;
+        file.try_lock().map_err(|e| {
+            io::Error::new(
+                io::ErrorKind::AlreadyExists,
+                format!("{}: run {} has an owner already ({e})", path.display(), self.run_id),
+            )
+        })?;
+        Ok(RunOwner { _file: file })
+    }
+
+    /// Whether this run is stale: its owner died (nobody holds the owner lock) or, for a run
+    /// without an owner lock, its root directory is older than a minute and no node of it is
+    /// alive. A run that is being claimed right now looks owned or young, never stale.
+    pub fn is_stale(&self) -> bool {
+        let root = self.root_path();
+        match std::fs::File::open(root.join(OWNER_LOCK)) {
+            // The lock is shared by nobody else's open file: try_lock succeeds only if the
+            // owner's descriptor is gone. Dropping `f` releases our probe lock at once.
+            Ok(f) => f.try_lock().is_ok(),
+            Err(_) => {
+                let age = std::fs::metadata(&root)
+                    .and_then(|m| m.modified())
+                    .ok()
+                    .and_then(|t| t.elapsed().ok());
+                age.is_some_and(|a| a >= UNOWNED_MIN_AGE) && !self.is_alive().unwrap_or(true)
+            }
+        }
+    }
+
+    /// Removes every stale run (see [`is_stale`](Self::is_stale)) under [`ROOT_BASE`], and the
+    /// `/dev/shm` files of runs whose root directory is gone (a run creates its root before
+    /// any shared memory, so such files belong to no live run). Returns what was removed.
+    pub fn cleanup_stale() -> io::Result<Vec<(RunNamespace, CleanupReport)>> {
         let mut removed = Vec::new();
         for ns in Self::list_runs()? {
-            let age = std::fs::metadata(ns.root_path())
-                .and_then(|m| m.modified())
-                .ok()
-                .and_then(|t| t.elapsed().ok());
-            let Some(age) = age else { continue };
-            if age < min_age || ns.is_alive().unwrap_or(true) {
-                continue;
+            if ns.is_stale() {
+                let report = ns.cleanup()?;
+                removed.push((ns, report));
             }
-            let report = ns.cleanup()?;
-            removed.push((ns, report));
+        }
+        for ns in orphaned_shm_runs()? {
+            // Re-check: a run may have claimed its root since the listing.
+            if !ns.root_path().exists() {
+                let report = ns.cleanup()?;
+                removed.push((ns, report));
+            }
         }
         Ok(removed)
     }
@@ -242,6 +293,33 @@ impl RunNamespace {
         out.sort();
         Ok(out)
     }
+}
+
+/// The owner's hold on a run (see [`RunNamespace::claim`]); dropping it releases the lock.
+#[derive(Debug)]
+pub struct RunOwner {
+    _file: std::fs::File,
+}
+
+/// Runs that have `/dev/shm/qs<run id>_*` files but no root directory.
+fn orphaned_shm_runs() -> io::Result<Vec<RunNamespace>> {
+    let mut runs: Vec<RunNamespace> = Vec::new();
+    for entry in std::fs::read_dir(SHM_DIR)? {
+        let name = entry?.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix("qs")) else {
+            continue;
+        };
+        let Some((id, _)) = rest.split_once('_') else {
+            continue;
+        };
+        if let Ok(ns) = RunNamespace::new(id)
+            && !ns.root_path().exists()
+            && !runs.contains(&ns)
+        {
+            runs.push(ns);
+        }
+    }
+    Ok(runs)
 }
 
 fn walk(dir: &StdPath, out: &mut Vec<PathBuf>) -> io::Result<()> {

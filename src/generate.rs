@@ -1,0 +1,1263 @@
+//! `quadswarm new`: scenario files for any swarm.
+//!
+//! [`generate`] turns a [`GenerateSpec`] (how many UAVs, which graph, which trajectory, ...) into
+//! the commented TOML text of a scenario that [`Scenario::from_toml`] accepts. Every generated
+//! choice is explained by a comment next to it. Gains, `delta(t)`, the vehicle and the remedies
+//! are copied from `configs/paper5-calm.toml` (the project's shipped settings), so a generated
+//! scenario is "paper5-calm's controller on another swarm", untuned.
+//!
+//! Randomness (the random graph, the masses, the directions of the initial offsets) comes from
+//! ChaCha8 seeded with the spec's seed, one stream per use, and is turned into numbers here with
+//! integer arithmetic and `sqrt` only, so that a seed gives the same file on every machine and
+//! with every version of the `rand` crates. Separate streams mean that changing, say, the mass
+//! range leaves the graph of a seed unchanged.
+
+use std::f64::consts::PI;
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::config::{DisturbanceKind, FormationSection, PathSpec, TrajectorySection, YawSpec};
+use crate::graph::{CommGraph, GraphError};
+use crate::scenario::{DesiredTrajectory, Formation};
+use crate::Scenario;
+
+/// The template of the settings nobody tunes per swarm: gains, delta, vehicle, remedies.
+const TEMPLATE: &str = include_str!("../configs/paper5-calm.toml");
+const TEMPLATE_NAME: &str = "configs/paper5-calm.toml";
+/// The sections copied verbatim from the template, in this order.
+const TEMPLATE_SECTIONS: [&str; 4] = ["gains", "delta", "vehicle.default", "remedies"];
+
+/// More than this and `L + D`'s eigen-decomposition (O(N^3)) and the file stop being quick;
+/// the process runtime would also start 2N + 1 processes.
+pub const MAX_UAVS: usize = 1000;
+/// Default probability of each extra edge of the random graph (beyond its spanning tree).
+pub const DEFAULT_EXTRA_EDGE_PROBABILITY: f64 = 0.1;
+/// The formation circle is made wide enough that neighbours on it are this far apart (m).
+const FORMATION_SPACING: f64 = 1.0;
+/// ...and never narrower than paper5's unit circle (m).
+const FORMATION_MIN_RADIUS: f64 = 1.0;
+
+/// What is wrong with a [`GenerateSpec`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GenerateError {
+    #[error("uavs: a swarm needs at least 1 UAV")]
+    NoUavs,
+    #[error("uavs: {uavs} is more than the {max} a generated scenario supports")]
+    TooManyUavs { uavs: usize, max: usize },
+    #[error("graph star: needs at least 2 UAVs (a hub and a leaf), got {uavs}")]
+    StarTooSmall { uavs: usize },
+    #[error("hub: UAV id {hub} out of range 1..={uavs}")]
+    HubOutOfRange { hub: usize, uavs: usize },
+    #[error("hub: only the star graph has a hub, not the {graph} graph")]
+    HubWithoutStar { graph: GraphKind },
+    #[error(
+        "extra edges / average degree: only the random graph has them, not the {graph} graph"
+    )]
+    DensityWithoutRandom { graph: GraphKind },
+    #[error("extra-edge probability {p}: must lie in [0, 1]")]
+    ExtraEdgeProbability { p: f64 },
+    #[error(
+        "average degree {degree}: must lie in [{min}, {max}] for {uavs} UAVs (a spanning tree .. the complete graph)"
+    )]
+    AverageDegree {
+        degree: f64,
+        min: f64,
+        max: f64,
+        uavs: usize,
+    },
+    #[error("leaders: no UAV sees the leader; Lemma 1 needs at least one")]
+    NoLeaderLinks,
+    #[error("leaders: UAV id {id} out of range 1..={uavs}")]
+    LeaderIdOutOfRange { id: usize, uavs: usize },
+    #[error("leaders: UAV {id} is listed twice")]
+    DuplicateLeader { id: usize },
+    #[error("leader count {count}: must lie in 1..={uavs}")]
+    LeaderCount { count: usize, uavs: usize },
+    #[error("mass range [{min}, {max}] kg: needs finite 0 < min <= max")]
+    MassRange { min: f64, max: f64 },
+    #[error(
+        "mass {mass} kg: the vehicle's rotors lift at most {liftable:.2} kg at full speed, it could not hover"
+    )]
+    TooHeavy { mass: f64, liftable: f64 },
+    #[error("offset {offset} m: must be finite and >= 0")]
+    Offset { offset: f64 },
+    #[error("dt {dt} s: must be finite and > 0")]
+    Dt { dt: f64 },
+    #[error("duration {duration} s: must be finite and at least one tick (dt = {dt} s)")]
+    Duration { duration: f64, dt: f64 },
+    #[error(
+        "name `{name}`: use letters, digits, `-`, `_` and `.` only (it names the run's output folder)"
+    )]
+    Name { name: String },
+    #[error("unknown {what} `{value}`: expected one of {choices}")]
+    UnknownChoice {
+        what: &'static str,
+        value: String,
+        choices: String,
+    },
+    /// A bug: the generator built a graph the graph module refuses.
+    #[error("internal error: the generated graph is invalid: {0}")]
+    Graph(#[from] GraphError),
+    /// A bug: the built-in template no longer has what the generator copies from it.
+    #[error("internal error: the built-in {TEMPLATE_NAME}: {0}")]
+    Template(String),
+}
+
+/// The communication graph's shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GraphKind {
+    /// `1 - 2 - ... - N - 1`.
+    Ring,
+    /// `1 - 2 - ... - N`.
+    Path,
+    /// Every UAV linked to the hub only.
+    Star,
+    /// Every pair linked.
+    Complete,
+    /// A seeded random spanning tree plus seeded random extra edges: always connected.
+    Random,
+}
+
+impl GraphKind {
+    pub const ALL: [Self; 5] = [
+        Self::Ring,
+        Self::Path,
+        Self::Star,
+        Self::Complete,
+        Self::Random,
+    ];
+    pub const NAMES: [&'static str; 5] = ["ring", "path", "star", "complete", "random"];
+
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// The desired trajectory `n(t)` of the leader.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrajectoryKind {
+    Hover,
+    Circle,
+    Helix,
+    /// The paper's `n(t) = [0.1 t, 0.001 t^2, 0.1 t]`, `psi_0 = t`.
+    Polynomial,
+}
+
+impl TrajectoryKind {
+    pub const ALL: [Self; 4] = [Self::Hover, Self::Circle, Self::Helix, Self::Polynomial];
+    pub const NAMES: [&'static str; 4] = ["hover", "circle", "helix", "polynomial"];
+
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
+
+/// The names of [`DisturbanceKind`], as the scenario file spells them.
+pub const DISTURBANCE_NAMES: [&str; 2] = ["none", "paper"];
+
+pub fn disturbance_name(kind: DisturbanceKind) -> &'static str {
+    match kind {
+        DisturbanceKind::None => DISTURBANCE_NAMES[0],
+        DisturbanceKind::Paper => DISTURBANCE_NAMES[1],
+    }
+}
+
+/// Parses a disturbance name (`none`, `paper`).
+pub fn parse_disturbance(s: &str) -> Result<DisturbanceKind, GenerateError> {
+    let all = [DisturbanceKind::None, DisturbanceKind::Paper];
+    parse_named("disturbance", s, &all, disturbance_name)
+}
+
+fn parse_named<T: Copy>(
+    what: &'static str,
+    s: &str,
+    all: &[T],
+    name: fn(T) -> &'static str,
+) -> Result<T, GenerateError> {
+    all.iter()
+        .copied()
+        .find(|&k| name(k) == s)
+        .ok_or_else(|| GenerateError::UnknownChoice {
+            what,
+            value: s.to_string(),
+            choices: all.iter().map(|&k| name(k)).collect::<Vec<_>>().join(", "),
+        })
+}
+
+impl FromStr for GraphKind {
+    type Err = GenerateError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        parse_named("graph", s, &Self::ALL, Self::name)
+    }
+}
+
+impl FromStr for TrajectoryKind {
+    type Err = GenerateError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        parse_named("trajectory", s, &Self::ALL, Self::name)
+    }
+}
+
+impl fmt::Display for GraphKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl fmt::Display for TrajectoryKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Which UAVs see the leader (`d_i = 1`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum LeaderLinks {
+    /// These 1-based ids.
+    Ids(Vec<usize>),
+    /// This many, chosen deterministically: the star's hub first, otherwise evenly spread
+    /// over the ids (`1 + j N / K`).
+    Count(usize),
+}
+
+/// How dense the random graph is beyond its spanning tree.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RandomDensity {
+    /// Each pair not in the tree gets an edge with this probability.
+    ExtraEdgeProbability(f64),
+    /// Add uniformly chosen extra edges until the average degree `2 E / N` is this (rounded to
+    /// a whole number of edges).
+    AverageDegree(f64),
+}
+
+/// Everything `quadswarm new` asks for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GenerateSpec {
+    /// Scenario name (default `<graph><N>-<trajectory>-s<seed>`).
+    pub name: Option<String>,
+    pub uavs: usize,
+    pub graph: GraphKind,
+    /// Seeds the random graph, the masses and the offset directions.
+    pub seed: u64,
+    pub leaders: LeaderLinks,
+    /// Random graph only (default [`DEFAULT_EXTRA_EDGE_PROBABILITY`]).
+    pub density: Option<RandomDensity>,
+    /// Star only: the hub's id (default 1).
+    pub hub: Option<usize>,
+    pub trajectory: TrajectoryKind,
+    pub disturbance: DisturbanceKind,
+    /// `[min, max]` (kg): each UAV's mass drawn uniformly; `None`: every UAV has the template's.
+    pub mass: Option<[f64; 2]>,
+    /// Distance (m) of each UAV's start from its formation position `n(0) + F_i(0)`.
+    pub offset: f64,
+    /// Simulated time (s).
+    pub duration: f64,
+    /// Tick length (s).
+    pub dt: f64,
+}
+
+impl Default for GenerateSpec {
+    fn default() -> Self {
+        Self {
+            name: None,
+            uavs: 5,
+            graph: GraphKind::Ring,
+            seed: 0,
+            leaders: LeaderLinks::Count(1),
+            density: None,
+            hub: None,
+            trajectory: TrajectoryKind::Polynomial,
+            disturbance: DisturbanceKind::None,
+            mass: None,
+            offset: 1.0,
+            duration: 120.0,
+            dt: 0.001,
+        }
+    }
+}
+
+impl GenerateSpec {
+    /// The `quadswarm new` command line that gives this spec (written into the file's header,
+    /// so a generated file says how to make it again).
+    pub fn command_line(&self) -> String {
+        let mut words = vec![
+            "quadswarm new".to_string(),
+            format!("--uavs {}", self.uavs),
+            format!("--graph {}", self.graph),
+            format!("--seed {}", self.seed),
+        ];
+        if let Some(hub) = self.hub {
+            words.push(format!("--hub {hub}"));
+        }
+        match self.density {
+            Some(RandomDensity::ExtraEdgeProbability(p)) => words.push(format!("--extra-edges {p}")),
+            Some(RandomDensity::AverageDegree(d)) => words.push(format!("--degree {d}")),
+            None => {}
+        }
+        words.push(match &self.leaders {
+            LeaderLinks::Ids(ids) => format!("--leaders {}", join(ids, ",")),
+            LeaderLinks::Count(k) => format!("--leader-count {k}"),
+        });
+        words.push(format!("--trajectory {}", self.trajectory));
+        words.push(format!(
+            "--disturbance {}",
+            disturbance_name(self.disturbance)
+        ));
+        if let Some([lo, hi]) = self.mass {
+            words.push(format!("--mass {lo},{hi}"));
+        }
+        words.push(format!("--offset {}", self.offset));
+        words.push(format!("--duration {}", self.duration));
+        words.push(format!("--dt {}", self.dt));
+        if let Some(name) = &self.name {
+            words.push(format!("--name {name}"));
+        }
+        words.join(" ")
+    }
+}
+
+/// The commented TOML text of the scenario `spec` describes.
+pub fn generate(spec: &GenerateSpec) -> Result<String, GenerateError> {
+    let plan = Plan::new(spec)?;
+    Ok(render(spec, &plan))
+}
+
+/// Every choice made, before any text is written.
+struct Plan {
+    name: String,
+    edges: Vec<[usize; 2]>,
+    leaders: Vec<usize>,
+    graph: CommGraph,
+    density_note: String,
+    formation: FormationSection,
+    trajectory: TrajectorySection,
+    masses: Option<Vec<f64>>,
+    starts: Vec<Start>,
+    template: Template,
+}
+
+/// One UAV's initial position `n(0) + F_i(0) + offset u_i`.
+struct Start {
+    on_formation: [f64; 3],
+    direction: [f64; 3],
+    position: [f64; 3],
+}
+
+impl Plan {
+    fn new(spec: &GenerateSpec) -> Result<Self, GenerateError> {
+        validate(spec)?;
+        let template = Template::load()?;
+        let n = spec.uavs;
+        let (edges, density_note) = edges(spec)?;
+        let leaders = leaders(spec)?;
+        let graph = CommGraph::new(n, &edges, &leaders)?;
+        let masses = spec
+            .mass
+            .map(|range| masses(spec, range, &template))
+            .transpose()?;
+        let formation = formation(n);
+        let trajectory = trajectory(spec.trajectory);
+        let starts = starts(spec, &formation, &trajectory);
+        Ok(Self {
+            name: spec.name.clone().unwrap_or_else(|| default_name(spec)),
+            edges,
+            leaders,
+            graph,
+            density_note,
+            formation,
+            trajectory,
+            masses,
+            starts,
+            template,
+        })
+    }
+}
+
+fn default_name(spec: &GenerateSpec) -> String {
+    format!(
+        "{}{}-{}-s{}",
+        spec.graph, spec.uavs, spec.trajectory, spec.seed
+    )
+}
+
+// ---------------------------------------------------------------------------------------------
+// Validation
+
+fn validate(spec: &GenerateSpec) -> Result<(), GenerateError> {
+    let n = spec.uavs;
+    if n == 0 {
+        return Err(GenerateError::NoUavs);
+    }
+    if n > MAX_UAVS {
+        return Err(GenerateError::TooManyUavs {
+            uavs: n,
+            max: MAX_UAVS,
+        });
+    }
+    validate_graph_options(spec)?;
+    validate_leaders(spec)?;
+    if let Some([min, max]) = spec.mass
+        && !(min.is_finite() && max.is_finite() && min > 0.0 && min <= max)
+    {
+        return Err(GenerateError::MassRange { min, max });
+    }
+    if !(spec.offset.is_finite() && spec.offset >= 0.0) {
+        return Err(GenerateError::Offset {
+            offset: spec.offset,
+        });
+    }
+    if !(spec.dt.is_finite() && spec.dt > 0.0) {
+        return Err(GenerateError::Dt { dt: spec.dt });
+    }
+    if !(spec.duration.is_finite() && spec.duration >= spec.dt) {
+        return Err(GenerateError::Duration {
+            duration: spec.duration,
+            dt: spec.dt,
+        });
+    }
+    if let Some(name) = &spec.name {
+        validate_name(name)?;
+    }
+    Ok(())
+}
+
+fn validate_graph_options(spec: &GenerateSpec) -> Result<(), GenerateError> {
+    let n = spec.uavs;
+    if spec.graph == GraphKind::Star && n < 2 {
+        return Err(GenerateError::StarTooSmall { uavs: n });
+    }
+    match spec.hub {
+        Some(_) if spec.graph != GraphKind::Star => {
+            return Err(GenerateError::HubWithoutStar { graph: spec.graph });
+        }
+        Some(hub) if hub == 0 || hub > n => {
+            return Err(GenerateError::HubOutOfRange { hub, uavs: n });
+        }
+        _ => {}
+    }
+    match spec.density {
+        Some(_) if spec.graph != GraphKind::Random => {
+            Err(GenerateError::DensityWithoutRandom { graph: spec.graph })
+        }
+        Some(RandomDensity::ExtraEdgeProbability(p)) if !(0.0..=1.0).contains(&p) => {
+            Err(GenerateError::ExtraEdgeProbability { p })
+        }
+        Some(RandomDensity::AverageDegree(degree)) => {
+            let (min, max) = degree_range(n);
+            // A little slack so that typing the bound itself (e.g. 1.8 for 10 UAVs) is accepted.
+            if degree.is_finite() && degree >= min - 1e-9 && degree <= max + 1e-9 {
+                Ok(())
+            } else {
+                Err(GenerateError::AverageDegree {
+                    degree,
+                    min,
+                    max,
+                    uavs: n,
+                })
+            }
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The average degrees a connected simple graph on `n` vertices can have: a tree's
+/// `2 (n - 1) / n` up to the complete graph's `n - 1`.
+fn degree_range(n: usize) -> (f64, f64) {
+    let n = n as f64;
+    (2.0 * (n - 1.0) / n, n - 1.0)
+}
+
+fn validate_leaders(spec: &GenerateSpec) -> Result<(), GenerateError> {
+    let n = spec.uavs;
+    match &spec.leaders {
+        LeaderLinks::Count(count) if *count == 0 || *count > n => Err(GenerateError::LeaderCount {
+            count: *count,
+            uavs: n,
+        }),
+        LeaderLinks::Count(_) => Ok(()),
+        LeaderLinks::Ids(ids) if ids.is_empty() => Err(GenerateError::NoLeaderLinks),
+        LeaderLinks::Ids(ids) => {
+            for (k, &id) in ids.iter().enumerate() {
+                if id == 0 || id > n {
+                    return Err(GenerateError::LeaderIdOutOfRange { id, uavs: n });
+                }
+                if ids[..k].contains(&id) {
+                    return Err(GenerateError::DuplicateLeader { id });
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+fn validate_name(name: &str) -> Result<(), GenerateError> {
+    let ok = !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+        && !name.starts_with('.');
+    if ok {
+        Ok(())
+    } else {
+        Err(GenerateError::Name {
+            name: name.to_string(),
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Seeded randomness, portable: only integer arithmetic and sqrt on ChaCha8's output.
+
+/// One independent stream per use, so that one option never shifts another's draws.
+#[derive(Clone, Copy)]
+enum Stream {
+    Graph = 0,
+    Masses = 1,
+    Offsets = 2,
+}
+
+fn rng(seed: u64, stream: Stream) -> ChaCha8Rng {
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed.to_le_bytes());
+    let mut rng = ChaCha8Rng::from_seed(key);
+    rng.set_stream(stream as u64);
+    rng
+}
+
+/// Uniform in `[0, 1)`: the top 53 bits of one draw.
+fn unit(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Uniform in `0..n` (`n >= 1`), unbiased: draws from the largest multiple of `n` below 2^64.
+fn below(rng: &mut ChaCha8Rng, n: usize) -> usize {
+    let n = n as u64;
+    let limit = u64::MAX - u64::MAX % n;
+    loop {
+        let x = rng.next_u64();
+        if x < limit {
+            return (x % n) as usize;
+        }
+    }
+}
+
+/// A uniformly distributed unit vector: a point uniform in the cube, kept if inside the unit
+/// ball (and not at its centre), normalised.
+fn direction(rng: &mut ChaCha8Rng) -> [f64; 3] {
+    loop {
+        let p = [0, 1, 2].map(|_| 2.0 * unit(rng) - 1.0);
+        let r2 = p.iter().map(|x| x * x).sum::<f64>();
+        if r2 > 1e-6 && r2 <= 1.0 {
+            let r = r2.sqrt();
+            return p.map(|x| x / r);
+        }
+    }
+}
+
+fn shuffle<T>(rng: &mut ChaCha8Rng, items: &mut [T]) {
+    for k in (1..items.len()).rev() {
+        items.swap(k, below(rng, k + 1));
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Graph
+
+/// The edges (1-based, `a < b`, sorted) and, for the random graph, what made it so dense.
+fn edges(spec: &GenerateSpec) -> Result<(Vec<[usize; 2]>, String), GenerateError> {
+    let n = spec.uavs;
+    let mut edges = match spec.graph {
+        GraphKind::Path => (1..n).map(|i| [i, i + 1]).collect(),
+        // Two UAVs: the ring's closing edge would repeat [1, 2].
+        GraphKind::Ring if n >= 3 => (1..=n).map(|i| [i, i % n + 1]).collect(),
+        GraphKind::Ring => (1..n).map(|i| [i, i + 1]).collect(),
+        GraphKind::Star => {
+            let hub = spec.hub.unwrap_or(1);
+            (1..=n).filter(|&j| j != hub).map(|j| [hub, j]).collect()
+        }
+        GraphKind::Complete => all_pairs(n),
+        GraphKind::Random => return Ok(random_edges(spec)),
+    };
+    normalise(&mut edges);
+    Ok((edges, String::new()))
+}
+
+fn all_pairs(n: usize) -> Vec<[usize; 2]> {
+    (1..=n)
+        .flat_map(|a| (a + 1..=n).map(move |b| [a, b]))
+        .collect()
+}
+
+/// Each edge as `[low, high]`, in lexicographic order: the file reads the same for equal graphs.
+fn normalise(edges: &mut [[usize; 2]]) {
+    for e in edges.iter_mut() {
+        e.sort_unstable();
+    }
+    edges.sort_unstable();
+}
+
+/// A random spanning tree (connected, so every UAV reaches whichever UAV sees the leader), plus
+/// random extra edges.
+fn random_edges(spec: &GenerateSpec) -> (Vec<[usize; 2]>, String) {
+    let n = spec.uavs;
+    let mut rng = rng(spec.seed, Stream::Graph);
+    let mut edges = random_tree(&mut rng, n);
+    let mut tree = edges.clone();
+    normalise(&mut tree);
+    let mut others: Vec<[usize; 2]> = all_pairs(n)
+        .into_iter()
+        .filter(|e| tree.binary_search(e).is_err())
+        .collect();
+    let density = spec.density.unwrap_or(RandomDensity::ExtraEdgeProbability(
+        DEFAULT_EXTRA_EDGE_PROBABILITY,
+    ));
+    let note = match density {
+        RandomDensity::ExtraEdgeProbability(p) => {
+            edges.extend(others.into_iter().filter(|_| unit(&mut rng) < p));
+            format!("each other pair with probability {p}")
+        }
+        RandomDensity::AverageDegree(d) => {
+            let target = (d * n as f64 / 2.0).round() as usize;
+            let extra = target.saturating_sub(n - 1).min(others.len());
+            shuffle(&mut rng, &mut others);
+            edges.extend_from_slice(&others[..extra]);
+            format!("{extra} other pairs chosen uniformly for an average degree of {d}")
+        }
+    };
+    normalise(&mut edges);
+    (edges, note)
+}
+
+/// A random recursive tree over a random order of the UAVs: each UAV in turn links to a
+/// uniformly chosen earlier one.
+fn random_tree(rng: &mut ChaCha8Rng, n: usize) -> Vec<[usize; 2]> {
+    let mut order: Vec<usize> = (1..=n).collect();
+    shuffle(rng, &mut order);
+    (1..n).map(|k| [order[k], order[below(rng, k)]]).collect()
+}
+
+/// The leader-linked ids, ascending.
+fn leaders(spec: &GenerateSpec) -> Result<Vec<usize>, GenerateError> {
+    let n = spec.uavs;
+    let mut ids = match &spec.leaders {
+        LeaderLinks::Ids(ids) => ids.clone(),
+        // The hub reaches every UAV in one hop: it sees the leader first.
+        LeaderLinks::Count(k) if spec.graph == GraphKind::Star => {
+            let hub = spec.hub.unwrap_or(1);
+            let leaves: Vec<usize> = (1..=n).filter(|&j| j != hub).collect();
+            std::iter::once(hub)
+                .chain(spread(&leaves, k - 1))
+                .collect()
+        }
+        LeaderLinks::Count(k) => spread(&(1..=n).collect::<Vec<_>>(), *k),
+    };
+    ids.sort_unstable();
+    if ids.is_empty() {
+        return Err(GenerateError::NoLeaderLinks);
+    }
+    Ok(ids)
+}
+
+/// `k` of `items` (`k <= len`), evenly spread, starting with the first.
+fn spread(items: &[usize], k: usize) -> Vec<usize> {
+    (0..k).map(|j| items[j * items.len() / k]).collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Formation, trajectory, vehicles, initial states
+
+/// A static circle around the leader, wide enough that neighbours on it are
+/// `FORMATION_SPACING` apart (chord `2 r sin(pi / N)`), in centimetres rounded up.
+fn formation(n: usize) -> FormationSection {
+    let radius = if n == 1 {
+        0.0
+    } else {
+        let r = FORMATION_SPACING / (2.0 * (PI / n as f64).sin());
+        (r.max(FORMATION_MIN_RADIUS) * 100.0).ceil() / 100.0
+    };
+    FormationSection {
+        radius,
+        phase: 0.0,
+        rate: 0.0,
+        offsets: Vec::new(),
+    }
+}
+
+fn trajectory(kind: TrajectoryKind) -> TrajectorySection {
+    let path = match kind {
+        TrajectoryKind::Hover => PathSpec::Hover {
+            position: [0.0, 0.0, 2.0],
+        },
+        TrajectoryKind::Circle => PathSpec::Circle {
+            center: [0.0, 0.0, 2.0],
+            radius: 3.0,
+            omega: 0.1,
+        },
+        TrajectoryKind::Helix => PathSpec::Helix {
+            center: [0.0, 0.0, 0.0],
+            radius: 3.0,
+            omega: 0.1,
+            climb_rate: 0.1,
+        },
+        TrajectoryKind::Polynomial => PathSpec::Polynomial {
+            x: vec![0.0, 0.1],
+            y: vec![0.0, 0.0, 0.001],
+            z: vec![0.0, 0.1],
+        },
+    };
+    // The paper turns its yaw with psi_0 = t; the other paths keep the heading.
+    let rate = if kind == TrajectoryKind::Polynomial {
+        1.0
+    } else {
+        0.0
+    };
+    TrajectorySection {
+        path,
+        yaw: YawSpec { initial: 0.0, rate },
+    }
+}
+
+/// Per UAV, a mass uniform in `[min, max]`, rounded to grams and kept inside the range.
+fn masses(
+    spec: &GenerateSpec,
+    [min, max]: [f64; 2],
+    template: &Template,
+) -> Result<Vec<f64>, GenerateError> {
+    let liftable = template.liftable_mass();
+    if max >= liftable {
+        return Err(GenerateError::TooHeavy {
+            mass: max,
+            liftable,
+        });
+    }
+    let mut rng = rng(spec.seed, Stream::Masses);
+    Ok((0..spec.uavs)
+        .map(|_| round_to(min + (max - min) * unit(&mut rng), 1e3).clamp(min, max))
+        .collect())
+}
+
+/// `h_i(0) = n(0) + F_i(0) + offset u_i`, `u_i` a seeded random unit vector; micrometres.
+fn starts(
+    spec: &GenerateSpec,
+    formation: &FormationSection,
+    trajectory: &TrajectorySection,
+) -> Vec<Start> {
+    // The simulator's own n(t) and F_i(t), so the start is exactly where the formation is.
+    let n0 = DesiredTrajectory::new(trajectory).reference(0, 0.0).n;
+    let shape = Formation::new(formation, spec.uavs);
+    let mut rng = rng(spec.seed, Stream::Offsets);
+    (0..spec.uavs)
+        .map(|i| {
+            let f0 = shape.at(i, 0.0).f;
+            let on_formation = [0, 1, 2].map(|l| n0[l] + f0[l]);
+            let direction = direction(&mut rng);
+            let position = [0, 1, 2]
+                .map(|l| round_to(on_formation[l] + spec.offset * direction[l], 1e6));
+            Start {
+                on_formation,
+                direction,
+                position,
+            }
+        })
+        .collect()
+}
+
+/// `x` rounded to `1 / per_unit` (dividing by an exact power of ten gives the decimal's
+/// nearest double, so the file shows short numbers).
+fn round_to(x: f64, per_unit: f64) -> f64 {
+    let y = (x * per_unit).round() / per_unit;
+    if y == 0.0 { 0.0 } else { y } // no "-0.0" in the file
+}
+
+// ---------------------------------------------------------------------------------------------
+// The template: paper5-calm's settings
+
+struct Template {
+    /// The copied sections' text, in `TEMPLATE_SECTIONS` order.
+    sections: Vec<String>,
+    scenario: Scenario,
+}
+
+impl Template {
+    fn load() -> Result<Self, GenerateError> {
+        let scenario = Scenario::from_toml(TEMPLATE, Path::new(TEMPLATE_NAME))
+            .map_err(|e| GenerateError::Template(e.to_string()))?;
+        let sections = TEMPLATE_SECTIONS
+            .iter()
+            .map(|s| {
+                section_text(TEMPLATE, s)
+                    .ok_or_else(|| GenerateError::Template(format!("no [{s}] section")))
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(Self { sections, scenario })
+    }
+
+    /// The heaviest vehicle that four rotors at full speed hold up: `4 b w_max^2 / g`.
+    fn liftable_mass(&self) -> f64 {
+        let v = &self.scenario.spec.vehicle.default;
+        4.0 * v.thrust_coefficient * v.rotor_speed_max.powi(2) / self.scenario.spec.gravity
+    }
+
+    fn section(&self, header: &str) -> &str {
+        let k = TEMPLATE_SECTIONS.iter().position(|s| *s == header);
+        k.map_or("", |k| self.sections[k].as_str())
+    }
+}
+
+/// The lines of section `[header]` in `file`, with the comment lines right above its header,
+/// without the blank and comment lines that end it (those introduce the next section).
+fn section_text(file: &str, header: &str) -> Option<String> {
+    let lines: Vec<&str> = file.lines().collect();
+    let is_comment = |l: &str| l.trim_start().starts_with('#');
+    let at = lines.iter().position(|l| l.trim() == format!("[{header}]"))?;
+    let mut start = at;
+    while start > 0 && is_comment(lines[start - 1]) {
+        start -= 1;
+    }
+    let mut end = at + 1;
+    while end < lines.len() && !lines[end].trim_start().starts_with('[') {
+        end += 1;
+    }
+    while end > at + 1 && (lines[end - 1].trim().is_empty() || is_comment(lines[end - 1])) {
+        end -= 1;
+    }
+    Some(lines[start..end].join("\n"))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Rendering
+
+fn render(spec: &GenerateSpec, plan: &Plan) -> String {
+    let sections = [
+        header(spec, plan),
+        graph_section(spec, plan),
+        formation_section(plan),
+        trajectory_section(plan),
+        template_intro(),
+        plan.template.section("gains").to_string(),
+        plan.template.section("delta").to_string(),
+        disturbance_section(spec),
+        plan.template.section("vehicle.default").to_string(),
+        overrides_section(spec, plan),
+        initial_section(spec, plan),
+        check_section(spec),
+        plan.template.section("remedies").to_string(),
+    ];
+    let mut text = sections
+        .iter()
+        .map(|s| s.trim_end())
+        .collect::<Vec<_>>()
+        .join("\n\n");
+    text.push('\n');
+    text
+}
+
+fn header(spec: &GenerateSpec, plan: &Plan) -> String {
+    let description = describe(spec, plan);
+    format!(
+        "# Generated by `{}`;\n\
+         # the same command gives this same file on any machine.\n\
+         # {description}.\n\
+         # Untuned: the controller's settings are paper5-calm's (see the comment above [gains]).\n\
+         name = {}\n\
+         description = {}\n\
+         dt = {}\n\
+         duration = {}\n\
+         gravity = {}",
+        spec.command_line(),
+        toml_string(&plan.name),
+        toml_string(&description),
+        num(spec.dt),
+        num(spec.duration),
+        num(plan.template.scenario.spec.gravity),
+    )
+}
+
+/// One line saying what the scenario is.
+fn describe(spec: &GenerateSpec, plan: &Plan) -> String {
+    let masses = match spec.mass {
+        Some([lo, hi]) => format!("masses {}..{} kg", num(lo), num(hi)),
+        None => "equal masses".to_string(),
+    };
+    let disturbance = match spec.disturbance {
+        DisturbanceKind::None => "no disturbance",
+        DisturbanceKind::Paper => "the paper's disturbances",
+    };
+    format!(
+        "{} UAVs on a {} graph (leader links {}), {} trajectory, {disturbance}, {masses}, \
+         starting {} m off the formation",
+        spec.uavs,
+        spec.graph,
+        list(&plan.leaders),
+        spec.trajectory,
+        num(spec.offset)
+    )
+}
+
+fn graph_section(spec: &GenerateSpec, plan: &Plan) -> String {
+    let hops = plan.graph.hops_from_leader();
+    let depth = hops.iter().copied().max().unwrap_or(0);
+    let farthest: Vec<usize> = (0..spec.uavs).filter(|&i| hops[i] == depth).map(|i| i + 1).collect();
+    let lambda = plan.graph.lemma1_min_eigenvalue();
+    let note = format!(
+        "{}. Leader links {}. Max {depth} hops from a leader-linked UAV (UAVs {}); smallest \
+         eigenvalue of L + D {lambda:.4} (Lemma 1 needs it > 0).",
+        graph_origin(spec, plan),
+        list(&plan.leaders),
+        list(&farthest)
+    );
+    format!(
+        "# {}\n\
+         # {} edges, average degree {:.2}. Leader links: {} ({}).\n\
+         # Farthest from the leader: UAVs {} at {depth} hops (every relay slows the information).\n\
+         # Smallest eigenvalue of L + D: {lambda:.4} > 0, so Lemma 1 holds; it is the decay rate of the\n\
+         # slowest, common mode of the formation error through chi.\n\
+         [graph]\n\
+         uavs = {}\n\
+         edges = {}\n\
+         leader = {}\n\
+         note = {}",
+        graph_origin(spec, plan),
+        plan.edges.len(),
+        2.0 * plan.edges.len() as f64 / spec.uavs as f64,
+        list(&plan.leaders),
+        leader_origin(spec),
+        list(&farthest),
+        spec.uavs,
+        edge_list(&plan.edges),
+        list(&plan.leaders),
+        toml_string(&note),
+    )
+}
+
+/// What the graph is and why it is connected.
+fn graph_origin(spec: &GenerateSpec, plan: &Plan) -> String {
+    let n = spec.uavs;
+    match spec.graph {
+        GraphKind::Ring if n >= 3 => format!("A ring 1-2-...-{n}-1"),
+        GraphKind::Ring | GraphKind::Path => format!("A path 1-2-...-{n}"),
+        GraphKind::Star => format!(
+            "A star: every UAV linked to hub UAV {} only",
+            spec.hub.unwrap_or(1)
+        ),
+        GraphKind::Complete => "The complete graph: every pair linked".to_string(),
+        GraphKind::Random => format!(
+            "A random graph (seed {}): a random spanning tree, so connected, plus {}",
+            spec.seed, plan.density_note
+        ),
+    }
+}
+
+fn leader_origin(spec: &GenerateSpec) -> String {
+    match (&spec.leaders, spec.graph) {
+        (LeaderLinks::Ids(_), _) => "as asked".to_string(),
+        (LeaderLinks::Count(k), GraphKind::Star) => {
+            format!("{k} asked: the hub first, which reaches every UAV in one hop, then spread")
+        }
+        (LeaderLinks::Count(k), _) => format!("{k} asked: spread evenly over the ids"),
+    }
+}
+
+fn formation_section(plan: &Plan) -> String {
+    let f = &plan.formation;
+    let n = plan.starts.len();
+    let why = if n == 1 {
+        "One UAV: no formation, it flies on n(t) itself.".to_string()
+    } else {
+        format!(
+            "A static circle of radius {} m around the leader,\n\
+             # F_i = {} [cos(2 pi i / {n}), sin(2 pi i / {n}), 0]: neighbours on it {:.2} m apart \
+             (at least {} m,\n\
+             # radius at least {} m). Static, unlike the paper's (rate = pi / 50), so only n(t) moves.",
+            num(f.radius),
+            num(f.radius),
+            2.0 * f.radius * (PI / n as f64).sin(),
+            num(FORMATION_SPACING),
+            num(FORMATION_MIN_RADIUS),
+        )
+    };
+    format!(
+        "# {why}\n[formation]\nradius = {}\nphase = {}\nrate = {}",
+        num(f.radius),
+        num(f.phase),
+        num(f.rate)
+    )
+}
+
+fn trajectory_section(plan: &Plan) -> String {
+    let t = &plan.trajectory;
+    let (why, keys) = match &t.path {
+        PathSpec::Hover { position } => (
+            format!("Hover at {}: the formation settles and holds still.", vec3(position)),
+            format!("kind = \"hover\"\nposition = {}", vec3(position)),
+        ),
+        PathSpec::Circle {
+            center,
+            radius,
+            omega,
+        } => (
+            format!(
+                "A horizontal circle: radius {} m around {}, {} rad/s ({} m/s); constant yaw.",
+                num(*radius),
+                vec3(center),
+                num(*omega),
+                num(radius * omega)
+            ),
+            format!(
+                "kind = \"circle\"\ncenter = {}\nradius = {}\nomega = {}",
+                vec3(center),
+                num(*radius),
+                num(*omega)
+            ),
+        ),
+        PathSpec::Helix {
+            center,
+            radius,
+            omega,
+            climb_rate,
+        } => (
+            format!(
+                "A helix (line8's): radius {} m, {} rad/s, climbing {} m/s; constant yaw.",
+                num(*radius),
+                num(*omega),
+                num(*climb_rate)
+            ),
+            format!(
+                "kind = \"helix\"\ncenter = {}\nradius = {}\nomega = {}\nclimb_rate = {}",
+                vec3(center),
+                num(*radius),
+                num(*omega),
+                num(*climb_rate)
+            ),
+        ),
+        PathSpec::Polynomial { x, y, z } => (
+            "The paper's n(t) = [0.1 t, 0.001 t^2, 0.1 t], psi_0 = t.".to_string(),
+            format!(
+                "kind = \"polynomial\"\nx = {}\ny = {}\nz = {}",
+                nums(x),
+                nums(y),
+                nums(z)
+            ),
+        ),
+    };
+    format!(
+        "# {why}\n[trajectory]\n{keys}\nyaw = {{ initial = {}, rate = {} }}",
+        num(t.yaw.initial),
+        num(t.yaw.rate)
+    )
+}
+
+fn template_intro() -> String {
+    "# Gains, delta(t), the vehicle and the remedies below are paper5-calm's (configs/paper5-calm.toml,\n\
+     # the project's shipped settings), copied unchanged with their comments: nobody tuned them for\n\
+     # this swarm."
+        .to_string()
+}
+
+fn disturbance_section(spec: &GenerateSpec) -> String {
+    let why = match spec.disturbance {
+        DisturbanceKind::None => {
+            "No disturbance (paper5-calm): the error should settle at its numerical floor."
+        }
+        DisturbanceKind::Paper => {
+            "The paper's disturbances (paper5): w_h = w_v = 0.25 sin t cos t,\n\
+             # w_m = w_n = 0.15 cos^2 t + 0.25 sin t on every axis."
+        }
+    };
+    format!(
+        "# {why}\n[disturbance]\nkind = \"{}\"",
+        disturbance_name(spec.disturbance)
+    )
+}
+
+fn overrides_section(spec: &GenerateSpec, plan: &Plan) -> String {
+    let (Some([lo, hi]), Some(masses)) = (spec.mass, &plan.masses) else {
+        return "# Every UAV is vehicle.default (no mass range asked).".to_string();
+    };
+    let entries = masses
+        .iter()
+        .enumerate()
+        .map(|(i, m)| format!("[[vehicle.overrides]]\nuav = {}\nmass = {}", i + 1, num(*m)))
+        .collect::<Vec<_>>()
+        .join("\n\n");
+    format!(
+        "# Masses drawn uniformly in [{}, {}] kg (seed {}), to the gram; everything else is\n\
+         # vehicle.default. The controller does not know them: its adaptive terms must cope.\n{entries}",
+        num(lo),
+        num(hi),
+        spec.seed
+    )
+}
+
+fn initial_section(spec: &GenerateSpec, plan: &Plan) -> String {
+    let rows = plan
+        .starts
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            format!(
+                "    {},   # UAV {}: n(0) + F_{}(0) = {} plus {} m along {}",
+                vec3(&s.position),
+                i + 1,
+                i + 1,
+                vec3(&s.on_formation.map(|x| round_to(x, 1e6))),
+                num(spec.offset),
+                vec3(&s.direction.map(|x| round_to(x, 1e3)))
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    format!(
+        "# h_i(0) = n(0) + F_i(0) + {} u_i: each UAV {} m from its place in the formation, in a\n\
+         # random direction u_i (seed {}), to the micrometre. Velocities, attitudes, rates: zero.\n\
+         [initial]\npositions = [\n{rows}\n]",
+        num(spec.offset),
+        num(spec.offset),
+        spec.seed
+    )
+}
+
+/// paper5-calm's verdict without disturbance, paper5's with the paper's.
+fn check_section(spec: &GenerateSpec) -> String {
+    // paper5's window is the last 10 of 120 s: the same fraction of any duration.
+    let settle = round_to(spec.duration * 11.0 / 12.0, 1e3);
+    match spec.disturbance {
+        DisturbanceKind::None => format!(
+            "# paper5-calm's verdict: over the last 1/12 of the run (its 110..120 s), every error below\n\
+             # 5 cm and not growing.\n\
+             [check]\n\
+             settle_time = {}\n\
+             tolerance = 0.05\n\
+             require_falling = true\n\
+             growth_allowance = 0.0005   # 1% of the tolerance: a run settled at its numerical floor is flat",
+            num(settle)
+        ),
+        DisturbanceKind::Paper => format!(
+            "# paper5's verdict: over the last 1/12 of the run (its 110..120 s), every error below 1 m\n\
+             # (the disturbed error is a steady oscillation, not a decay).\n\
+             [check]\n\
+             settle_time = {}\n\
+             tolerance = 1.0",
+            num(settle)
+        ),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// TOML text helpers
+
+/// A float as TOML: shortest round-trip form, always with a `.` or exponent (`120.0`, not `120`).
+fn num(x: f64) -> String {
+    format!("{x:?}")
+}
+
+fn nums(xs: &[f64]) -> String {
+    format!("[{}]", xs.iter().map(|&x| num(x)).collect::<Vec<_>>().join(", "))
+}
+
+fn vec3(v: &[f64; 3]) -> String {
+    nums(v)
+}
+
+fn join(ids: &[usize], sep: &str) -> String {
+    ids.iter()
+        .map(|i| i.to_string())
+        .collect::<Vec<_>>()
+        .join(sep)
+}
+
+fn list(ids: &[usize]) -> String {
+    format!("[{}]", join(ids, ", "))
+}
+
+/// The edges, wrapped to about 96 columns (the complete graph on 40 UAVs has 780).
+fn edge_list(edges: &[[usize; 2]]) -> String {
+    let items: Vec<String> = edges.iter().map(|[a, b]| format!("[{a}, {b}]")).collect();
+    if items.iter().map(|s| s.len() + 2).sum::<usize>() < 80 {
+        return format!("[{}]", items.join(", "));
+    }
+    let mut lines = vec![String::new()];
+    for item in items {
+        let line = lines.last_mut().expect("lines is never empty");
+        if !line.is_empty() && line.len() + item.len() + 2 > 92 {
+            lines.push(String::new());
+        }
+        let line = lines.last_mut().expect("lines is never empty");
+        line.push_str(&item);
+        line.push_str(", ");
+    }
+    let body = lines
+        .iter()
+        .map(|l| format!("    {}", l.trim_end()))
+        .collect::<Vec<_>>()
+        .join("\n");
+    format!("[\n{body}\n]")
+}
+
+/// A TOML basic string.
+fn toml_string(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            c if c.is_control() => out.push_str(&format!("\\u{:04X}", c as u32)),
+            c => out.push(c),
+        }
+    }
+    out.push('"');
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn template_sections_are_found_whole() {
+        let gains = section_text(TEMPLATE, "gains").expect("[gains]");
+        assert!(gains.starts_with("[gains]\nk_h = 1.0"));
+        assert!(gains.ends_with("alpha_derivative = \"full\""));
+        let delta = section_text(TEMPLATE, "delta").expect("[delta]");
+        assert!(delta.starts_with("# delta(t) = 0.1 exp(-t)\n[delta]"), "{delta}");
+        assert!(section_text(TEMPLATE, "nope").is_none());
+    }
+
+    #[test]
+    fn below_is_in_range_and_unit_in_zero_one() {
+        let mut r = rng(3, Stream::Graph);
+        for n in 1..50 {
+            assert!(below(&mut r, n) < n);
+            let u = unit(&mut r);
+            assert!((0.0..1.0).contains(&u));
+        }
+    }
+
+    #[test]
+    fn directions_are_unit_vectors() {
+        let mut r = rng(5, Stream::Offsets);
+        for _ in 0..100 {
+            let d = direction(&mut r);
+            let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+            assert!((len - 1.0).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn spread_starts_with_the_first_and_is_distinct() {
+        assert_eq!(spread(&[1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12], 3), [1, 5, 9]);
+        assert_eq!(spread(&[1, 2, 3], 3), [1, 2, 3]);
+        assert_eq!(spread(&[4], 1), [4]);
+    }
+
+    #[test]
+    fn strings_are_escaped() {
+        assert_eq!(toml_string("a\"b\\c"), "\"a\\\"b\\\\c\"");
+    }
+}
