@@ -20,10 +20,12 @@ use std::str::FromStr;
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::Scenario;
 use crate::config::{DisturbanceKind, FormationSection, PathSpec, TrajectorySection, YawSpec};
 use crate::graph::{CommGraph, GraphError};
 use crate::scenario::{DesiredTrajectory, Formation};
-use crate::Scenario;
+
+mod render;
 
 /// The template of the settings nobody tunes per swarm: gains, delta, vehicle, remedies.
 const TEMPLATE: &str = include_str!("../configs/paper5-calm.toml");
@@ -54,9 +56,7 @@ pub enum GenerateError {
     HubOutOfRange { hub: usize, uavs: usize },
     #[error("hub: only the star graph has a hub, not the {graph} graph")]
     HubWithoutStar { graph: GraphKind },
-    #[error(
-        "extra edges / average degree: only the random graph has them, not the {graph} graph"
-    )]
+    #[error("extra edges / average degree: only the random graph has them, not the {graph} graph")]
     DensityWithoutRandom { graph: GraphKind },
     #[error("extra-edge probability {p}: must lie in [0, 1]")]
     ExtraEdgeProbability { p: f64 },
@@ -294,12 +294,17 @@ impl GenerateSpec {
             words.push(format!("--hub {hub}"));
         }
         match self.density {
-            Some(RandomDensity::ExtraEdgeProbability(p)) => words.push(format!("--extra-edges {p}")),
+            Some(RandomDensity::ExtraEdgeProbability(p)) => {
+                words.push(format!("--extra-edges {p}"))
+            }
             Some(RandomDensity::AverageDegree(d)) => words.push(format!("--degree {d}")),
             None => {}
         }
         words.push(match &self.leaders {
-            LeaderLinks::Ids(ids) => format!("--leaders {}", join(ids, ",")),
+            LeaderLinks::Ids(ids) => {
+                let ids: Vec<String> = ids.iter().map(usize::to_string).collect();
+                format!("--leaders {}", ids.join(","))
+            }
             LeaderLinks::Count(k) => format!("--leader-count {k}"),
         });
         words.push(format!("--trajectory {}", self.trajectory));
@@ -323,7 +328,7 @@ impl GenerateSpec {
 /// The commented TOML text of the scenario `spec` describes.
 pub fn generate(spec: &GenerateSpec) -> Result<String, GenerateError> {
     let plan = Plan::new(spec)?;
-    Ok(render(spec, &plan))
+    Ok(render::render(spec, &plan))
 }
 
 /// Every choice made, before any text is written.
@@ -649,9 +654,7 @@ fn leaders(spec: &GenerateSpec) -> Result<Vec<usize>, GenerateError> {
         LeaderLinks::Count(k) if spec.graph == GraphKind::Star => {
             let hub = spec.hub.unwrap_or(1);
             let leaves: Vec<usize> = (1..=n).filter(|&j| j != hub).collect();
-            std::iter::once(hub)
-                .chain(spread(&leaves, k - 1))
-                .collect()
+            std::iter::once(hub).chain(spread(&leaves, k - 1)).collect()
         }
         LeaderLinks::Count(k) => spread(&(1..=n).collect::<Vec<_>>(), *k),
     };
@@ -755,8 +758,8 @@ fn starts(
             let f0 = shape.at(i, 0.0).f;
             let on_formation = [0, 1, 2].map(|l| n0[l] + f0[l]);
             let direction = direction(&mut rng);
-            let position = [0, 1, 2]
-                .map(|l| round_to(on_formation[l] + spec.offset * direction[l], 1e6));
+            let position =
+                [0, 1, 2].map(|l| round_to(on_formation[l] + spec.offset * direction[l], 1e6));
             Start {
                 on_formation,
                 direction,
@@ -813,7 +816,9 @@ impl Template {
 fn section_text(file: &str, header: &str) -> Option<String> {
     let lines: Vec<&str> = file.lines().collect();
     let is_comment = |l: &str| l.trim_start().starts_with('#');
-    let at = lines.iter().position(|l| l.trim() == format!("[{header}]"))?;
+    let at = lines
+        .iter()
+        .position(|l| l.trim() == format!("[{header}]"))?;
     let mut start = at;
     while start > 0 && is_comment(lines[start - 1]) {
         start -= 1;
@@ -828,393 +833,6 @@ fn section_text(file: &str, header: &str) -> Option<String> {
     Some(lines[start..end].join("\n"))
 }
 
-// ---------------------------------------------------------------------------------------------
-// Rendering
-
-fn render(spec: &GenerateSpec, plan: &Plan) -> String {
-    let sections = [
-        header(spec, plan),
-        graph_section(spec, plan),
-        formation_section(plan),
-        trajectory_section(plan),
-        template_intro(),
-        plan.template.section("gains").to_string(),
-        plan.template.section("delta").to_string(),
-        disturbance_section(spec),
-        plan.template.section("vehicle.default").to_string(),
-        overrides_section(spec, plan),
-        initial_section(spec, plan),
-        check_section(spec),
-        plan.template.section("remedies").to_string(),
-    ];
-    let mut text = sections
-        .iter()
-        .map(|s| s.trim_end())
-        .collect::<Vec<_>>()
-        .join("\n\n");
-    text.push('\n');
-    text
-}
-
-fn header(spec: &GenerateSpec, plan: &Plan) -> String {
-    let description = describe(spec, plan);
-    format!(
-        "# Generated by `{}`;\n\
-         # the same command gives this same file on any machine.\n\
-         # {description}.\n\
-         # Untuned: the controller's settings are paper5-calm's (see the comment above [gains]).\n\
-         name = {}\n\
-         description = {}\n\
-         dt = {}\n\
-         duration = {}\n\
-         gravity = {}",
-        spec.command_line(),
-        toml_string(&plan.name),
-        toml_string(&description),
-        num(spec.dt),
-        num(spec.duration),
-        num(plan.template.scenario.spec.gravity),
-    )
-}
-
-/// One line saying what the scenario is.
-fn describe(spec: &GenerateSpec, plan: &Plan) -> String {
-    let masses = match spec.mass {
-        Some([lo, hi]) => format!("masses {}..{} kg", num(lo), num(hi)),
-        None => "equal masses".to_string(),
-    };
-    let disturbance = match spec.disturbance {
-        DisturbanceKind::None => "no disturbance",
-        DisturbanceKind::Paper => "the paper's disturbances",
-    };
-    format!(
-        "{} UAVs on a {} graph (leader links {}), {} trajectory, {disturbance}, {masses}, \
-         starting {} m off the formation",
-        spec.uavs,
-        spec.graph,
-        list(&plan.leaders),
-        spec.trajectory,
-        num(spec.offset)
-    )
-}
-
-fn graph_section(spec: &GenerateSpec, plan: &Plan) -> String {
-    let hops = plan.graph.hops_from_leader();
-    let depth = hops.iter().copied().max().unwrap_or(0);
-    let farthest: Vec<usize> = (0..spec.uavs).filter(|&i| hops[i] == depth).map(|i| i + 1).collect();
-    let lambda = plan.graph.lemma1_min_eigenvalue();
-    let note = format!(
-        "{}. Leader links {}. Max {depth} hops from a leader-linked UAV (UAVs {}); smallest \
-         eigenvalue of L + D {lambda:.4} (Lemma 1 needs it > 0).",
-        graph_origin(spec, plan),
-        list(&plan.leaders),
-        list(&farthest)
-    );
-    format!(
-        "# {}\n\
-         # {} edges, average degree {:.2}. Leader links: {} ({}).\n\
-         # Farthest from the leader: UAVs {} at {depth} hops (every relay slows the information).\n\
-         # Smallest eigenvalue of L + D: {lambda:.4} > 0, so Lemma 1 holds; it is the decay rate of the\n\
-         # slowest, common mode of the formation error through chi.\n\
-         [graph]\n\
-         uavs = {}\n\
-         edges = {}\n\
-         leader = {}\n\
-         note = {}",
-        graph_origin(spec, plan),
-        plan.edges.len(),
-        2.0 * plan.edges.len() as f64 / spec.uavs as f64,
-        list(&plan.leaders),
-        leader_origin(spec),
-        list(&farthest),
-        spec.uavs,
-        edge_list(&plan.edges),
-        list(&plan.leaders),
-        toml_string(&note),
-    )
-}
-
-/// What the graph is and why it is connected.
-fn graph_origin(spec: &GenerateSpec, plan: &Plan) -> String {
-    let n = spec.uavs;
-    match spec.graph {
-        GraphKind::Ring if n >= 3 => format!("A ring 1-2-...-{n}-1"),
-        GraphKind::Ring | GraphKind::Path => format!("A path 1-2-...-{n}"),
-        GraphKind::Star => format!(
-            "A star: every UAV linked to hub UAV {} only",
-            spec.hub.unwrap_or(1)
-        ),
-        GraphKind::Complete => "The complete graph: every pair linked".to_string(),
-        GraphKind::Random => format!(
-            "A random graph (seed {}): a random spanning tree, so connected, plus {}",
-            spec.seed, plan.density_note
-        ),
-    }
-}
-
-fn leader_origin(spec: &GenerateSpec) -> String {
-    match (&spec.leaders, spec.graph) {
-        (LeaderLinks::Ids(_), _) => "as asked".to_string(),
-        (LeaderLinks::Count(k), GraphKind::Star) => {
-            format!("{k} asked: the hub first, which reaches every UAV in one hop, then spread")
-        }
-        (LeaderLinks::Count(k), _) => format!("{k} asked: spread evenly over the ids"),
-    }
-}
-
-fn formation_section(plan: &Plan) -> String {
-    let f = &plan.formation;
-    let n = plan.starts.len();
-    let why = if n == 1 {
-        "One UAV: no formation, it flies on n(t) itself.".to_string()
-    } else {
-        format!(
-            "A static circle of radius {} m around the leader,\n\
-             # F_i = {} [cos(2 pi i / {n}), sin(2 pi i / {n}), 0]: neighbours on it {:.2} m apart \
-             (at least {} m,\n\
-             # radius at least {} m). Static, unlike the paper's (rate = pi / 50), so only n(t) moves.",
-            num(f.radius),
-            num(f.radius),
-            2.0 * f.radius * (PI / n as f64).sin(),
-            num(FORMATION_SPACING),
-            num(FORMATION_MIN_RADIUS),
-        )
-    };
-    format!(
-        "# {why}\n[formation]\nradius = {}\nphase = {}\nrate = {}",
-        num(f.radius),
-        num(f.phase),
-        num(f.rate)
-    )
-}
-
-fn trajectory_section(plan: &Plan) -> String {
-    let t = &plan.trajectory;
-    let (why, keys) = match &t.path {
-        PathSpec::Hover { position } => (
-            format!("Hover at {}: the formation settles and holds still.", vec3(position)),
-            format!("kind = \"hover\"\nposition = {}", vec3(position)),
-        ),
-        PathSpec::Circle {
-            center,
-            radius,
-            omega,
-        } => (
-            format!(
-                "A horizontal circle: radius {} m around {}, {} rad/s ({} m/s); constant yaw.",
-                num(*radius),
-                vec3(center),
-                num(*omega),
-                num(radius * omega)
-            ),
-            format!(
-                "kind = \"circle\"\ncenter = {}\nradius = {}\nomega = {}",
-                vec3(center),
-                num(*radius),
-                num(*omega)
-            ),
-        ),
-        PathSpec::Helix {
-            center,
-            radius,
-            omega,
-            climb_rate,
-        } => (
-            format!(
-                "A helix (line8's): radius {} m, {} rad/s, climbing {} m/s; constant yaw.",
-                num(*radius),
-                num(*omega),
-                num(*climb_rate)
-            ),
-            format!(
-                "kind = \"helix\"\ncenter = {}\nradius = {}\nomega = {}\nclimb_rate = {}",
-                vec3(center),
-                num(*radius),
-                num(*omega),
-                num(*climb_rate)
-            ),
-        ),
-        PathSpec::Polynomial { x, y, z } => (
-            "The paper's n(t) = [0.1 t, 0.001 t^2, 0.1 t], psi_0 = t.".to_string(),
-            format!(
-                "kind = \"polynomial\"\nx = {}\ny = {}\nz = {}",
-                nums(x),
-                nums(y),
-                nums(z)
-            ),
-        ),
-    };
-    format!(
-        "# {why}\n[trajectory]\n{keys}\nyaw = {{ initial = {}, rate = {} }}",
-        num(t.yaw.initial),
-        num(t.yaw.rate)
-    )
-}
-
-fn template_intro() -> String {
-    "# Gains, delta(t), the vehicle and the remedies below are paper5-calm's (configs/paper5-calm.toml,\n\
-     # the project's shipped settings), copied unchanged with their comments: nobody tuned them for\n\
-     # this swarm."
-        .to_string()
-}
-
-fn disturbance_section(spec: &GenerateSpec) -> String {
-    let why = match spec.disturbance {
-        DisturbanceKind::None => {
-            "No disturbance (paper5-calm): the error should settle at its numerical floor."
-        }
-        DisturbanceKind::Paper => {
-            "The paper's disturbances (paper5): w_h = w_v = 0.25 sin t cos t,\n\
-             # w_m = w_n = 0.15 cos^2 t + 0.25 sin t on every axis."
-        }
-    };
-    format!(
-        "# {why}\n[disturbance]\nkind = \"{}\"",
-        disturbance_name(spec.disturbance)
-    )
-}
-
-fn overrides_section(spec: &GenerateSpec, plan: &Plan) -> String {
-    let (Some([lo, hi]), Some(masses)) = (spec.mass, &plan.masses) else {
-        return "# Every UAV is vehicle.default (no mass range asked).".to_string();
-    };
-    let entries = masses
-        .iter()
-        .enumerate()
-        .map(|(i, m)| format!("[[vehicle.overrides]]\nuav = {}\nmass = {}", i + 1, num(*m)))
-        .collect::<Vec<_>>()
-        .join("\n\n");
-    format!(
-        "# Masses drawn uniformly in [{}, {}] kg (seed {}), to the gram; everything else is\n\
-         # vehicle.default. The controller does not know them: its adaptive terms must cope.\n{entries}",
-        num(lo),
-        num(hi),
-        spec.seed
-    )
-}
-
-fn initial_section(spec: &GenerateSpec, plan: &Plan) -> String {
-    let rows = plan
-        .starts
-        .iter()
-        .enumerate()
-        .map(|(i, s)| {
-            format!(
-                "    {},   # UAV {}: n(0) + F_{}(0) = {} plus {} m along {}",
-                vec3(&s.position),
-                i + 1,
-                i + 1,
-                vec3(&s.on_formation.map(|x| round_to(x, 1e6))),
-                num(spec.offset),
-                vec3(&s.direction.map(|x| round_to(x, 1e3)))
-            )
-        })
-        .collect::<Vec<_>>()
-        .join("\n");
-    format!(
-        "# h_i(0) = n(0) + F_i(0) + {} u_i: each UAV {} m from its place in the formation, in a\n\
-         # random direction u_i (seed {}), to the micrometre. Velocities, attitudes, rates: zero.\n\
-         [initial]\npositions = [\n{rows}\n]",
-        num(spec.offset),
-        num(spec.offset),
-        spec.seed
-    )
-}
-
-/// paper5-calm's verdict without disturbance, paper5's with the paper's.
-fn check_section(spec: &GenerateSpec) -> String {
-    // paper5's window is the last 10 of 120 s: the same fraction of any duration.
-    let settle = round_to(spec.duration * 11.0 / 12.0, 1e3);
-    match spec.disturbance {
-        DisturbanceKind::None => format!(
-            "# paper5-calm's verdict: over the last 1/12 of the run (its 110..120 s), every error below\n\
-             # 5 cm and not growing.\n\
-             [check]\n\
-             settle_time = {}\n\
-             tolerance = 0.05\n\
-             require_falling = true\n\
-             growth_allowance = 0.0005   # 1% of the tolerance: a run settled at its numerical floor is flat",
-            num(settle)
-        ),
-        DisturbanceKind::Paper => format!(
-            "# paper5's verdict: over the last 1/12 of the run (its 110..120 s), every error below 1 m\n\
-             # (the disturbed error is a steady oscillation, not a decay).\n\
-             [check]\n\
-             settle_time = {}\n\
-             tolerance = 1.0",
-            num(settle)
-        ),
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// TOML text helpers
-
-/// A float as TOML: shortest round-trip form, always with a `.` or exponent (`120.0`, not `120`).
-fn num(x: f64) -> String {
-    format!("{x:?}")
-}
-
-fn nums(xs: &[f64]) -> String {
-    format!("[{}]", xs.iter().map(|&x| num(x)).collect::<Vec<_>>().join(", "))
-}
-
-fn vec3(v: &[f64; 3]) -> String {
-    nums(v)
-}
-
-fn join(ids: &[usize], sep: &str) -> String {
-    ids.iter()
-        .map(|i| i.to_string())
-        .collect::<Vec<_>>()
-        .join(sep)
-}
-
-fn list(ids: &[usize]) -> String {
-    format!("[{}]", join(ids, ", "))
-}
-
-/// The edges, wrapped to about 96 columns (the complete graph on 40 UAVs has 780).
-fn edge_list(edges: &[[usize; 2]]) -> String {
-    let items: Vec<String> = edges.iter().map(|[a, b]| format!("[{a}, {b}]")).collect();
-    if items.iter().map(|s| s.len() + 2).sum::<usize>() < 80 {
-        return format!("[{}]", items.join(", "));
-    }
-    let mut lines = vec![String::new()];
-    for item in items {
-        let line = lines.last_mut().expect("lines is never empty");
-        if !line.is_empty() && line.len() + item.len() + 2 > 92 {
-            lines.push(String::new());
-        }
-        let line = lines.last_mut().expect("lines is never empty");
-        line.push_str(&item);
-        line.push_str(", ");
-    }
-    let body = lines
-        .iter()
-        .map(|l| format!("    {}", l.trim_end()))
-        .collect::<Vec<_>>()
-        .join("\n");
-    format!("[\n{body}\n]")
-}
-
-/// A TOML basic string.
-fn toml_string(s: &str) -> String {
-    let mut out = String::with_capacity(s.len() + 2);
-    out.push('"');
-    for c in s.chars() {
-        match c {
-            '"' => out.push_str("\\\""),
-            '\\' => out.push_str("\\\\"),
-            '\n' => out.push_str("\\n"),
-            c if c.is_control() => out.push_str(&format!("\\u{:04X}", c as u32)),
-            c => out.push(c),
-        }
-    }
-    out.push('"');
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1225,7 +843,10 @@ mod tests {
         assert!(gains.starts_with("[gains]\nk_h = 1.0"));
         assert!(gains.ends_with("alpha_derivative = \"full\""));
         let delta = section_text(TEMPLATE, "delta").expect("[delta]");
-        assert!(delta.starts_with("# delta(t) = 0.1 exp(-t)\n[delta]"), "{delta}");
+        assert!(
+            delta.starts_with("# delta(t) = 0.1 exp(-t)\n[delta]"),
+            "{delta}"
+        );
         assert!(section_text(TEMPLATE, "nope").is_none());
     }
 
@@ -1251,13 +872,11 @@ mod tests {
 
     #[test]
     fn spread_starts_with_the_first_and_is_distinct() {
-        assert_eq!(spread(&[1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12], 3), [1, 5, 9]);
+        assert_eq!(
+            spread(&[1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12], 3),
+            [1, 5, 9]
+        );
         assert_eq!(spread(&[1, 2, 3], 3), [1, 2, 3]);
         assert_eq!(spread(&[4], 1), [4]);
-    }
-
-    #[test]
-    fn strings_are_escaped() {
-        assert_eq!(toml_string("a\"b\\c"), "\"a\\\"b\\\\c\"");
     }
 }

@@ -3,8 +3,8 @@
 //! small math helpers of the paper.
 
 pub mod config;
-pub mod generate;
 pub mod fault;
+pub mod generate;
 pub mod graph;
 pub mod lockstep;
 pub mod math;

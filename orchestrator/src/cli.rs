@@ -164,14 +164,18 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     match dispatch(cli) {
         Ok(code) => code,
-        Err(e) if e.downcast_ref::<Interrupted>().is_some() => {
-            eprintln!("interrupted: outputs of the ticks run are kept");
-            ExitCode::from(130)
-        }
-        Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(1)
-        }
+        Err(e) => report_error(&e),
+    }
+}
+
+/// Prints an error as the run's headline; the exit code that goes with it.
+fn report_error(e: &anyhow::Error) -> ExitCode {
+    if e.downcast_ref::<Interrupted>().is_some() {
+        eprintln!("interrupted: the outputs of the ticks run are kept");
+        ExitCode::from(130)
+    } else {
+        eprintln!("error: {e:#}");
+        ExitCode::from(1)
     }
 }
 
@@ -285,10 +289,13 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
     let result = match result {
         Ok(r) => r,
         Err(e) => {
+            // The headline first; the figures of the ticks run follow.
+            let e = e.context(format!("run of {}", scenario.file.display()));
+            let code = report_error(&e);
             if out.join("timeseries.csv").exists() {
                 figures();
             }
-            return Err(e.context(format!("run of {}", scenario.file.display())));
+            return Ok(code);
         }
     };
     say(format_args!(
@@ -348,9 +355,11 @@ fn clean() -> Result<ExitCode> {
 // `quadswarm new` (the generator itself is `quadswarm::generate`)
 
 #[derive(Debug, Clone, clap::Args)]
-#[command(after_help = "Example: quadswarm new --uavs 12 --graph random --seed 7 -o configs/x.toml\n\
+#[command(
+    after_help = "Example: quadswarm new --uavs 12 --graph random --seed 7 -o configs/x.toml\n\
                         Gains, delta, vehicle and remedies are paper5-calm's. The same flags give \
-                        the same file on every machine.")]
+                        the same file on every machine."
+)]
 pub struct NewArgs {
     /// Number of UAVs (ids 1..=N).
     #[arg(long, value_name = "N")]
@@ -365,7 +374,12 @@ pub struct NewArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// UAVs that see the leader, as a comma list of ids (e.g. 1,5) [default: --leader-count 1].
-    #[arg(long, value_name = "IDS", value_delimiter = ',', conflicts_with = "leader_count")]
+    #[arg(
+        long,
+        value_name = "IDS",
+        value_delimiter = ',',
+        conflicts_with = "leader_count"
+    )]
     pub leaders: Vec<usize>,
     /// How many UAVs see the leader, chosen for you: the star's hub first, otherwise evenly
     /// spread over the ids [default: 1].
@@ -460,13 +474,17 @@ fn choice<T: Clone + Send + Sync + 'static>(
 /// `MIN,MAX` or `MIN..MAX` (kg); whether the range makes sense is the generator's to say.
 fn parse_mass_range(s: &str) -> Result<[f64; 2], String> {
     let bad = || format!("`{s}`: expected MIN,MAX or MIN..MAX in kg, e.g. 2.0,3.0");
-    let (lo, hi) = s.split_once("..").or_else(|| s.split_once(',')).ok_or_else(bad)?;
+    let (lo, hi) = s
+        .split_once("..")
+        .or_else(|| s.split_once(','))
+        .ok_or_else(bad)?;
     let parse = |x: &str| x.trim().parse::<f64>().map_err(|_| bad());
     Ok([parse(lo)?, parse(hi)?])
 }
 
 fn new_scenario(args: &NewArgs) -> Result<ExitCode> {
-    let text = quadswarm::generate::generate(&args.spec()).context("cannot generate the scenario")?;
+    let text =
+        quadswarm::generate::generate(&args.spec()).context("cannot generate the scenario")?;
     let file = args.output.as_deref().filter(|p| p.as_os_str() != "-");
     let label = file.map_or_else(|| PathBuf::from("<stdout>"), PathBuf::from);
     // Load it exactly as `check` will before writing, so a refused file is never handed out.

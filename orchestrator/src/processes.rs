@@ -85,7 +85,7 @@ impl Watchdog {
         }
         if waited > limit {
             bail!(
-                "no progress for {:.1} s: waiting for {}",
+                "no tick completed for {:.1} s: {}",
                 waited.as_secs_f64(),
                 what()
             );
@@ -327,7 +327,7 @@ impl ProcessSwarm {
                     .filter(|r| r.pid.is_none())
                     .map(|r| self.describe(r.id))
                     .collect();
-                format!("start-up: {} to join", m.join(", "))
+                format!("start-up: waiting for {} to join", m.join(", "))
             };
             watchdog.check_for(limit, &missing)?;
             if self.roles.iter().any(|r| r.pid.is_none()) {
@@ -464,7 +464,10 @@ fn spawn(words: &[String], log: &Path) -> Result<Child> {
     let file = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
     let parent = std::process::id() as libc::pid_t;
     let mut cmd = Process::new(&words[0]);
+    // Its own process group: a Ctrl-C at the terminal reaches only the orchestrator, which
+    // then stops the roles in order and keeps the outputs.
     cmd.args(&words[1..])
+        .process_group(0)
         .stdin(Stdio::null())
         .stdout(file.try_clone()?)
         .stderr(file);

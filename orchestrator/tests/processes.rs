@@ -1,86 +1,13 @@
 //! End-to-end tests of the real `quadswarm` binary over processes (iceoryx2, lockstep).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-const BIN: &str = env!("CARGO_BIN_EXE_quadswarm");
+use std::path::Path;
+use std::process::Command;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-fn out_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("qs-proc-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn quadswarm(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(repo())
-        .output()
-        .expect("the quadswarm binary runs")
-}
-
-fn run(config: &str, out: &Path, inproc: bool) -> Output {
-    let out_s = out.display().to_string();
-    let mut args = vec!["run", config, "--out", &out_s, "--quiet"];
-    if inproc {
-        args.push("--inproc");
-    }
-    quadswarm(&args)
-}
-
-/// A process run that must end with exit code `code` (stderr shown otherwise).
-fn run_expecting(config: &str, out: &Path, code: i32) -> Output {
-    let r = run(config, out, false);
-    assert_eq!(
-        r.status.code(),
-        Some(code),
-        "{}: {}",
-        out.display(),
-        String::from_utf8_lossy(&r.stderr)
-    );
-    r
-}
-
-fn summary(out: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
-    serde_json::from_str(&text).expect("valid JSON")
-}
-
-/// The run id the orchestrator used, from the command lines it wrote.
-fn run_id(out: &Path) -> String {
-    let cmds = std::fs::read_to_string(out.join("commands.txt")).expect("commands.txt");
-    let words: Vec<&str> = cmds.split_whitespace().collect();
-    let k = words
-        .iter()
-        .position(|w| *w == "--run-id")
-        .expect("--run-id");
-    words[k + 1].to_string()
-}
-
-/// Nothing of the run is left in /dev/shm or under the run's root folder.
-fn assert_cleaned_up(out: &Path) {
-    let id = run_id(out);
-    let prefix = format!("qs{id}_");
-    let shm: Vec<_> = std::fs::read_dir("/dev/shm")
-        .map(|d| {
-            d.filter_map(|e| e.ok())
-                .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
-                .collect()
-        })
-        .unwrap_or_default();
-    assert!(
-        shm.is_empty(),
-        "leftover shared memory of run {id}: {shm:?}"
-    );
-    assert!(
-        !Path::new("/tmp/quadswarm").join(&id).exists(),
-        "leftover root folder of run {id}"
-    );
-}
+use common::{
+    BIN, assert_cleaned_up, out_dir, quadswarm, repo, run, run_expecting, run_id, summary,
+};
 
 fn uav_errors(s: &serde_json::Value, key: &str) -> Vec<f64> {
     s["uavs"]

@@ -1,0 +1,146 @@
+//! Helpers of the end-to-end tests that run the real `quadswarm` binary.
+#![allow(dead_code)] // each test binary uses its own subset
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub const BIN: &str = env!("CARGO_BIN_EXE_quadswarm");
+
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A fresh folder for one test's outputs.
+pub fn out_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("qs-proc-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+pub fn quadswarm(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(repo())
+        .output()
+        .expect("the quadswarm binary runs")
+}
+
+pub fn run(config: &str, out: &Path, inproc: bool) -> Output {
+    let out_s = out.display().to_string();
+    let mut args = vec!["run", config, "--out", &out_s, "--quiet"];
+    if inproc {
+        args.push("--inproc");
+    }
+    quadswarm(&args)
+}
+
+/// A process run that must end with exit code `code` (stderr shown otherwise).
+pub fn run_expecting(config: &str, out: &Path, code: i32) -> Output {
+    let r = run(config, out, false);
+    assert_eq!(
+        r.status.code(),
+        Some(code),
+        "{}: {}",
+        out.display(),
+        String::from_utf8_lossy(&r.stderr)
+    );
+    r
+}
+
+pub fn summary(out: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(out.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&text).expect("valid JSON")
+}
+
+/// The run id the orchestrator used, from the command lines it wrote.
+pub fn run_id(out: &Path) -> String {
+    let cmds = std::fs::read_to_string(out.join("commands.txt")).expect("commands.txt");
+    let words: Vec<&str> = cmds.split_whitespace().collect();
+    let k = words
+        .iter()
+        .position(|w| *w == "--run-id")
+        .expect("--run-id");
+    words[k + 1].to_string()
+}
+
+/// Files of run `id` in /dev/shm and its root folder, if any.
+pub fn leftovers(id: &str) -> Vec<PathBuf> {
+    let prefix = format!("qs{id}_");
+    let mut out: Vec<PathBuf> = std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.filter_map(|e| e.ok())
+                .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+                .map(|e| e.path())
+                .collect()
+        })
+        .unwrap_or_default();
+    let root = Path::new("/tmp/quadswarm").join(id);
+    if root.exists() {
+        out.push(root);
+    }
+    out
+}
+
+/// Nothing of the run is left in /dev/shm or under the run's root folder.
+pub fn assert_cleaned_up(out: &Path) {
+    let id = run_id(out);
+    let left = leftovers(&id);
+    assert!(left.is_empty(), "leftovers of run {id}: {left:?}");
+}
+
+/// Processes of run `id` still alive (their command lines name the run id).
+pub fn live_processes(id: &str) -> usize {
+    let out = Command::new("pgrep")
+        .args(["-f", "--", &format!("--run-id {id} ")])
+        .output()
+        .expect("pgrep");
+    String::from_utf8_lossy(&out.stdout).lines().count()
+}
+
+/// A bundled scenario shortened to `seconds` (its check window scaled along), written into
+/// `dir`; returns its path.
+pub fn shortened(config: &str, seconds: f64, dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(repo().join(config)).expect("config");
+    let mut out = String::new();
+    for line in text.lines() {
+        if line.starts_with("duration = ") {
+            out.push_str(&format!("duration = {seconds:?}\n"));
+        } else if line.starts_with("settle_time = ") {
+            out.push_str(&format!("settle_time = {:?}\n", 0.5 * seconds));
+        } else {
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    std::fs::create_dir_all(dir).expect("mkdir");
+    let name = Path::new(config).file_name().expect("file name");
+    let path = dir.join(name);
+    std::fs::write(&path, out).expect("write");
+    path
+}
+
+/// The wall-clock time of the first line of `log` that contains `needle`, from its
+/// `tracing` timestamp (`2026-12-15T16:28:44.524065Z`).
+pub fn log_time(log: &Path, needle: &str) -> Option<std::time::SystemTime> {
+    let text = std::fs::read_to_string(log).ok()?;
+    let line = text.lines().find(|l| l.contains(needle))?;
+    let stamp = line.split_whitespace().next()?.strip_suffix('Z')?;
+    let (date, time) = stamp.split_once('T')?;
+    let d: Vec<i64> = date.split('-').map(|x| x.parse().ok()).collect::<Option<_>>()?;
+    let (hms, frac) = time.split_once('.').unwrap_or((time, "0"));
+    let t: Vec<i64> = hms.split(':').map(|x| x.parse().ok()).collect::<Option<_>>()?;
+    let nanos: u64 = format!("{frac:0<9}")[..9].parse().ok()?;
+    // Days from the civil date (Howard Hinnant's algorithm).
+    let (y, m) = if d[1] <= 2 { (d[0] - 1, d[1] + 9) } else { (d[0], d[1] - 3) };
+    let era = y.div_euclid(400);
+    let yoe = y - era * 400;
+    let doy = (153 * m + 2) / 5 + d[2] - 1;
+    let doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
+    let days = era * 146_097 + doe - 719_468;
+    let secs = days * 86_400 + t[0] * 3600 + t[1] * 60 + t[2];
+    Some(
+        std::time::UNIX_EPOCH
+            + std::time::Duration::from_secs(u64::try_from(secs).ok()?)
+            + std::time::Duration::from_nanos(nanos),
+    )
+}
