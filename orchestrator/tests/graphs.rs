@@ -1,0 +1,96 @@
+//! Process runs equal in-process runs on any graph: the lockstep bound (quadswarm::lockstep)
+//! holds however deep the graph is, so no queue overflows and no process stalls, and the
+//! outputs are the same bytes.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{assert_cleaned_up, out_dir, quadswarm, run};
+
+/// Writes a scenario with `quadswarm new` into `dir`.
+fn generated(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
+    std::fs::create_dir_all(dir).expect("mkdir");
+    let path = dir.join(format!("{name}.toml"));
+    let path_s = path.display().to_string();
+    let mut all = vec!["new", "--name", name, "-o", &path_s, "--force"];
+    all.extend_from_slice(args);
+    let r = quadswarm(&all);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    path
+}
+
+/// Runs `config` over processes and in process; asserts the same exit code and the same
+/// `timeseries.csv`, and that the run went the distance it should (`min_ticks`).
+fn assert_process_equals_inproc(config: &Path, tag: &str, min_ticks: u64) {
+    let (p, i) = (out_dir(&format!("{tag}-proc")), out_dir(&format!("{tag}-inproc")));
+    let config_s = config.display().to_string();
+    let rp = run(&config_s, &p, false);
+    let ri = run(&config_s, &i, true);
+    let err = String::from_utf8_lossy(&rp.stderr);
+    assert_ne!(rp.status.code(), Some(1), "{tag} over processes failed: {err}");
+    assert_eq!(rp.status.code(), ri.status.code(), "{tag}: {err}");
+    let summary = common::summary(&p);
+    let ticks = summary["ticks_run"].as_u64().expect("ticks_run");
+    assert!(ticks >= min_ticks, "{tag}: only {ticks} ticks");
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
+    assert!(csv(&p) == csv(&i), "{tag}: the process run differs from the in-process run");
+    assert_cleaned_up(&p);
+    for d in [&p, &i] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// The path of 8 UAVs (7 hops from the leader) for its full 120 s: it stalled at tick 4
+/// before the lockstep bound held for every graph.
+#[test]
+fn line8_over_processes_equals_inproc_for_its_full_length() {
+    let config = common::repo().join("configs/line8.toml");
+    assert_process_equals_inproc(&config, "line8", 120_000);
+}
+
+#[test]
+fn generated_star_complete_and_random_graphs_over_processes_equal_inproc() {
+    let dir = out_dir("graphs");
+    let cases: [(&str, &[&str]); 4] = [
+        (
+            "star7",
+            &["--uavs", "7", "--graph", "star", "--hub", "4", "--trajectory", "helix"],
+        ),
+        (
+            "complete6",
+            &["--uavs", "6", "--graph", "complete", "--leader-count", "2", "--trajectory", "circle"],
+        ),
+        (
+            "random12",
+            &["--uavs", "12", "--graph", "random", "--seed", "7", "--disturbance", "paper"],
+        ),
+        // Directed reach: a path is the deepest graph of its size.
+        ("path10", &["--uavs", "10", "--graph", "path", "--trajectory", "circle"]),
+    ];
+    for (name, args) in cases {
+        let mut all = args.to_vec();
+        // Close to the formation: the controller is not yet robust far from it (issue 8),
+        // and a diverged run would stop before the lockstep has been exercised.
+        all.extend_from_slice(&["--duration", "8", "--offset", "0.3"]);
+        let config = generated(&dir, name, &all);
+        assert_process_equals_inproc(&config, name, 8_000);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// 40 UAVs on a random graph: 81 processes for a short run.
+#[test]
+fn a_swarm_of_40_over_processes_equals_inproc() {
+    let dir = out_dir("swarm40");
+    let config = generated(
+        &dir,
+        "random40",
+        &[
+            "--uavs", "40", "--graph", "random", "--seed", "11", "--duration", "2", "--offset",
+            "0.3",
+        ],
+    );
+    assert_process_equals_inproc(&config, "random40", 2_000);
+    let _ = std::fs::remove_dir_all(&dir);
+}
