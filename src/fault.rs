@@ -70,9 +70,7 @@ impl FromStr for Fault {
             spec: s.to_string(),
             reason: reason.to_string(),
         };
-        let (kind, tick) = s
-            .split_once('@')
-            .ok_or_else(|| err("expected KIND@TICK"))?;
+        let (kind, tick) = s.split_once('@').ok_or_else(|| err("expected KIND@TICK"))?;
         let kind = FaultKind::ALL
             .iter()
             .find(|(n, _)| *n == kind)

@@ -270,7 +270,10 @@ impl Default for GenerateSpec {
             leaders: LeaderLinks::Count(1),
             density: None,
             hub: None,
-            trajectory: TrajectoryKind::Polynomial,
+            // line8's helix, not the paper's polynomial: with starts off the formation, the
+            // paper's turning yaw (psi_0 = t) diverged under paper5-calm's settings on 4 of the
+            // 5 graphs of 5 UAVs when this was written; the helix converged on all 5.
+            trajectory: TrajectoryKind::Helix,
             disturbance: DisturbanceKind::None,
             mass: None,
             offset: 1.0,
@@ -357,7 +360,7 @@ impl Plan {
         validate(spec)?;
         let template = Template::load()?;
         let n = spec.uavs;
-        let (edges, density_note) = edges(spec)?;
+        let (edges, density_note) = edges(spec);
         let leaders = leaders(spec)?;
         let graph = CommGraph::new(n, &edges, &leaders)?;
         let masses = spec
@@ -573,7 +576,7 @@ fn shuffle<T>(rng: &mut ChaCha8Rng, items: &mut [T]) {
 // Graph
 
 /// The edges (1-based, `a < b`, sorted) and, for the random graph, what made it so dense.
-fn edges(spec: &GenerateSpec) -> Result<(Vec<[usize; 2]>, String), GenerateError> {
+fn edges(spec: &GenerateSpec) -> (Vec<[usize; 2]>, String) {
     let n = spec.uavs;
     let mut edges = match spec.graph {
         GraphKind::Path => (1..n).map(|i| [i, i + 1]).collect(),
@@ -585,10 +588,10 @@ fn edges(spec: &GenerateSpec) -> Result<(Vec<[usize; 2]>, String), GenerateError
             (1..=n).filter(|&j| j != hub).map(|j| [hub, j]).collect()
         }
         GraphKind::Complete => all_pairs(n),
-        GraphKind::Random => return Ok(random_edges(spec)),
+        GraphKind::Random => return random_edges(spec),
     };
     normalise(&mut edges);
-    Ok((edges, String::new()))
+    (edges, String::new())
 }
 
 fn all_pairs(n: usize) -> Vec<[usize; 2]> {

@@ -136,7 +136,9 @@ impl std::str::FromStr for ProcessId {
             None if spec == LEADER => Ok(ProcessId::Leader),
             Some(("agent", id)) if uav(id).is_some() => Ok(ProcessId::Agent(uav(id).unwrap_or(1))),
             Some(("plant", id)) if uav(id).is_some() => Ok(ProcessId::Plant(uav(id).unwrap_or(1))),
-            _ => Err(format!("`{spec}`: expected agent:<id>, plant:<id> or leader")),
+            _ => Err(format!(
+                "`{spec}`: expected agent:<id>, plant:<id> or leader"
+            )),
         }
     }
 }
@@ -149,7 +151,9 @@ pub fn parse_targeted_fault(spec: &str) -> Result<(ProcessId, Fault), String> {
     let (role, tick) = rest
         .rsplit_once('@')
         .ok_or_else(|| format!("`{spec}`: expected KIND:ROLE@TICK, e.g. kill:agent:3@500"))?;
-    let fault: Fault = format!("{kind}@{tick}").parse().map_err(|e| format!("{e}"))?;
+    let fault: Fault = format!("{kind}@{tick}")
+        .parse()
+        .map_err(|e| format!("{e}"))?;
     Ok((role.parse()?, fault))
 }
 

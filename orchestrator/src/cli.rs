@@ -223,10 +223,9 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
 }
 
 fn run(args: &RunArgs) -> Result<ExitCode> {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(
-            quadswarm::lockstep::DEFAULT_ORCHESTRATOR_LOG,
-        ));
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+        tracing_subscriber::EnvFilter::new(quadswarm::lockstep::DEFAULT_ORCHESTRATOR_LOG)
+    });
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
@@ -385,8 +384,9 @@ pub struct NewArgs {
     /// spread over the ids [default: 1].
     #[arg(long, value_name = "K")]
     pub leader_count: Option<usize>,
-    /// The leader's trajectory n(t); polynomial is the paper's.
-    #[arg(long, default_value = "polynomial",
+    /// The leader's trajectory n(t): helix is line8's (constant yaw), polynomial the paper's
+    /// (its yaw turns, psi_0 = t).
+    #[arg(long, default_value = "helix",
           value_parser = choice(&quadswarm::generate::TrajectoryKind::NAMES,
                                 str::parse::<quadswarm::generate::TrajectoryKind>))]
     pub trajectory: quadswarm::generate::TrajectoryKind,

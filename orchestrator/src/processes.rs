@@ -254,7 +254,10 @@ impl ProcessSwarm {
                 None
             } else {
                 tracing::info!("spawn {line}");
-                Some(spawn(&words, &log).with_context(|| format!("cannot start {id} ({})", words[0]))?)
+                Some(
+                    spawn(&words, &log)
+                        .with_context(|| format!("cannot start {id} ({})", words[0]))?,
+                )
             };
             swarm.roles.push(Role {
                 id,
@@ -418,11 +421,14 @@ impl ProcessSwarm {
 
     /// Whether a process the swarm waits for is stopped (SIGSTOP, a tracer).
     fn a_root_is_stopped(&self, progress: &TickProgress) -> bool {
-        stall::analyse(&self.graph, progress).roots.iter().any(|root| {
-            self.pid_of(root.process)
-                .and_then(ProcState::read)
-                .is_some_and(|s| s.is_stopped())
-        })
+        stall::analyse(&self.graph, progress)
+            .roots
+            .iter()
+            .any(|root| {
+                self.pid_of(root.process)
+                    .and_then(ProcState::read)
+                    .is_some_and(|s| s.is_stopped())
+            })
     }
 
     fn pid_of(&self, id: ProcessId) -> Option<u32> {
@@ -455,7 +461,6 @@ impl ProcessSwarm {
         }
         parts.join("; ")
     }
-
 }
 
 /// Spawns one role with its output into `log`. The child gets SIGKILL when the orchestrator

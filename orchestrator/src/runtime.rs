@@ -49,7 +49,13 @@ pub fn drive(
     out_dir: &Path,
     show_progress: bool,
 ) -> Result<RunResult> {
-    drive_until(scenario, runtime, out_dir, show_progress, &AtomicBool::new(false))
+    drive_until(
+        scenario,
+        runtime,
+        out_dir,
+        show_progress,
+        &AtomicBool::new(false),
+    )
 }
 
 /// [`drive`], also stopping once `interrupted` is set (Ctrl-C). The outputs of the ticks

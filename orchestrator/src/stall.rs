@@ -127,7 +127,8 @@ impl ProcState {
         let fields: Vec<&str> = rest.split_whitespace().collect();
         let state = fields.first()?.chars().next()?;
         // Fields 14 and 15 (utime, stime), counted from field 3 = index 0.
-        let ticks: f64 = fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+        let ticks: f64 =
+            fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
         // SAFETY: sysconf has no preconditions.
         let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
         Some(Self {
@@ -217,7 +218,11 @@ mod tests {
         assert_eq!(r.roots[0].process, ProcessId::Plant(2));
         assert_eq!(
             r.waiting,
-            vec![ProcessId::Agent(1), ProcessId::Agent(2), ProcessId::Agent(3)]
+            vec![
+                ProcessId::Agent(1),
+                ProcessId::Agent(2),
+                ProcessId::Agent(3)
+            ]
         );
     }
 

@@ -11,8 +11,8 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
 use common::{
-    BIN, assert_cleaned_up, leftovers, live_processes, log_time, out_dir, quadswarm, repo,
-    run_id, shortened, summary,
+    BIN, assert_cleaned_up, leftovers, live_processes, log_time, out_dir, quadswarm, repo, run_id,
+    shortened, summary,
 };
 
 /// How a faulty run ended, and when.
@@ -116,7 +116,10 @@ fn assert_fault_reported(
     }
     let at = fault_time(out, process);
     let took = since(ended.headline_at.expect("a headline"), at);
-    assert!(took < bound, "{process}: reported {took:?} after the fault (bound {bound:?})");
+    assert!(
+        took < bound,
+        "{process}: reported {took:?} after the fault (bound {bound:?})"
+    );
     // Every other process was stopped before the orchestrator exited.
     let id = run_id(out);
     assert_eq!(live_processes(&id), 0, "processes of run {id} outlived it");
@@ -241,11 +244,17 @@ fn a_failing_role_error_is_the_headline() {
         Duration::from_secs(1),
     );
     assert!(
-        ended.stderr.contains("agent-2: injected failure at tick 300"),
+        ended
+            .stderr
+            .contains("agent-2: injected failure at tick 300"),
         "{}",
         ended.stderr
     );
-    assert!(!ended.headline().contains("no tick completed"), "{}", ended.stderr);
+    assert!(
+        !ended.headline().contains("no tick completed"),
+        "{}",
+        ended.stderr
+    );
     let _ = std::fs::remove_dir_all(out.parent().expect("parent"));
 }
 
@@ -309,7 +318,11 @@ fn ctrl_c_stops_within_a_second_and_keeps_the_outputs() {
         );
         let ended = finish(child);
         assert_eq!(ended.code, Some(130), "{}", ended.stderr);
-        assert!(ended.headline().starts_with("interrupted"), "{}", ended.stderr);
+        assert!(
+            ended.headline().starts_with("interrupted"),
+            "{}",
+            ended.stderr
+        );
         let took = since(ended.exited_at, sent);
         assert!(took < Duration::from_secs(1), "exit {took:?} after Ctrl-C");
         let rows = std::fs::read_to_string(out.join("timeseries.csv"))
@@ -402,7 +415,10 @@ fn a_closed_stdout_is_quiet() {
         let status = child.wait().expect("wait");
         assert!(!stderr.contains("panicked"), "{stderr}");
         assert!(!stderr.contains("Broken pipe"), "{stderr}");
-        assert!(matches!(status.code(), Some(0) | Some(2)), "{status}: {stderr}");
+        assert!(
+            matches!(status.code(), Some(0) | Some(2)),
+            "{status}: {stderr}"
+        );
         assert!(out.join("summary.json").is_file());
     }
     let _ = std::fs::remove_dir_all(&dir);

@@ -23,18 +23,28 @@ fn generated(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
 /// Runs `config` over processes and in process; asserts the same exit code and the same
 /// `timeseries.csv`, and that the run went the distance it should (`min_ticks`).
 fn assert_process_equals_inproc(config: &Path, tag: &str, min_ticks: u64) {
-    let (p, i) = (out_dir(&format!("{tag}-proc")), out_dir(&format!("{tag}-inproc")));
+    let (p, i) = (
+        out_dir(&format!("{tag}-proc")),
+        out_dir(&format!("{tag}-inproc")),
+    );
     let config_s = config.display().to_string();
     let rp = run(&config_s, &p, false);
     let ri = run(&config_s, &i, true);
     let err = String::from_utf8_lossy(&rp.stderr);
-    assert_ne!(rp.status.code(), Some(1), "{tag} over processes failed: {err}");
+    assert_ne!(
+        rp.status.code(),
+        Some(1),
+        "{tag} over processes failed: {err}"
+    );
     assert_eq!(rp.status.code(), ri.status.code(), "{tag}: {err}");
     let summary = common::summary(&p);
     let ticks = summary["ticks_run"].as_u64().expect("ticks_run");
     assert!(ticks >= min_ticks, "{tag}: only {ticks} ticks");
     let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
-    assert!(csv(&p) == csv(&i), "{tag}: the process run differs from the in-process run");
+    assert!(
+        csv(&p) == csv(&i),
+        "{tag}: the process run differs from the in-process run"
+    );
     assert_cleaned_up(&p);
     for d in [&p, &i] {
         let _ = std::fs::remove_dir_all(d);
@@ -55,18 +65,48 @@ fn generated_star_complete_and_random_graphs_over_processes_equal_inproc() {
     let cases: [(&str, &[&str]); 4] = [
         (
             "star7",
-            &["--uavs", "7", "--graph", "star", "--hub", "4", "--trajectory", "helix"],
+            &[
+                "--uavs",
+                "7",
+                "--graph",
+                "star",
+                "--hub",
+                "4",
+                "--trajectory",
+                "helix",
+            ],
         ),
         (
             "complete6",
-            &["--uavs", "6", "--graph", "complete", "--leader-count", "2", "--trajectory", "circle"],
+            &[
+                "--uavs",
+                "6",
+                "--graph",
+                "complete",
+                "--leader-count",
+                "2",
+                "--trajectory",
+                "circle",
+            ],
         ),
         (
             "random12",
-            &["--uavs", "12", "--graph", "random", "--seed", "7", "--disturbance", "paper"],
+            &[
+                "--uavs",
+                "12",
+                "--graph",
+                "random",
+                "--seed",
+                "7",
+                "--disturbance",
+                "paper",
+            ],
         ),
         // Directed reach: a path is the deepest graph of its size.
-        ("path10", &["--uavs", "10", "--graph", "path", "--trajectory", "circle"]),
+        (
+            "path10",
+            &["--uavs", "10", "--graph", "path", "--trajectory", "circle"],
+        ),
     ];
     for (name, args) in cases {
         let mut all = args.to_vec();
@@ -87,7 +127,15 @@ fn a_swarm_of_40_over_processes_equals_inproc() {
         &dir,
         "random40",
         &[
-            "--uavs", "40", "--graph", "random", "--seed", "11", "--duration", "2", "--offset",
+            "--uavs",
+            "40",
+            "--graph",
+            "random",
+            "--seed",
+            "11",
+            "--duration",
+            "2",
+            "--offset",
             "0.3",
         ],
     );

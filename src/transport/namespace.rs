@@ -231,7 +231,11 @@ impl RunNamespace {
         file.try_lock().map_err(|e| {
             io::Error::new(
                 io::ErrorKind::AlreadyExists,
-                format!("{}: run {} has an owner already ({e})", path.display(), self.run_id),
+                format!(
+                    "{}: run {} has an owner already ({e})",
+                    path.display(),
+                    self.run_id
+                ),
             )
         })?;
         Ok(RunOwner { _file: file })
