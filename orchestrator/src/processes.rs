@@ -75,11 +75,7 @@ impl Watchdog {
         if self.patient {
             if self.last_report.elapsed() >= PATIENT_REPORT {
                 self.last_report = Instant::now();
-                eprintln!(
-                    "still waiting ({:.0} s) for {}",
-                    waited.as_secs_f64(),
-                    what()
-                );
+                eprintln!("still waiting ({:.0} s): {}", waited.as_secs_f64(), what());
             }
             return Ok(());
         }
@@ -96,6 +92,10 @@ impl Watchdog {
 
 /// How often a patient watchdog says whom it waits for.
 const PATIENT_REPORT: Duration = Duration::from_secs(3);
+
+/// The longest the orchestrator sleeps without looking at its children: a child's exit wakes
+/// nobody, so this bounds how late it is seen.
+const SUPERVISION_SLICE: Duration = Duration::from_millis(50);
 
 /// A tick that has not completed after this long is checked for a stopped process.
 const STOPPED_AFTER: Duration = Duration::from_millis(500);
@@ -335,7 +335,7 @@ impl ProcessSwarm {
             watchdog.check_for(limit, &missing)?;
             if self.roles.iter().any(|r| r.pid.is_none()) {
                 let ep = &self.ports()?.endpoint;
-                lockstep::wait(ep, WaitStrategy::Block, Duration::from_millis(100))?;
+                lockstep::wait(ep, WaitStrategy::Block, SUPERVISION_SLICE)?;
             }
         }
         Ok(())
@@ -386,9 +386,11 @@ impl ProcessSwarm {
                 continue;
             };
             let status = loop {
+                // A stopped process cannot read the stop message: no point waiting for it.
+                let stopped = ProcState::read(child.id()).is_some_and(|s| s.is_stopped());
                 match child.try_wait() {
                     Ok(Some(s)) => break Some(s),
-                    Ok(None) if Instant::now() < deadline => {
+                    Ok(None) if !stopped && Instant::now() < deadline => {
                         std::thread::sleep(Duration::from_millis(5));
                     }
                     _ => {
@@ -594,7 +596,7 @@ impl SwarmRuntime for ProcessSwarm {
             }
             watchdog.check(&what)?;
             let wait = self.opts.wait;
-            lockstep::wait(&self.ports()?.endpoint, wait, Duration::from_millis(200))?;
+            lockstep::wait(&self.ports()?.endpoint, wait, SUPERVISION_SLICE)?;
         }
         self.last_tick_reached = Some(k);
         if let Some(tick_limit) = lockstep::grant_after(k + 1) {
