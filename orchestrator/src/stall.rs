@@ -256,10 +256,33 @@ mod tests {
         assert!(everything(4).complete() && !p.complete());
     }
 
+    /// What /proc says of a sleeping, a stopped and a spinning process.
     #[test]
-    fn proc_state_of_this_process_is_running() {
-        let s = ProcState::read(std::process::id()).unwrap();
-        assert_eq!(s.state, 'R');
-        assert!(s.cpu_seconds >= 0.0);
+    fn proc_state_tells_sleeping_stopped_and_busy_apart() {
+        use std::process::Command;
+        use std::time::Duration;
+        let mut sleeper = Command::new("sleep").arg("30").spawn().unwrap();
+        let mut spinner = Command::new("sh")
+            .args(["-c", "while :; do :; done"])
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+        let s = ProcState::read(sleeper.id()).unwrap();
+        assert_eq!(s.state, 'S');
+        assert!(!s.is_stopped());
+        // SAFETY: kill with a valid pid of our own child.
+        unsafe { libc::kill(sleeper.id() as libc::pid_t, libc::SIGSTOP) };
+        std::thread::sleep(Duration::from_millis(100));
+        let s = ProcState::read(sleeper.id()).unwrap();
+        assert!(s.is_stopped(), "{s}");
+        assert!(s.to_string().contains("stopped"));
+        let busy = ProcState::read(spinner.id()).unwrap();
+        assert_eq!(busy.state, 'R', "{busy}");
+        assert!(busy.cpu_seconds > 0.05, "{busy}");
+        for c in [&mut sleeper, &mut spinner] {
+            c.kill().unwrap();
+            c.wait().unwrap();
+        }
+        assert_eq!(ProcState::read(u32::MAX), None);
     }
 }
