@@ -31,21 +31,24 @@
 //! `reference`, `shared/j`, `telemetry/i`. `control` holds grants: a role process drains it at
 //! every tick, and between two of its drains `r` advances by at most `WINDOW + 2` ticks, so at
 //! most `(WINDOW + 2) / GRANT_STRIDE + 1` grants plus the stop message queue up. Every service
-//! is sized with [`QUEUE_DEPTH`], the largest of these, whatever the graph.
+//! is sized with [`QUEUE_DEPTH`], the largest of these, whatever the graph, and for its own
+//! readers and wakers ([`run_limits`]), so the memory of a run grows linearly with its size.
 //!
 //! Granting in strides keeps the cost of the bound low: the grant wakes every process, but only
 //! once per [`GRANT_STRIDE`] ticks, and `WINDOW = 2 * GRANT_STRIDE` lets everyone run
 //! `GRANT_STRIDE` ticks past the last grant before anyone waits for the next.
 
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use crate::Scenario;
 use crate::fault::{Fault, FaultKind};
 use crate::messages::{Ready, RunControl, Ticked};
 use crate::transport::{
-    Endpoint, Inlet, Message, Outlet, RunNamespace, ServiceSizing, TransportError, WaitStrategy,
+    Endpoint, Inlet, Message, Outlet, PortLimits, RunLimits, RunNamespace, ServiceSizing,
+    TransportError, WaitStrategy,
 };
+use crate::{CommGraph, Scenario};
 
 pub const ORCHESTRATOR: &str = "orchestrator";
 pub const LEADER: &str = "leader";
@@ -194,6 +197,79 @@ pub fn sizing(uavs: usize) -> ServiceSizing {
     s
 }
 
+/// Room on every service for a process that is not a role (a test probe, a monitor).
+const SPARE_PORTS: usize = 4;
+
+/// The port limits of every pub-sub service of a run, from the graph: one publisher each,
+/// and its own readers. A service's shared memory grows with its subscriber limit (each
+/// publisher holds `QUEUE_DEPTH` samples per possible subscriber) and every port's bookkeeping
+/// with both limits, so sizing all services for the widest (`control`, read by all `2N + 1`
+/// roles) made memory grow as N².
+fn service_limits(graph: &CommGraph) -> HashMap<String, PortLimits> {
+    let n = graph.len();
+    let readers = |k: usize| PortLimits {
+        publishers: 1 + SPARE_PORTS,
+        subscribers: k + SPARE_PORTS,
+    };
+    let mut m = HashMap::new();
+    m.insert(CONTROL.to_string(), readers(2 * n + 1));
+    let linked = (0..n).filter(|&i| graph.sees_leader(i)).count();
+    m.insert(REFERENCE.to_string(), readers(linked + 1));
+    m.insert(ready_service(LEADER), readers(1));
+    for i in 1..=n {
+        // Agent i and the orchestrator; its plant and the orchestrator; the orchestrator.
+        m.insert(state_service(i), readers(2));
+        m.insert(command_service(i), readers(2));
+        m.insert(telemetry_service(i), readers(1));
+        // Every agent that has UAV i as a neighbour, and the orchestrator (stall.rs).
+        let agents = (0..n)
+            .filter(|&j| graph.neighbours(j).contains(&(i - 1)))
+            .count();
+        m.insert(shared_service(i), readers(agents + 1));
+        m.insert(ready_service(&plant_name(i)), readers(1));
+        m.insert(ready_service(&agent_name(i)), readers(1));
+    }
+    m
+}
+
+/// Who may wake each process's inbox (the `wake` lists of the roles' outlets): every process
+/// wakes the orchestrator (its ready message, then states, commands or the reference), the
+/// orchestrator wakes everyone (grants), a plant wakes its agent, an agent its plant and its
+/// neighbours, the leader the agents that see it.
+fn inbox_limits(graph: &CommGraph) -> HashMap<String, usize> {
+    let n = graph.len();
+    let mut m = HashMap::new();
+    m.insert(ORCHESTRATOR.to_string(), 2 * n + 1 + SPARE_PORTS);
+    m.insert(LEADER.to_string(), 1 + SPARE_PORTS);
+    for i in 0..n {
+        m.insert(plant_name(i + 1), 2 + SPARE_PORTS);
+        let leader = usize::from(graph.sees_leader(i));
+        m.insert(
+            agent_name(i + 1),
+            graph.neighbours(i).len() + leader + 2 + SPARE_PORTS,
+        );
+    }
+    m
+}
+
+/// The limits of every service of a run over `graph`, the same in every process.
+pub fn run_limits(graph: &CommGraph) -> RunLimits {
+    RunLimits {
+        services: service_limits(graph),
+        inboxes: inbox_limits(graph),
+    }
+}
+
+/// The endpoint of process `process` in a run over `graph`, every service sized by
+/// [`sizing`] and [`run_limits`].
+pub fn endpoint(
+    ns: &RunNamespace,
+    process: &str,
+    graph: &CommGraph,
+) -> Result<Endpoint, TransportError> {
+    Endpoint::with_limits(ns, process, sizing(graph.len()), run_limits(graph))
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum LockstepError {
     #[error(transparent)]
@@ -319,9 +395,9 @@ pub struct RoleLink {
 }
 
 impl RoleLink {
-    pub fn new(args: &RoleArgs, process: &str, uavs: usize) -> Result<Self, LockstepError> {
+    pub fn new(args: &RoleArgs, process: &str, graph: &CommGraph) -> Result<Self, LockstepError> {
         let ns = RunNamespace::new(args.run_id.clone())?;
-        let endpoint = Endpoint::new(&ns, process, sizing(uavs))?;
+        let endpoint = endpoint(&ns, process, graph)?;
         let control = endpoint.subscriber(CONTROL)?;
         let ready = endpoint.publisher(&ready_service(process), &[ORCHESTRATOR])?;
         Ok(Self {
@@ -469,4 +545,69 @@ pub fn init_logging() {
         .with_writer(std::io::stderr)
         .with_ansi(false)
         .try_init();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A star around UAV 1 (4 leaves), UAVs 1 and 3 see the leader.
+    fn star5() -> CommGraph {
+        CommGraph::new(5, &[[1, 2], [1, 3], [1, 4], [1, 5]], &[1, 3]).unwrap()
+    }
+
+    #[test]
+    fn every_service_is_sized_for_its_own_readers() {
+        let l = run_limits(&star5());
+        let subs = |s: &str| l.services[s].subscribers - SPARE_PORTS;
+        assert_eq!(subs(CONTROL), 11, "all 2N + 1 roles");
+        assert_eq!(subs(REFERENCE), 3, "agents 1 and 3, the orchestrator");
+        assert_eq!(subs("shared/1"), 5, "the 4 leaves and the orchestrator");
+        assert_eq!(subs("shared/4"), 2, "the hub and the orchestrator");
+        assert_eq!(subs("state/2"), 2);
+        assert_eq!(subs("command/2"), 2);
+        assert_eq!(subs("telemetry/2"), 1);
+        assert_eq!(subs("ready/agent-5"), 1);
+        assert!(l.services.values().all(|p| p.publishers == 1 + SPARE_PORTS));
+        // 3 services per UAV and ready per process, plus control and reference.
+        assert_eq!(l.services.len(), 4 * 5 + 2 * 5 + 1 + 2);
+        let wakers = |p: &str| l.inboxes[p] - SPARE_PORTS;
+        assert_eq!(wakers(ORCHESTRATOR), 11);
+        assert_eq!(
+            wakers("agent-1"),
+            4 + 1 + 2,
+            "leaves, leader, plant, orchestrator"
+        );
+        assert_eq!(wakers("agent-2"), 1 + 2);
+        assert_eq!(wakers("plant-3"), 2);
+        assert_eq!(wakers(LEADER), 1);
+    }
+
+    #[test]
+    fn the_queue_depth_covers_the_window_and_the_grants() {
+        assert_eq!(QUEUE_DEPTH as u64, WINDOW + 1);
+        assert!((WINDOW + 2) / GRANT_STRIDE + 2 <= QUEUE_DEPTH as u64);
+        assert_eq!(grant_after(0), Some(WINDOW));
+        assert_eq!(grant_after(GRANT_STRIDE), Some(GRANT_STRIDE + WINDOW));
+        assert_eq!(grant_after(GRANT_STRIDE + 1), None);
+    }
+
+    #[test]
+    fn process_ids_round_trip_and_reject_bad_specs() {
+        for (spec, id) in [
+            ("leader", ProcessId::Leader),
+            ("agent:3", ProcessId::Agent(3)),
+            ("plant:12", ProcessId::Plant(12)),
+        ] {
+            assert_eq!(spec.parse::<ProcessId>().unwrap(), id);
+        }
+        assert_eq!(ProcessId::Agent(3).to_string(), "agent-3");
+        for bad in ["agent:0", "plant", "agent:x", "boss:1"] {
+            assert!(bad.parse::<ProcessId>().is_err(), "{bad}");
+        }
+        let (id, f) = parse_targeted_fault("kill:agent:3@500").unwrap();
+        assert_eq!((id, f.tick), (ProcessId::Agent(3), 500));
+        assert!(parse_targeted_fault("kill:agent:3").is_err());
+        assert_eq!(ProcessId::all(2).len(), 5);
+    }
 }

@@ -13,12 +13,11 @@ pub type ProcessArgs = lockstep::UavRoleArgs;
 /// Runs the process until the run ends or the orchestrator stops it.
 pub fn run(args: ProcessArgs) -> Result<()> {
     let scenario = args.load()?;
-    let n = scenario.uavs();
     let i = args.id;
     let name = lockstep::agent_name(i);
     let _span = tracing::info_span!("agent", id = i).entered();
-    let mut link =
-        RoleLink::new(&args.role, &name, n).with_context(|| format!("{name}: connecting"))?;
+    let mut link = RoleLink::new(&args.role, &name, &scenario.graph)
+        .with_context(|| format!("{name}: connecting"))?;
     let cfg = AgentConfig::from_scenario(&scenario, i - 1);
     let ep = &link.endpoint;
     // Only the subscriptions the graph allows: own plant, neighbours, leader iff d_i > 0.

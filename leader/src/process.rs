@@ -17,7 +17,7 @@ pub struct ProcessArgs {
 pub fn run(args: ProcessArgs) -> Result<()> {
     let scenario = Scenario::load(&args.role.config)?;
     let _span = tracing::info_span!("leader").entered();
-    let mut link = RoleLink::new(&args.role, LEADER, scenario.uavs())
+    let mut link = RoleLink::new(&args.role, LEADER, &scenario.graph)
         .context("leader: connecting to the run")?;
     let mut wake: Vec<String> = (0..scenario.uavs())
         .filter(|&i| scenario.graph.sees_leader(i))

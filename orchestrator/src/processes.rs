@@ -180,7 +180,7 @@ impl ProcessSwarm {
         let owner = ns
             .claim()
             .with_context(|| format!("cannot claim run {}", ns.run_id()))?;
-        let endpoint = Endpoint::new(&ns, ORCHESTRATOR, lockstep::sizing(n))?;
+        let endpoint = lockstep::endpoint(&ns, ORCHESTRATOR, &scenario.graph)?;
         let ids = ProcessId::all(n);
         let names: Vec<String> = ids.iter().map(ToString::to_string).collect();
         let wake: Vec<&str> = names.iter().map(String::as_str).collect();

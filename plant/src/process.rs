@@ -10,12 +10,11 @@ pub type ProcessArgs = lockstep::UavRoleArgs;
 /// Runs the process until the run ends or the orchestrator stops it.
 pub fn run(args: ProcessArgs) -> Result<()> {
     let scenario = args.load()?;
-    let n = scenario.uavs();
     let i = args.id;
     let name = lockstep::plant_name(i);
     let _span = tracing::info_span!("plant", id = i).entered();
-    let mut link =
-        RoleLink::new(&args.role, &name, n).with_context(|| format!("{name}: connecting"))?;
+    let mut link = RoleLink::new(&args.role, &name, &scenario.graph)
+        .with_context(|| format!("{name}: connecting"))?;
     let agent = lockstep::agent_name(i);
     let state = link.endpoint.publisher(
         &lockstep::state_service(i),

@@ -19,7 +19,7 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use super::error::{Result, TransportError, service_error};
 use super::namespace::RunNamespace;
-use super::sizing::ServiceSizing;
+use super::sizing::{PortLimits, RunLimits, ServiceSizing};
 use super::wait::{WaitOutcome, WaitStrategy};
 
 /// iceoryx2 service variant: inter-process, single-threaded ports.
@@ -65,6 +65,8 @@ pub struct Endpoint {
     inbox: String,
     run_id: String,
     sizing: ServiceSizing,
+    /// Limits of named services; others get `sizing`'s.
+    limits: RunLimits,
 }
 
 /// A notifier into one receiver's inbox, shared by all outlets of an endpoint.
@@ -89,6 +91,18 @@ impl Endpoint {
     /// `wake/<process_name>`. Process names must be unique within a run: a second endpoint
     /// with the same name fails (the inbox allows one listener).
     pub fn new(ns: &RunNamespace, process_name: &str, sizing: ServiceSizing) -> Result<Self> {
+        Self::with_limits(ns, process_name, sizing, RunLimits::default())
+    }
+
+    /// [`new`](Self::new), with named services sized by `limits` instead of `sizing` (a
+    /// service's memory, and every port's bookkeeping, grow with its limits). Every process of
+    /// a run must open a service with the same limits: build them from the run's description.
+    pub fn with_limits(
+        ns: &RunNamespace,
+        process_name: &str,
+        sizing: ServiceSizing,
+        limits: RunLimits,
+    ) -> Result<Self> {
         let invalid = |reason: String| TransportError::InvalidName {
             process: process_name.to_owned(),
             name: process_name.to_owned(),
@@ -110,7 +124,8 @@ impl Endpoint {
                 source: Box::new(e),
             })?;
         let inbox = inbox_name(process_name);
-        let inbox_service = open_event(&node, process_name, &inbox, &sizing)?;
+        let inbox_service =
+            open_event(&node, process_name, &inbox, &sizing, &limits, process_name)?;
         let listener = inbox_service.listener_builder().create().map_err(|e| {
             service_error(
                 process_name,
@@ -128,6 +143,7 @@ impl Endpoint {
             inbox,
             run_id: ns.run_id().to_owned(),
             sizing,
+            limits,
         })
     }
 
@@ -272,15 +288,29 @@ impl Endpoint {
         service: &str,
     ) -> Result<publish_subscribe::PortFactory<Svc, T, ()>> {
         let s = &self.sizing;
+        let limits = self
+            .limits
+            .services
+            .get(service)
+            .copied()
+            .unwrap_or(PortLimits {
+                publishers: s.max_publishers,
+                subscribers: s.max_subscribers,
+            });
+        let nodes = self
+            .limits
+            .services
+            .get(service)
+            .map_or(s.max_nodes, PortLimits::nodes);
         self.node
             .service_builder(&self.service_name(service)?)
             .publish_subscribe::<T>()
             .history_size(0)
             .subscriber_max_buffer_size(s.buffer_size)
             .enable_safe_overflow(false)
-            .max_publishers(s.max_publishers)
-            .max_subscribers(s.max_subscribers)
-            .max_nodes(s.max_nodes)
+            .max_publishers(limits.publishers)
+            .max_subscribers(limits.subscribers)
+            .max_nodes(nodes)
             .open_or_create()
             .map_err(|e| service_error(&self.name, service, "open or create pub-sub service", e))
     }
@@ -290,7 +320,14 @@ impl Endpoint {
             return Ok(Rc::clone(w));
         }
         let inbox = inbox_name(receiver);
-        let service = open_event(&self.node, &self.name, &inbox, &self.sizing)?;
+        let service = open_event(
+            &self.node,
+            &self.name,
+            &inbox,
+            &self.sizing,
+            &self.limits,
+            receiver,
+        )?;
         let notifier = service
             .notifier_builder()
             .create()
@@ -315,22 +352,34 @@ impl Endpoint {
     }
 }
 
+/// Opens the inbox of process `owner` (from process `process`).
 fn open_event(
     node: &Node<Svc>,
     process: &str,
     inbox: &str,
     s: &ServiceSizing,
+    limits: &RunLimits,
+    owner: &str,
 ) -> Result<event::PortFactory<Svc>> {
     let name = ServiceName::new(inbox).map_err(|e| TransportError::InvalidName {
         process: process.to_owned(),
         name: inbox.to_owned(),
         reason: format!("not a valid service name: {e:?}"),
     })?;
+    let notifiers = limits
+        .inboxes
+        .get(owner)
+        .copied()
+        .unwrap_or(s.max_notifiers);
+    let nodes = limits
+        .inboxes
+        .get(owner)
+        .map_or(s.max_nodes, |n| n + s.max_listeners);
     node.service_builder(&name)
         .event()
         .max_listeners(s.max_listeners)
-        .max_notifiers(s.max_notifiers)
-        .max_nodes(s.max_nodes)
+        .max_notifiers(notifiers)
+        .max_nodes(nodes)
         .open_or_create()
         .map_err(|e| service_error(process, inbox, "open or create inbox event service", e))
 }

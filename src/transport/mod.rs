@@ -26,5 +26,5 @@ mod wait;
 pub use endpoint::{Endpoint, Inlet, Message, Outlet};
 pub use error::{BackendError, Result, TransportError};
 pub use namespace::{CleanupReport, MAX_RUN_ID_LEN, ROOT_BASE, RunNamespace, RunOwner};
-pub use sizing::ServiceSizing;
+pub use sizing::{PortLimits, RunLimits, ServiceSizing};
 pub use wait::{ParseWaitStrategyError, WaitOutcome, WaitStrategy};

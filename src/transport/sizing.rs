@@ -62,3 +62,29 @@ impl ServiceSizing {
         }
     }
 }
+
+/// The port limits of one pub-sub service, for a service whose readers and writers are known
+/// (see [`Endpoint::with_fan_out`](super::Endpoint::with_fan_out)). Per-port bookkeeping in
+/// every process grows with these, so a run sized by its widest service pays that width on
+/// every port.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PortLimits {
+    pub publishers: usize,
+    pub subscribers: usize,
+}
+
+impl PortLimits {
+    /// Processes that may open the service: one per port at most.
+    pub fn nodes(&self) -> usize {
+        self.publishers + self.subscribers
+    }
+}
+
+/// Limits of the services of a run whose wiring is known, per service: pub-sub services by
+/// name, inboxes (wake-up event services) by the name of the process that owns them, as the
+/// number of processes that may wake it. Services not named use [`ServiceSizing`]'s limits.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct RunLimits {
+    pub services: std::collections::HashMap<String, PortLimits>,
+    pub inboxes: std::collections::HashMap<String, usize>,
+}
