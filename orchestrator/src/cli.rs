@@ -288,10 +288,13 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
     let result = match result {
         Ok(r) => r,
         Err(e) => {
-            // The headline first; the figures of the ticks run follow.
+            // The headline first; the figures of the ticks run follow, except after Ctrl-C:
+            // whoever pressed it wants the prompt back now.
             let e = e.context(format!("run of {}", scenario.file.display()));
             let code = report_error(&e);
-            if out.join("timeseries.csv").exists() {
+            if e.downcast_ref::<Interrupted>().is_some() {
+                eprintln!("figures: quadswarm plot {}", out.display());
+            } else if out.join("timeseries.csv").exists() {
                 figures();
             }
             return Ok(code);
