@@ -142,3 +142,53 @@ fn a_swarm_of_40_over_processes_equals_inproc() {
     assert_process_equals_inproc(&config, "random40", 2_000);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// However the processes are scheduled, the same bytes: pinned to one core, spinning instead
+/// of blocking, and with every process niced differently, a deep graph gives the in-process
+/// series.
+#[test]
+fn scheduling_does_not_change_a_single_byte() {
+    let dir = out_dir("sched");
+    let config = common::shortened("configs/line8.toml", 3.0, &dir.join("cfg"));
+    let config_s = config.display().to_string();
+    let reference = dir.join("inproc");
+    let r = run(&config_s, &reference, true);
+    let code = r.status.code();
+    assert!(code.is_some_and(|c| c != 1));
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
+    let expected = csv(&reference);
+    let variants: [(&str, &[&str]); 3] = [
+        ("one-core", &["taskset", "-c", "0"]),
+        ("spin", &[]),
+        ("nice", &["nice", "-n", "10"]),
+    ];
+    for (tag, prefix) in variants {
+        let out = dir.join(tag);
+        let out_s = out.display().to_string();
+        let mut args: Vec<&str> = prefix.to_vec();
+        args.extend([common::BIN, "run", &config_s, "--out", &out_s, "--quiet"]);
+        match tag {
+            "spin" => args.extend(["--wait", "spin:20us"]),
+            // One role slowed down against the others.
+            "nice" => args.extend(["--wrap", "agent:5=nice -n 5"]),
+            _ => {}
+        }
+        let r = std::process::Command::new(args[0])
+            .args(&args[1..])
+            .current_dir(common::repo())
+            .output()
+            .expect("run");
+        assert_eq!(
+            r.status.code(),
+            code,
+            "{tag}: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        assert!(
+            csv(&out) == expected,
+            "{tag}: differs from the in-process run"
+        );
+        assert_cleaned_up(&out);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
