@@ -235,6 +235,21 @@ pub struct VehicleParams {
     /// Rotor speed limits (rad/s).
     pub rotor_speed_min: f64,
     pub rotor_speed_max: f64,
+    /// How the mixer meets the rotor limits (`"clamp"`, the paper's plant, by default).
+    #[serde(default)]
+    pub mixer: MixerKind,
+}
+
+/// The vehicle's control allocation when a command asks more than the rotors can give.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MixerKind {
+    /// Each rotor clamped on its own (MODEL.md §7): yaw can take roll/pitch authority.
+    #[default]
+    Clamp,
+    /// Desaturation by priority, as flight stacks allocate (PX4's control allocation): roll
+    /// and pitch first, then collective thrust, yaw last and only with what is left.
+    Priority,
 }
 
 /// A per-UAV override: any subset of the vehicle parameters.

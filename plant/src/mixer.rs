@@ -1,4 +1,4 @@
-use quadswarm::config::VehicleParams;
+use quadswarm::config::{MixerKind, VehicleParams};
 use quadswarm::messages::Command;
 
 /// What the rotors produce after clamping: speeds and the resulting `(U_s, U_p, U_q, U_r)`.
@@ -25,6 +25,7 @@ pub struct Mixer {
     d: f64,
     w2_min: f64,
     w2_max: f64,
+    kind: MixerKind,
 }
 
 impl Mixer {
@@ -37,6 +38,7 @@ impl Mixer {
             d: p.drag_coefficient,
             w2_min: p.rotor_speed_min * p.rotor_speed_min,
             w2_max: p.rotor_speed_max * p.rotor_speed_max,
+            kind: p.mixer,
         }
     }
 
@@ -68,6 +70,24 @@ impl Mixer {
     }
 
     pub fn mix(&self, cmd: &Command) -> RotorOutput {
+        let (w2, saturated) = match self.kind {
+            MixerKind::Clamp => self.clamped(cmd),
+            MixerKind::Priority => self.prioritised(cmd),
+        };
+        let (thrust, torque) = self.forces(&w2);
+        let rotor_speeds = w2.map(f64::sqrt);
+        let w = rotor_speeds;
+        RotorOutput {
+            rotor_speeds,
+            thrust,
+            torque,
+            imbalance: w[0] - w[1] + w[2] - w[3],
+            saturated,
+        }
+    }
+
+    /// [`MixerKind::Clamp`]: each squared speed clamped on its own.
+    fn clamped(&self, cmd: &Command) -> ([f64; 4], bool) {
         let mut w2 = self.squared_speeds(cmd);
         let mut saturated = false;
         for x in &mut w2 {
@@ -80,15 +100,59 @@ impl Mixer {
                 saturated = true;
             }
         }
-        let (thrust, torque) = self.forces(&w2);
-        let rotor_speeds = w2.map(f64::sqrt);
-        let w = rotor_speeds;
-        RotorOutput {
-            rotor_speeds,
-            thrust,
-            torque,
-            imbalance: w[0] - w[1] + w[2] - w[3],
-            saturated,
-        }
+        (w2, saturated)
     }
+
+    /// [`MixerKind::Priority`]: the squared speeds are `c + a_k + y_k` with the collective
+    /// `c = sum / 4`, the roll/pitch part `a = (-pitch, -roll, pitch, roll) / 2` and the yaw
+    /// part `y = (yaw, -yaw, yaw, -yaw) / 4` of [`Mixer::squared_speeds`]. Within the limits
+    /// this is that exact solution. Beyond them: roll/pitch is scaled down only if its spread
+    /// alone exceeds the rotors' range; the collective moves only as far as it must for
+    /// roll/pitch to fit; yaw gets the largest share of its demand that still fits. Attitude
+    /// authority then never goes to yaw, which the clamp of each rotor on its own allows.
+    fn prioritised(&self, cmd: &Command) -> ([f64; 4], bool) {
+        let w = self.squared_speeds(cmd);
+        let sum = w.iter().sum::<f64>();
+        let yaw = w[0] - w[1] + w[2] - w[3];
+        let c = sum / 4.0;
+        let y = [yaw / 4.0, -yaw / 4.0, yaw / 4.0, -yaw / 4.0];
+        let mut a: [f64; 4] = std::array::from_fn(|k| w[k] - c - y[k]);
+        if !(c.is_finite() && yaw.is_finite() && a.iter().all(|x| x.is_finite())) {
+            // A NaN command stays NaN: the divergence check sees it.
+            return (w, false);
+        }
+        let (lo, hi) = (self.w2_min, self.w2_max);
+        let mut saturated = false;
+        let spread = max4(&a) - min4(&a);
+        if spread > hi - lo {
+            let s = (hi - lo) / spread;
+            a = a.map(|x| x * s);
+            saturated = true;
+        }
+        // Not `clamp`: after scaling the interval may be inverted by round-off.
+        let c_fit = c.max(lo - min4(&a)).min(hi - max4(&a));
+        saturated |= c_fit != c;
+        // The largest t in [0, 1] with lo <= c + a_k + t y_k <= hi for every rotor.
+        let mut t: f64 = 1.0;
+        for k in 0..4 {
+            let base = c_fit + a[k];
+            if y[k] > 0.0 {
+                t = t.min((hi - base) / y[k]);
+            } else if y[k] < 0.0 {
+                t = t.min((lo - base) / y[k]);
+            }
+        }
+        let t = t.clamp(0.0, 1.0);
+        saturated |= t < 1.0;
+        let out = std::array::from_fn(|k| (c_fit + a[k] + t * y[k]).clamp(lo, hi));
+        (out, saturated)
+    }
+}
+
+fn max4(x: &[f64; 4]) -> f64 {
+    x.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn min4(x: &[f64; 4]) -> f64 {
+    x.iter().copied().fold(f64::INFINITY, f64::min)
 }

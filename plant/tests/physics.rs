@@ -27,6 +27,7 @@ fn params() -> VehicleParams {
         rotational_drag: [0.012; 3],
         rotor_speed_min: 0.0,
         rotor_speed_max: 1200.0,
+        mixer: Default::default(),
     }
 }
 
