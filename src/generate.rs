@@ -83,6 +83,8 @@ pub enum GenerateError {
         "mass {mass} kg: the vehicle's rotors lift at most {liftable:.2} kg at full speed, it could not hover"
     )]
     TooHeavy { mass: f64, liftable: f64 },
+    #[error("yaw rate {rate} rad/s: must be finite")]
+    YawRate { rate: f64 },
     #[error("offset {offset} m: must be finite and >= 0")]
     Offset { offset: f64 },
     #[error("dt {dt} s: must be finite and > 0")]
@@ -153,6 +155,12 @@ impl TrajectoryKind {
 
     pub fn name(self) -> &'static str {
         Self::NAMES[self as usize]
+    }
+
+    /// The yaw rate (rad/s) a path has unless one is asked for: the paper turns its yaw with
+    /// `psi_0 = t`; the other paths keep the heading.
+    pub fn default_yaw_rate(self) -> f64 {
+        if self == Self::Polynomial { 1.0 } else { 0.0 }
     }
 }
 
@@ -250,6 +258,10 @@ pub struct GenerateSpec {
     pub hub: Option<usize>,
     pub trajectory: TrajectoryKind,
     pub disturbance: DisturbanceKind,
+    /// The desired heading's rate `psi_0' (rad/s)`, constant; `None`: the trajectory's own
+    /// ([`TrajectoryKind::default_yaw_rate`]: the paper's polynomial turns, `psi_0 = t`, the
+    /// other paths keep their heading).
+    pub yaw_rate: Option<f64>,
     /// `[min, max]` (kg): each UAV's mass drawn uniformly; `None`: every UAV has the template's.
     pub mass: Option<[f64; 2]>,
     /// Distance (m) of each UAV's start from its formation position `n(0) + F_i(0)`.
@@ -275,6 +287,7 @@ impl Default for GenerateSpec {
             // 5 graphs of 5 UAVs when this was written; the helix converged on all 5.
             trajectory: TrajectoryKind::Helix,
             disturbance: DisturbanceKind::None,
+            yaw_rate: None,
             mass: None,
             offset: 1.0,
             duration: 120.0,
@@ -315,6 +328,9 @@ impl GenerateSpec {
             "--disturbance {}",
             disturbance_name(self.disturbance)
         ));
+        if let Some(rate) = self.yaw_rate {
+            words.push(format!("--yaw-rate {rate}"));
+        }
         if let Some([lo, hi]) = self.mass {
             words.push(format!("--mass {lo},{hi}"));
         }
@@ -368,7 +384,10 @@ impl Plan {
             .map(|range| masses(spec, range, &template))
             .transpose()?;
         let formation = formation(n);
-        let trajectory = trajectory(spec.trajectory);
+        let yaw_rate = spec
+            .yaw_rate
+            .unwrap_or_else(|| spec.trajectory.default_yaw_rate());
+        let trajectory = trajectory(spec.trajectory, yaw_rate);
         let starts = starts(spec, &formation, &trajectory);
         Ok(Self {
             name: spec.name.clone().unwrap_or_else(|| default_name(spec)),
@@ -412,6 +431,11 @@ fn validate(spec: &GenerateSpec) -> Result<(), GenerateError> {
         && !(min.is_finite() && max.is_finite() && min > 0.0 && min <= max)
     {
         return Err(GenerateError::MassRange { min, max });
+    }
+    if let Some(rate) = spec.yaw_rate
+        && !rate.is_finite()
+    {
+        return Err(GenerateError::YawRate { rate });
     }
     if !(spec.offset.is_finite() && spec.offset >= 0.0) {
         return Err(GenerateError::Offset {
@@ -693,7 +717,8 @@ fn formation(n: usize) -> FormationSection {
     }
 }
 
-fn trajectory(kind: TrajectoryKind) -> TrajectorySection {
+/// The path of `kind`, its heading turning at `yaw_rate` (rad/s) from 0.
+fn trajectory(kind: TrajectoryKind, yaw_rate: f64) -> TrajectorySection {
     let path = match kind {
         TrajectoryKind::Hover => PathSpec::Hover {
             position: [0.0, 0.0, 2.0],
@@ -715,15 +740,12 @@ fn trajectory(kind: TrajectoryKind) -> TrajectorySection {
             z: vec![0.0, 0.1],
         },
     };
-    // The paper turns its yaw with psi_0 = t; the other paths keep the heading.
-    let rate = if kind == TrajectoryKind::Polynomial {
-        1.0
-    } else {
-        0.0
-    };
     TrajectorySection {
         path,
-        yaw: YawSpec { initial: 0.0, rate },
+        yaw: YawSpec {
+            initial: 0.0,
+            rate: yaw_rate,
+        },
     }
 }
 

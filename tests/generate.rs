@@ -658,3 +658,53 @@ fn names_parse_and_unknown_ones_are_refused() {
         Ok(DisturbanceKind::Paper)
     );
 }
+
+#[test]
+fn yaw_rate_is_the_trajectorys_unless_asked() {
+    for trajectory in TrajectoryKind::ALL {
+        let (text, s) = load(&GenerateSpec {
+            trajectory,
+            ..spec(4, GraphKind::Ring)
+        });
+        let paper = if trajectory == TrajectoryKind::Polynomial {
+            1.0
+        } else {
+            0.0
+        };
+        assert_eq!(s.spec.trajectory.yaw.rate, paper, "{trajectory} by default");
+        assert!(!text.contains("--yaw-rate"), "{trajectory}: no flag asked");
+        for rate in [0.0, 0.37, -0.5] {
+            let sp = GenerateSpec {
+                trajectory,
+                yaw_rate: Some(rate),
+                ..spec(4, GraphKind::Ring)
+            };
+            let (text, s) = load(&sp);
+            assert_eq!(
+                s.spec.trajectory.yaw.rate, rate,
+                "{trajectory} asked {rate}"
+            );
+            assert_eq!(s.spec.trajectory.yaw.initial, 0.0);
+            assert!(
+                text.lines()
+                    .nth(1)
+                    .is_some_and(|l| l.contains(&format!("--yaw-rate {rate}"))),
+                "the header's command asks for the rate: {text}"
+            );
+            // Only the heading changes: the path and the starts are the default's.
+            let (_, plain) = load(&GenerateSpec {
+                trajectory,
+                ..spec(4, GraphKind::Ring)
+            });
+            assert_eq!(s.spec.initial.positions, plain.spec.initial.positions);
+        }
+    }
+    for rate in [f64::NAN, f64::INFINITY] {
+        let e = error(&GenerateSpec {
+            yaw_rate: Some(rate),
+            ..spec(4, GraphKind::Ring)
+        });
+        assert!(matches!(e, GenerateError::YawRate { .. }), "{e}");
+        assert!(e.to_string().contains("yaw rate"), "{e}");
+    }
+}

@@ -73,6 +73,9 @@ pub enum Command {
     /// Write a new scenario file for any swarm: N UAVs, a graph, a trajectory (generated,
     /// commented, accepted by `check`).
     New(NewArgs),
+    /// Run many seeded, generated scenarios in process (issue 8's battery) and write a table
+    /// per class of how they end: converged, not converged, diverged, window max.
+    Battery(BatteryArgs),
     /// Run one agent process (spawned by `run`; start it by hand to debug it).
     Agent(quadswarm_agent::process::ProcessArgs),
     /// Run one plant process (spawned by `run`; start it by hand to debug it).
@@ -196,6 +199,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Run(args) => run(&args),
         Command::New(args) => new_scenario(&args),
+        Command::Battery(args) => battery(&args),
         Command::Plot { out } => {
             for f in crate::plot::plot_run(&out)? {
                 say(format_args!("{}", f.display()));
@@ -398,6 +402,10 @@ pub struct NewArgs {
           value_parser = choice(&quadswarm::generate::DISTURBANCE_NAMES,
                                 quadswarm::generate::parse_disturbance))]
     pub disturbance: quadswarm::config::DisturbanceKind,
+    /// The desired heading's constant rate psi_0' (rad/s) [default: 1 for polynomial, the
+    /// paper's psi_0 = t; 0, a constant heading, for the other trajectories].
+    #[arg(long, value_name = "RAD_PER_S", allow_negative_numbers = true)]
+    pub yaw_rate: Option<f64>,
     /// Mass range (kg), MIN,MAX or MIN..MAX: each UAV's mass is drawn uniformly from it
     /// [default: every UAV has vehicle.default's mass].
     #[arg(long, value_name = "MIN,MAX", value_parser = parse_mass_range)]
@@ -457,6 +465,7 @@ impl NewArgs {
             hub: self.hub,
             trajectory: self.trajectory,
             disturbance: self.disturbance,
+            yaw_rate: self.yaw_rate,
             mass: self.mass,
             offset: self.offset,
             duration: self.duration,
@@ -530,4 +539,131 @@ fn write_new_file(path: &std::path::Path, text: &str, force: bool) -> Result<()>
     })?;
     f.write_all(text.as_bytes())
         .with_context(|| format!("cannot write {}", path.display()))
+}
+
+// ---------------------------------------------------------------------------------------------
+// `quadswarm battery` (the cases, runs and tables are `crate::battery`)
+
+#[derive(Debug, Clone, clap::Args)]
+#[command(
+    after_help = "Each case is a `quadswarm new` scenario (paper5-calm's controller, \
+                        untuned) drawn from the seed and run in process; nothing per run is \
+                        written, only battery.md (the tables, also printed) and battery.csv \
+                        (every case, with the `quadswarm new` line that rebuilds it). The \
+                        tables do not depend on --jobs.\n\n\
+                        Exit codes: 0 every case meets the targets (no case diverges, every \
+                        calm window max < 0.05 m, every disturbed one < 0.2 m), 2 some case \
+                        misses them, 1 error, 130 interrupted (Ctrl-C; nothing is written)."
+)]
+pub struct BatteryArgs {
+    /// Number of cases (graph, path and disturbance cycle through every combination every
+    /// 40 cases; the rest is drawn).
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
+    pub count: u64,
+    /// Seed of every drawn value: the same seed gives the same cases and tables everywhere.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Simulated time of each case (s).
+    #[arg(long, value_name = "SECONDS", default_value_t = 120.0)]
+    pub duration: f64,
+    /// Cases run at once, one thread each [default: the cores available].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub jobs: Option<u64>,
+    /// Folder for battery.md and battery.csv [default: a new runs/battery-<unix time>/].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Do not show the progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl BatteryArgs {
+    fn spec(&self) -> Result<crate::battery::BatterySpec> {
+        let count = usize::try_from(self.count).context("--count: too many cases")?;
+        let jobs = match self.jobs {
+            Some(j) => usize::try_from(j).context("--jobs: too many threads")?,
+            None => crate::battery::default_jobs(),
+        };
+        Ok(crate::battery::BatterySpec {
+            count,
+            seed: self.seed,
+            duration: self.duration,
+            jobs,
+        })
+    }
+}
+
+fn battery(args: &BatteryArgs) -> Result<ExitCode> {
+    use crate::battery;
+    let spec = args.spec()?;
+    spec.validate().context("battery")?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| crate::output::default_out_dir("battery"));
+    // The folder first: a battery that cannot write its table should not run for minutes.
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
+    let show = !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let progress = battery_progress(spec.count as u64, show);
+    let missed = std::sync::atomic::AtomicUsize::new(0);
+    let on_case = |r: &battery::CaseResult| {
+        if !r.meets_target() {
+            missed.fetch_add(1, Ordering::Relaxed);
+        }
+        progress.inc(1);
+        progress.set_message(format!("{} off target", missed.load(Ordering::Relaxed)));
+    };
+    let start = std::time::Instant::now();
+    let results = battery::run_battery(&spec, &interrupted, &on_case);
+    progress.finish_and_clear();
+    let results = match results {
+        Err(battery::BatteryError::Interrupted) => {
+            eprintln!("interrupted: no table written");
+            return Ok(ExitCode::from(130));
+        }
+        r => r.context("battery")?,
+    };
+    let wall = start.elapsed().as_secs_f64();
+    let threads = spec.jobs.min(results.len());
+    let md = battery::markdown(&spec, &results);
+    for (name, text) in [
+        ("battery.md", md.clone()),
+        ("battery.csv", battery::csv(&spec, &results)),
+    ] {
+        let path = out.join(name);
+        std::fs::write(&path, text).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    say(format_args!("{}", md.trim_end()));
+    say(format_args!(
+        "\n{} cases in {wall:.1} s wall on {threads} thread{}; battery.md and battery.csv in {}",
+        results.len(),
+        if threads == 1 { "" } else { "s" },
+        out.display()
+    ));
+    Ok(if battery::targets_met(&results) {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
+}
+
+/// A bar over the cases (hidden off a terminal), like `run`'s over the ticks.
+fn battery_progress(cases: u64, show: bool) -> indicatif::ProgressBar {
+    let bar = if show {
+        indicatif::ProgressBar::new(cases)
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{bar:30}] case {pos}/{len}  {msg}  elapsed {elapsed}  eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar
 }

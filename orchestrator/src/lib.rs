@@ -1,6 +1,7 @@
 //! The orchestrator: the user-facing `quadswarm` CLI. It loads a scenario, runs the swarm
 //! (in process, or as one OS process per role), writes the outputs and gives the verdict.
 
+pub mod battery;
 pub mod cli;
 pub mod frame;
 pub mod inproc;

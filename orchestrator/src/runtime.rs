@@ -70,7 +70,6 @@ pub fn drive_until(
     let mut monitor = SwarmMonitor::new(scenario);
     let mut recorder = RunRecorder::create(out_dir, scenario)?;
     let mut mcap = McapRecorder::create(out_dir, scenario)?;
-    let mut buf = FrameBuffers::default();
     let progress = if show_progress {
         ProgressBar::new(scenario.ticks)
     } else {
@@ -84,39 +83,25 @@ pub fn drive_until(
         .progress_chars("=> "),
     );
     let start = Instant::now();
-    let mut result: Result<()> = Ok(());
-    for tick in 0..scenario.ticks {
-        if interrupted.load(Ordering::Relaxed) {
-            result = Err(Interrupted.into());
-            break;
-        }
-        if let Err(e) = runtime.tick(tick, &mut buf) {
-            result = Err(e);
-            break;
-        }
-        let frame = SwarmFrame {
-            tick,
-            t: scenario.time(tick),
-            states: &buf.states,
-            reference: &buf.reference,
-            commands: &buf.commands,
-            telemetry: &buf.telemetry,
-        };
-        recorder.record(&frame, &monitor)?;
-        mcap.record(&frame)?;
-        let diverged = monitor.observe(&frame).is_some();
-        if tick % 1000 == 0 {
-            progress.set_position(tick);
-            progress.set_message(format!(
-                "t = {:.1} s  max error {:.3} m",
-                frame.t,
-                monitor.max_error(&frame)
-            ));
-        }
-        if diverged {
-            break;
-        }
-    }
+    let result = run_ticks(
+        scenario,
+        runtime,
+        &mut monitor,
+        interrupted,
+        |frame, monitor| {
+            recorder.record(frame, monitor)?;
+            mcap.record(frame)?;
+            if frame.tick % 1000 == 0 {
+                progress.set_position(frame.tick);
+                progress.set_message(format!(
+                    "t = {:.1} s  max error {:.3} m",
+                    frame.t,
+                    monitor.max_error(frame)
+                ));
+            }
+            Ok(())
+        },
+    )?;
     progress.finish_and_clear();
     let completed = result.is_ok();
     let summary = monitor.finish(completed);
@@ -127,4 +112,43 @@ pub fn drive_until(
         summary,
         wall_seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The tick loop every run shares, whatever it records: runs `runtime` through the scenario's
+/// ticks, handing each frame to `each_frame` (with the monitor as it was before the frame) and
+/// then to `monitor`, until the last tick, a divergence, a runtime error or `interrupted`.
+///
+/// The outer error is `each_frame`'s: the run is abandoned at once. The inner result is how
+/// the run itself ended (a runtime error, or [`Interrupted`]); the monitor has seen every
+/// tick run either way, so the caller can still give a verdict. The battery calls this with a
+/// hook that records nothing: the same verdict as `quadswarm run --inproc`, without the files.
+pub fn run_ticks(
+    scenario: &Scenario,
+    runtime: &mut dyn SwarmRuntime,
+    monitor: &mut SwarmMonitor,
+    interrupted: &AtomicBool,
+    mut each_frame: impl FnMut(&SwarmFrame, &SwarmMonitor) -> Result<()>,
+) -> Result<Result<()>> {
+    let mut buf = FrameBuffers::default();
+    for tick in 0..scenario.ticks {
+        if interrupted.load(Ordering::Relaxed) {
+            return Ok(Err(Interrupted.into()));
+        }
+        if let Err(e) = runtime.tick(tick, &mut buf) {
+            return Ok(Err(e));
+        }
+        let frame = SwarmFrame {
+            tick,
+            t: scenario.time(tick),
+            states: &buf.states,
+            reference: &buf.reference,
+            commands: &buf.commands,
+            telemetry: &buf.telemetry,
+        };
+        each_frame(&frame, monitor)?;
+        if monitor.observe(&frame).is_some() {
+            break;
+        }
+    }
+    Ok(Ok(()))
 }

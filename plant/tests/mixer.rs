@@ -50,7 +50,12 @@ fn within_the_limits_priority_equals_clamp() {
         assert!(!a.saturated && !b.saturated);
         assert!(close(a.thrust, c.thrust) && close(b.thrust, c.thrust));
         for l in 0..3 {
-            assert!(close(b.torque[l], c.torque[l]), "{l}: {:?} vs {:?}", b.torque, c.torque);
+            assert!(
+                close(b.torque[l], c.torque[l]),
+                "{l}: {:?} vs {:?}",
+                b.torque,
+                c.torque
+            );
         }
     }
 }
@@ -68,7 +73,11 @@ fn a_huge_yaw_demand_does_not_take_roll_authority() {
     assert!(close(b.thrust, 9.8), "thrust {}", b.thrust);
     assert!(close(b.torque[0], 40.0), "roll {}", b.torque[0]);
     assert!(close(b.torque[1], 0.0), "pitch {}", b.torque[1]);
-    assert!(b.torque[2] > 0.0 && b.torque[2] < 200.0, "yaw {}", b.torque[2]);
+    assert!(
+        b.torque[2] > 0.0 && b.torque[2] < 200.0,
+        "yaw {}",
+        b.torque[2]
+    );
     assert!(
         (a.torque[0] - 40.0).abs() > 1.0,
         "the clamp mixer kept roll ({}): the case does not test anything",
@@ -113,8 +122,16 @@ fn rotor_limits_hold_for_any_command() {
         let no_yaw = prio.mix(&cmd(c.thrust, [c.torque[0], c.torque[1], 0.0]));
         if !no_yaw.saturated {
             assert!(close(out.thrust, c.thrust), "{c:?}: thrust {}", out.thrust);
-            assert!(close(out.torque[0], c.torque[0]), "{c:?}: roll {}", out.torque[0]);
-            assert!(close(out.torque[1], c.torque[1]), "{c:?}: pitch {}", out.torque[1]);
+            assert!(
+                close(out.torque[0], c.torque[0]),
+                "{c:?}: roll {}",
+                out.torque[0]
+            );
+            assert!(
+                close(out.torque[1], c.torque[1]),
+                "{c:?}: pitch {}",
+                out.torque[1]
+            );
         }
     }
 }

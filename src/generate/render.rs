@@ -188,11 +188,17 @@ fn formation_section(plan: &Plan) -> String {
 
 fn trajectory_section(plan: &Plan) -> String {
     let t = &plan.trajectory;
+    let yaw = yaw_words(t.yaw.rate);
     let (why, keys) = match &t.path {
         PathSpec::Hover { position } => (
             format!(
-                "Hover at {}: the formation settles and holds still.",
-                vec3(position)
+                "Hover at {}: the formation settles and holds still{}.",
+                vec3(position),
+                if t.yaw.rate == 0.0 {
+                    String::new()
+                } else {
+                    format!("; {yaw}")
+                }
             ),
             format!("kind = \"hover\"\nposition = {}", vec3(position)),
         ),
@@ -202,7 +208,7 @@ fn trajectory_section(plan: &Plan) -> String {
             omega,
         } => (
             format!(
-                "A horizontal circle of radius {} m around {}, {} rad/s ({} m/s); constant yaw.",
+                "A horizontal circle of radius {} m around {}, {} rad/s ({} m/s); {yaw}.",
                 num(*radius),
                 vec3(center),
                 num(*omega),
@@ -222,7 +228,7 @@ fn trajectory_section(plan: &Plan) -> String {
             climb_rate,
         } => (
             format!(
-                "A helix (line8's): radius {} m, {} rad/s, climbing {} m/s; constant yaw.",
+                "A helix (line8's): radius {} m, {} rad/s, climbing {} m/s; {yaw}.",
                 num(*radius),
                 num(*omega),
                 num(*climb_rate)
@@ -236,7 +242,7 @@ fn trajectory_section(plan: &Plan) -> String {
             ),
         ),
         PathSpec::Polynomial { x, y, z } => (
-            "The paper's n(t) = [0.1 t, 0.001 t^2, 0.1 t], psi_0 = t.".to_string(),
+            format!("The paper's n(t) = [0.1 t, 0.001 t^2, 0.1 t], {yaw}."),
             format!(
                 "kind = \"polynomial\"\nx = {}\ny = {}\nz = {}",
                 nums(x),
@@ -251,6 +257,18 @@ fn trajectory_section(plan: &Plan) -> String {
         num(t.yaw.initial),
         num(t.yaw.rate)
     )
+}
+
+/// How the heading turns, in the words of the trajectory's comment (the paper's `psi_0 = t`
+/// reads as the paper prints it).
+fn yaw_words(rate: f64) -> String {
+    if rate == 0.0 {
+        "constant yaw".to_string()
+    } else if rate == 1.0 {
+        "psi_0 = t".to_string()
+    } else {
+        format!("psi_0 = {} t (rad)", num(rate))
+    }
 }
 
 /// paper5-calm's [gains], under a comment that says where this and the other copied

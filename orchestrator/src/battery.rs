@@ -1,0 +1,793 @@
+//! `quadswarm battery`: many seeded, generated scenarios run in process, and a table of how
+//! they end (GitHub issue 8).
+//!
+//! A controller remedy tuned on paper5 may only fit paper5. The battery judges one on swarms
+//! nobody tuned for: [`scenarios`] draws every case's swarm from one seed (graph, size, leader
+//! links, initial offset, masses, yaw rate, path, disturbance), each is written by
+//! [`quadswarm::generate::generate`] exactly as `quadswarm new` would and run in process with
+//! the verdict of `quadswarm run --inproc` ([`run_ticks`], nothing recorded: 200 runs of
+//! timeseries and MCAP would be gigabytes). [`markdown`] and [`csv`] turn the results into the
+//! tables; both depend only on the spec's count, seed and duration, never on the number of
+//! threads or their timing.
+//!
+//! Graph, disturbance and path are not drawn but cycled (see [`BatteryCase`]), so every class
+//! has the same number of cases, and the first 20 cases (a CI sample) hold every graph with
+//! both disturbances and every path.
+
+use std::error::Error as StdError;
+use std::fmt::Write as _;
+use std::ops::RangeInclusive;
+use std::path::Path;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use quadswarm::Scenario;
+use quadswarm::config::{ConfigError, DisturbanceKind};
+use quadswarm::generate::{
+    GenerateError, GenerateSpec, GraphKind, LeaderLinks, TrajectoryKind, generate,
+};
+use rand::{RngCore, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::inproc::InProcessSwarm;
+use crate::monitor::{Outcome, Summary, SwarmMonitor};
+use crate::runtime::{Interrupted, run_ticks};
+
+/// UAVs per case.
+pub const UAVS: RangeInclusive<usize> = 3..=16;
+/// UAVs that see the leader, per case (never more than the swarm has).
+pub const LEADER_LINKS: RangeInclusive<usize> = 1..=3;
+/// Distance (m) of each start from its formation position: `0..=OFFSET_MAX`.
+pub const OFFSET_MAX: f64 = 15.0;
+/// Every case's mass range (kg) lies inside this one.
+pub const MASS: [f64; 2] = [1.5, 3.5];
+/// Yaw rate (rad/s) of the desired heading: `0..=YAW_RATE_MAX`.
+pub const YAW_RATE_MAX: f64 = 1.0;
+/// Issue 8's target for the window max of a calm case (m).
+pub const CALM_TARGET: f64 = 0.05;
+/// Issue 8's target for the window max of a case with the paper's disturbances (m).
+pub const DISTURBED_TARGET: f64 = 0.2;
+/// The swarm-size buckets of the tables (UAVs, inclusive).
+pub const SIZE_BUCKETS: [RangeInclusive<usize>; 3] = [3..=5, 6..=10, 11..=16];
+/// The initial-offset buckets of the tables (m, `[low, high)`; the last includes its top).
+pub const OFFSET_BUCKETS: [[f64; 2]; 3] = [[0.0, 5.0], [5.0, 10.0], [10.0, OFFSET_MAX]];
+/// The disturbances of the battery, in table order.
+pub const DISTURBANCES: [DisturbanceKind; 2] = [DisturbanceKind::None, DisturbanceKind::Paper];
+
+/// Drawn values are whole hundredths (cm, 10 g, 0.01 rad/s): short in the CSV and in the
+/// `quadswarm new` line that rebuilds a case, and exact whatever the platform.
+const STEPS: u32 = 100;
+
+/// How big a battery, from which seed, how long each case, on how many threads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatterySpec {
+    pub count: usize,
+    pub seed: u64,
+    /// Simulated time of each case (s).
+    pub duration: f64,
+    /// Worker threads; only the wall time depends on it.
+    pub jobs: usize,
+}
+
+impl Default for BatterySpec {
+    fn default() -> Self {
+        Self {
+            count: 200,
+            seed: 0,
+            duration: 120.0,
+            jobs: default_jobs(),
+        }
+    }
+}
+
+impl BatterySpec {
+    /// What the generator would refuse for every case, said once, before anything runs.
+    pub fn validate(&self) -> Result<(), BatteryError> {
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            return Err(BatteryError::Duration {
+                duration: self.duration,
+            });
+        }
+        if self.jobs == 0 {
+            return Err(BatteryError::NoJobs);
+        }
+        Ok(())
+    }
+}
+
+/// One thread per core the process may use (1 if that is unknown).
+pub fn default_jobs() -> usize {
+    std::thread::available_parallelism().map_or(1, usize::from)
+}
+
+/// What stops a battery.
+#[derive(Debug, thiserror::Error)]
+pub enum BatteryError {
+    #[error("duration {duration} s: must be finite and > 0")]
+    Duration { duration: f64 },
+    #[error("jobs: at least 1 thread is needed")]
+    NoJobs,
+    /// A bug: the drawn parameters are outside what the generator accepts.
+    #[error("case {case}: cannot generate its scenario")]
+    Generate {
+        case: String,
+        #[source]
+        source: GenerateError,
+    },
+    /// A bug: the generator wrote a scenario that does not load.
+    #[error("case {case}: its generated scenario does not load")]
+    Load {
+        case: String,
+        #[source]
+        source: ConfigError,
+    },
+    /// A bug: the runtime refused a tick (an agent's inputs were inconsistent).
+    #[error("case {case}: the run failed")]
+    Run {
+        case: String,
+        #[source]
+        source: Box<dyn StdError + Send + Sync>,
+    },
+    #[error("interrupted (Ctrl-C)")]
+    Interrupted,
+}
+
+/// One generated scenario of the battery.
+///
+/// Case `i` has graph `i mod 5`, path `i mod 4` and disturbance `(i div 5 + i div 20) mod 2`
+/// (calm first): any 40 consecutive cases hold each of the 40 combinations once, cases
+/// `20 k .. 20 k + 19` every graph twice with each disturbance and every path 5 times. The
+/// rest is drawn from ChaCha8 keyed by the battery's seed, stream `i`, so a case does not
+/// change when the battery grows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BatteryCase {
+    pub index: usize,
+    pub graph: GraphKind,
+    pub trajectory: TrajectoryKind,
+    pub disturbance: DisturbanceKind,
+    pub uavs: usize,
+    pub leader_links: usize,
+    /// Initial distance (m) of every UAV from its formation position.
+    pub offset: f64,
+    /// The range (kg) each UAV's mass is drawn from.
+    pub mass: [f64; 2],
+    /// Rate (rad/s) of the desired heading `psi_0`.
+    pub yaw_rate: f64,
+    /// The case's own seed: its random graph, masses and offset directions (`new --seed`).
+    pub seed: u64,
+}
+
+impl BatteryCase {
+    /// Case `index` of the battery of `seed`.
+    pub fn draw(seed: u64, index: usize) -> Self {
+        let mut rng = case_rng(seed, index);
+        let uavs = draw_in(&mut rng, &UAVS);
+        let leader_links = draw_in(&mut rng, &LEADER_LINKS).min(uavs);
+        let offset = draw_hundredths(&mut rng, 0.0, OFFSET_MAX);
+        let a = draw_hundredths(&mut rng, MASS[0], MASS[1]);
+        let b = draw_hundredths(&mut rng, MASS[0], MASS[1]);
+        let mass = [a.min(b), a.max(b)];
+        let yaw_rate = draw_hundredths(&mut rng, 0.0, YAW_RATE_MAX);
+        Self {
+            index,
+            graph: GraphKind::ALL[index % GraphKind::ALL.len()],
+            trajectory: TrajectoryKind::ALL[index % TrajectoryKind::ALL.len()],
+            disturbance: DISTURBANCES[(index / 5 + index / 20) % 2],
+            uavs,
+            leader_links,
+            offset,
+            mass,
+            yaw_rate,
+            seed: u64::from(rng.next_u32()),
+        }
+    }
+
+    /// `case017-ring5-helix-calm`: the scenario's name and how the errors name the case.
+    pub fn name(&self) -> String {
+        format!(
+            "case{:03}-{}{}-{}-{}",
+            self.index,
+            self.graph,
+            self.uavs,
+            self.trajectory,
+            disturbance_label(self.disturbance)
+        )
+    }
+
+    /// What `quadswarm new` is asked for this case.
+    pub fn generate_spec(&self, duration: f64) -> GenerateSpec {
+        GenerateSpec {
+            name: Some(self.name()),
+            uavs: self.uavs,
+            graph: self.graph,
+            seed: self.seed,
+            leaders: LeaderLinks::Count(self.leader_links),
+            trajectory: self.trajectory,
+            disturbance: self.disturbance,
+            yaw_rate: Some(self.yaw_rate),
+            mass: Some(self.mass),
+            offset: self.offset,
+            duration,
+            ..GenerateSpec::default()
+        }
+    }
+
+    /// The case's scenario, generated and loaded in memory (no file).
+    pub fn scenario(&self, duration: f64) -> Result<Scenario, BatteryError> {
+        let text =
+            generate(&self.generate_spec(duration)).map_err(|source| BatteryError::Generate {
+                case: self.name(),
+                source,
+            })?;
+        let label = format!("<battery {}>", self.name());
+        Scenario::from_toml(&text, Path::new(&label)).map_err(|source| BatteryError::Load {
+            case: self.name(),
+            source,
+        })
+    }
+
+    /// The window max this case must stay below.
+    pub fn target(&self) -> f64 {
+        target(self.disturbance)
+    }
+
+    /// Which of [`OFFSET_BUCKETS`] the initial offset falls in.
+    fn offset_bucket(&self) -> usize {
+        OFFSET_BUCKETS
+            .iter()
+            .position(|[_, hi]| self.offset < *hi)
+            .unwrap_or(OFFSET_BUCKETS.len() - 1)
+    }
+
+    /// Which of [`SIZE_BUCKETS`] the swarm falls in.
+    fn size_bucket(&self) -> usize {
+        SIZE_BUCKETS
+            .iter()
+            .position(|b| b.contains(&self.uavs))
+            .unwrap_or(SIZE_BUCKETS.len() - 1)
+    }
+}
+
+/// Issue 8's bound on the window max (m) of a case with `disturbance`.
+pub fn target(disturbance: DisturbanceKind) -> f64 {
+    match disturbance {
+        DisturbanceKind::None => CALM_TARGET,
+        DisturbanceKind::Paper => DISTURBED_TARGET,
+    }
+}
+
+/// The battery's cases, in order: a pure function of `spec.count` and `spec.seed`.
+pub fn scenarios(spec: &BatterySpec) -> Vec<BatteryCase> {
+    (0..spec.count)
+        .map(|i| BatteryCase::draw(spec.seed, i))
+        .collect()
+}
+
+/// `calm` or `paper`: the battery's words for the two disturbances.
+pub fn disturbance_label(kind: DisturbanceKind) -> &'static str {
+    match kind {
+        DisturbanceKind::None => "calm",
+        DisturbanceKind::Paper => "paper",
+    }
+}
+
+fn case_rng(seed: u64, index: usize) -> ChaCha8Rng {
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed.to_le_bytes());
+    let mut rng = ChaCha8Rng::from_seed(key);
+    rng.set_stream(index as u64);
+    rng
+}
+
+/// Uniform in `0..n` (`n >= 1`), unbiased: draws below the largest multiple of `n` in 2^64.
+fn below(rng: &mut ChaCha8Rng, n: u64) -> u64 {
+    let limit = u64::MAX - u64::MAX % n;
+    loop {
+        let x = rng.next_u64();
+        if x < limit {
+            return x % n;
+        }
+    }
+}
+
+fn draw_in(rng: &mut ChaCha8Rng, range: &RangeInclusive<usize>) -> usize {
+    let span = (range.end() - range.start() + 1) as u64;
+    range.start() + below(rng, span) as usize
+}
+
+/// Uniform over the whole hundredths in `[lo, hi]`.
+fn draw_hundredths(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
+    let per = f64::from(STEPS);
+    let (lo, hi) = ((lo * per).round() as u64, (hi * per).round() as u64);
+    (lo + below(rng, hi - lo + 1)) as f64 / per
+}
+
+// ---------------------------------------------------------------------------------------------
+// Running
+
+/// How one case ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseResult {
+    pub case: BatteryCase,
+    /// The scenario's own `[check]` verdict, as `quadswarm run` gives it.
+    pub outcome: Outcome,
+    /// The largest formation error of any UAV over the check window (m); `None` when the case
+    /// diverged (the run stopped, so the window says nothing).
+    pub window_max: Option<f64>,
+    /// What crossed which bound, when the case diverged.
+    pub divergence: Option<String>,
+    pub ticks_run: u64,
+    /// Smallest eigenvalue of `L + D`: how slowly the graph spreads the leader's information.
+    pub lemma1_min_eigenvalue: f64,
+}
+
+impl CaseResult {
+    fn new(case: BatteryCase, summary: &Summary) -> Self {
+        let diverged = summary.outcome == Outcome::Diverged;
+        Self {
+            case,
+            outcome: summary.outcome,
+            window_max: (!diverged).then(|| {
+                summary
+                    .uavs
+                    .iter()
+                    .map(|u| u.window_max)
+                    .fold(0.0, f64::max)
+            }),
+            divergence: summary.divergence.as_ref().map(ToString::to_string),
+            ticks_run: summary.ticks_run,
+            lemma1_min_eigenvalue: summary.lemma1_min_eigenvalue,
+        }
+    }
+
+    /// Issue 8's target: no divergence, and the window max below the class's bound.
+    pub fn meets_target(&self) -> bool {
+        self.window_max.is_some_and(|w| w < self.case.target())
+    }
+}
+
+/// Runs every case of `spec` on `spec.jobs` threads and returns the results in case order.
+/// `on_case` is called (from the worker threads) as each case ends, for progress.
+///
+/// Every scenario is generated before the first run, so a bad spec fails at once. After a
+/// failure or `interrupted`, no new case starts.
+pub fn run_battery(
+    spec: &BatterySpec,
+    interrupted: &AtomicBool,
+    on_case: &(dyn Fn(&CaseResult) + Sync),
+) -> Result<Vec<CaseResult>, BatteryError> {
+    spec.validate()?;
+    let cases = scenarios(spec)
+        .into_iter()
+        .map(|c| c.scenario(spec.duration).map(|s| (c, s)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let done = Mutex::new(Vec::with_capacity(cases.len()));
+    let worker = || {
+        while !failed.load(Ordering::Relaxed) {
+            let Some((case, scenario)) = cases.get(next.fetch_add(1, Ordering::Relaxed)) else {
+                break;
+            };
+            let result = run_case(case, scenario, interrupted);
+            match &result {
+                Ok(r) => on_case(r),
+                Err(_) => failed.store(true, Ordering::Relaxed),
+            }
+            done.lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .push((case.index, result));
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 0..spec.jobs.min(cases.len()) {
+            s.spawn(worker);
+        }
+    });
+    let mut done = done
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    done.sort_by_key(|(index, _)| *index);
+    collect(done)
+}
+
+/// The results in order, or the first real error (before an interruption it caused nothing).
+fn collect(
+    done: Vec<(usize, Result<CaseResult, BatteryError>)>,
+) -> Result<Vec<CaseResult>, BatteryError> {
+    let mut results = Vec::with_capacity(done.len());
+    let mut interrupted = false;
+    for (_, r) in done {
+        match r {
+            Ok(r) => results.push(r),
+            Err(BatteryError::Interrupted) => interrupted = true,
+            Err(e) => return Err(e),
+        }
+    }
+    if interrupted {
+        return Err(BatteryError::Interrupted);
+    }
+    Ok(results)
+}
+
+/// One case in process: `quadswarm run --inproc`'s loop and verdict, nothing recorded.
+fn run_case(
+    case: &BatteryCase,
+    scenario: &Scenario,
+    interrupted: &AtomicBool,
+) -> Result<CaseResult, BatteryError> {
+    let mut swarm = InProcessSwarm::new(scenario);
+    let mut monitor = SwarmMonitor::new(scenario);
+    let ended = run_ticks(scenario, &mut swarm, &mut monitor, interrupted, |_, _| {
+        Ok(())
+    })
+    .and_then(|ended| ended);
+    if let Err(e) = ended {
+        return Err(if e.downcast_ref::<Interrupted>().is_some() {
+            BatteryError::Interrupted
+        } else {
+            BatteryError::Run {
+                case: case.name(),
+                source: e.into(),
+            }
+        });
+    }
+    Ok(CaseResult::new(case.clone(), &monitor.finish(true)))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tables
+
+/// The counts and the window-max spread of one row.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ClassStats {
+    pub cases: usize,
+    pub converged: usize,
+    pub not_converged: usize,
+    pub diverged: usize,
+    pub within_target: usize,
+    /// `[min, median, max]` of the window max over the cases that did not diverge.
+    pub window_max: Option<[f64; 3]>,
+}
+
+impl ClassStats {
+    pub fn of<'a>(results: impl IntoIterator<Item = &'a CaseResult>) -> Self {
+        let mut s = Self::default();
+        let mut maxima = Vec::new();
+        for r in results {
+            s.cases += 1;
+            match r.outcome {
+                Outcome::Converged => s.converged += 1,
+                Outcome::Diverged => s.diverged += 1,
+                // An in-process case only ends early by divergence or an error.
+                Outcome::NotConverged | Outcome::Incomplete => s.not_converged += 1,
+            }
+            s.within_target += usize::from(r.meets_target());
+            maxima.extend(r.window_max);
+        }
+        s.window_max = spread(&mut maxima);
+        s
+    }
+}
+
+/// `[min, median, max]`, the median of an even count the mean of the middle two.
+fn spread(xs: &mut [f64]) -> Option<[f64; 3]> {
+    if xs.is_empty() {
+        return None;
+    }
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len();
+    let median = if n % 2 == 1 {
+        xs[n / 2]
+    } else {
+        0.5 * (xs[n / 2 - 1] + xs[n / 2])
+    };
+    Some([xs[0], median, xs[n - 1]])
+}
+
+/// Whether every case met issue 8's targets.
+pub fn targets_met(results: &[CaseResult]) -> bool {
+    results.iter().all(CaseResult::meets_target)
+}
+
+/// The battery's report: what was run, the targets, and the tables by class, disturbance,
+/// path, swarm size and initial offset (the last because the offset decides most of what
+/// diverges).
+pub fn markdown(spec: &BatterySpec, results: &[CaseResult]) -> String {
+    let mut md = header(spec, results.len());
+    md.push_str(&targets(results));
+    let by_class: Vec<(String, Vec<&CaseResult>)> = GraphKind::ALL
+        .iter()
+        .flat_map(|&g| DISTURBANCES.iter().map(move |&d| (g, d)))
+        .map(|(g, d)| {
+            let label = format!("{g}, {}", disturbance_label(d));
+            (label, pick(results, |c| c.graph == g && c.disturbance == d))
+        })
+        .chain([("all".to_string(), results.iter().collect())])
+        .collect();
+    md.push_str(&table("By graph and disturbance", "class", &by_class));
+    let by_disturbance: Vec<_> = DISTURBANCES
+        .iter()
+        .map(|&d| {
+            let label = disturbance_label(d).to_string();
+            (label, pick(results, |c| c.disturbance == d))
+        })
+        .collect();
+    md.push_str(&table("By disturbance", "disturbance", &by_disturbance));
+    let by_path: Vec<_> = TrajectoryKind::ALL
+        .iter()
+        .map(|&t| (t.to_string(), pick(results, |c| c.trajectory == t)))
+        .collect();
+    md.push_str(&table("By trajectory", "trajectory", &by_path));
+    let by_size: Vec<_> = SIZE_BUCKETS
+        .iter()
+        .enumerate()
+        .map(|(k, b)| {
+            let label = format!("{}-{}", b.start(), b.end());
+            (label, pick(results, |c| c.size_bucket() == k))
+        })
+        .collect();
+    md.push_str(&table("By swarm size", "UAVs", &by_size));
+    let by_offset: Vec<_> = OFFSET_BUCKETS
+        .iter()
+        .enumerate()
+        .map(|(k, [lo, hi])| {
+            let label = format!("{lo}-{hi} m");
+            (label, pick(results, |c| c.offset_bucket() == k))
+        })
+        .collect();
+    md.push_str(&table("By initial offset", "offset", &by_offset));
+    md
+}
+
+fn pick(results: &[CaseResult], keep: impl Fn(&BatteryCase) -> bool) -> Vec<&CaseResult> {
+    results.iter().filter(|r| keep(&r.case)).collect()
+}
+
+fn header(spec: &BatterySpec, cases: usize) -> String {
+    format!(
+        "# Battery: {cases} generated scenarios, seed {seed}, {duration} s each\n\n\
+         `quadswarm battery --count {count} --seed {seed} --duration {duration}`: paper5-calm's \
+         controller, untuned, on swarms drawn from the seed: ring, path, star, complete and \
+         random graphs; {u0}-{u1} UAVs; {l0}-{l1} leader links; starts 0-{OFFSET_MAX} m off the \
+         formation; masses in {m0}-{m1} kg; yaw rates 0-{YAW_RATE_MAX} rad/s; hover, circle, \
+         helix and polynomial paths; calm and the paper's disturbances. Every case is in \
+         battery.csv with the `quadswarm new` command that rebuilds it.\n\n\
+         Converged / not converged / diverged: the scenario's own `[check]` verdict, as \
+         `quadswarm run` gives it (calm: below 0.05 m and not growing; paper: below 1 m). \
+         Window max: the largest formation error `|h_i - F_i - n|` of any UAV over the check \
+         window, the last 1/12 of the run; its spread is over the cases that did not \
+         diverge. Within target: did not diverge and the window max is below {CALM_TARGET} m \
+         (calm) or {DISTURBED_TARGET} m (paper).\n\n",
+        count = spec.count,
+        seed = spec.seed,
+        duration = spec.duration,
+        u0 = UAVS.start(),
+        u1 = UAVS.end(),
+        l0 = LEADER_LINKS.start(),
+        l1 = LEADER_LINKS.end(),
+        m0 = MASS[0],
+        m1 = MASS[1],
+    )
+}
+
+/// The three targets of issue 8, each met or not, and the verdict.
+fn targets(results: &[CaseResult]) -> String {
+    let diverged = results
+        .iter()
+        .filter(|r| r.outcome == Outcome::Diverged)
+        .count();
+    let mut text = String::from("## Targets\n\n");
+    let met = |ok: bool| if ok { "met" } else { "**not met**" };
+    let _ = writeln!(
+        text,
+        "- no case diverges: {} ({diverged} of {} diverged)",
+        met(diverged == 0),
+        results.len()
+    );
+    for d in DISTURBANCES {
+        let class = pick(results, |c| c.disturbance == d);
+        let within = class.iter().filter(|r| r.meets_target()).count();
+        let above = class
+            .iter()
+            .filter(|r| r.window_max.is_some() && !r.meets_target())
+            .count();
+        let _ = writeln!(
+            text,
+            "- {}: every window max < {} m: {} ({within} of {} cases within it, {above} at or \
+             above it, {} diverged)",
+            disturbance_label(d),
+            target(d),
+            met(within == class.len()),
+            class.len(),
+            class.len() - within - above,
+        );
+    }
+    let missed = results.iter().filter(|r| !r.meets_target()).count();
+    let _ = writeln!(
+        text,
+        "\n{}\n",
+        if missed == 0 {
+            "**Every case meets the targets.**".to_string()
+        } else {
+            format!(
+                "**Targets not met: {missed} of {} cases miss them.**",
+                results.len()
+            )
+        }
+    );
+    text
+}
+
+fn table(title: &str, what: &str, rows: &[(String, Vec<&CaseResult>)]) -> String {
+    let mut text = format!(
+        "## {title}\n\n\
+         | {what} | cases | converged | not converged | diverged | within target | \
+         window max min (m) | median (m) | max (m) |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+    );
+    for (label, results) in rows {
+        let s = ClassStats::of(results.iter().copied());
+        let [lo, mid, hi] = s
+            .window_max
+            .map_or(["-".to_string(), "-".to_string(), "-".to_string()], |w| {
+                w.map(metres)
+            });
+        let _ = writeln!(
+            text,
+            "| {label} | {} | {} | {} | {} | {} | {lo} | {mid} | {hi} |",
+            s.cases, s.converged, s.not_converged, s.diverged, s.within_target
+        );
+    }
+    text.push('\n');
+    text
+}
+
+/// Four decimals (0.1 mm) below 10 m, fewer above: enough to judge 0.05 m and 0.2 m targets.
+fn metres(x: f64) -> String {
+    if x < 10.0 {
+        format!("{x:.4}")
+    } else {
+        format!("{x:.2}")
+    }
+}
+
+/// The columns of [`csv`].
+pub const CSV_HEADER: [&str; 18] = [
+    "index",
+    "name",
+    "graph",
+    "uavs",
+    "leader_links",
+    "trajectory",
+    "disturbance",
+    "offset_m",
+    "mass_min_kg",
+    "mass_max_kg",
+    "yaw_rate_rad_s",
+    "seed",
+    "lemma1_min_eigenvalue",
+    "outcome",
+    "within_target",
+    "window_max_m",
+    "ticks_run",
+    "divergence",
+];
+
+/// Every case, one row each, in case order, with the `quadswarm new` line that rebuilds it.
+pub fn csv(spec: &BatterySpec, results: &[CaseResult]) -> String {
+    let mut w = ::csv::Writer::from_writer(Vec::new());
+    // Writing into a Vec cannot fail; a record of the wrong length would be a bug here.
+    let header = CSV_HEADER.iter().copied().chain(["command"]);
+    w.write_record(header).expect("header");
+    for r in results {
+        w.write_record(csv_row(spec, r)).expect("row");
+    }
+    let bytes = w.into_inner().expect("an in-memory CSV");
+    String::from_utf8(bytes).expect("the CSV is UTF-8")
+}
+
+fn csv_row(spec: &BatterySpec, r: &CaseResult) -> Vec<String> {
+    let c = &r.case;
+    vec![
+        c.index.to_string(),
+        c.name(),
+        c.graph.to_string(),
+        c.uavs.to_string(),
+        c.leader_links.to_string(),
+        c.trajectory.to_string(),
+        disturbance_label(c.disturbance).to_string(),
+        c.offset.to_string(),
+        c.mass[0].to_string(),
+        c.mass[1].to_string(),
+        c.yaw_rate.to_string(),
+        c.seed.to_string(),
+        format!("{:.6}", r.lemma1_min_eigenvalue),
+        outcome_label(r.outcome).to_string(),
+        r.meets_target().to_string(),
+        // Every digit: remedies are compared on these numbers.
+        r.window_max.map_or_else(String::new, |w| w.to_string()),
+        r.ticks_run.to_string(),
+        r.divergence.clone().unwrap_or_default(),
+        c.generate_spec(spec.duration).command_line(),
+    ]
+}
+
+fn outcome_label(o: Outcome) -> &'static str {
+    match o {
+        Outcome::Converged => "converged",
+        Outcome::NotConverged => "not converged",
+        Outcome::Diverged => "diverged",
+        Outcome::Incomplete => "incomplete",
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spread_is_min_median_max() {
+        assert_eq!(spread(&mut []), None);
+        assert_eq!(spread(&mut [3.0]), Some([3.0, 3.0, 3.0]));
+        assert_eq!(spread(&mut [4.0, 1.0, 2.0]), Some([1.0, 2.0, 4.0]));
+        assert_eq!(spread(&mut [4.0, 1.0, 2.0, 3.0]), Some([1.0, 2.5, 4.0]));
+    }
+
+    #[test]
+    fn forty_consecutive_cases_hold_every_combination_once() {
+        for start in [0, 40, 13] {
+            let mut seen = std::collections::BTreeSet::new();
+            for i in start..start + 40 {
+                let c = BatteryCase::draw(1, i);
+                seen.insert((
+                    c.graph as usize,
+                    c.trajectory as usize,
+                    c.disturbance as usize,
+                ));
+            }
+            assert_eq!(seen.len(), 40, "from case {start}");
+        }
+    }
+
+    #[test]
+    fn twenty_consecutive_cases_are_a_fair_sample() {
+        let cases: Vec<BatteryCase> = (0..20).map(|i| BatteryCase::draw(0, i)).collect();
+        for g in GraphKind::ALL {
+            for d in DISTURBANCES {
+                let n = cases
+                    .iter()
+                    .filter(|c| c.graph == g && c.disturbance == d)
+                    .count();
+                assert_eq!(n, 2, "{g} {d:?}");
+            }
+        }
+        for t in TrajectoryKind::ALL {
+            assert_eq!(cases.iter().filter(|c| c.trajectory == t).count(), 5);
+        }
+    }
+
+    #[test]
+    fn a_diverged_case_has_no_window_max_and_misses_the_target() {
+        let case = BatteryCase::draw(0, 0);
+        let r = CaseResult {
+            case,
+            outcome: Outcome::Diverged,
+            window_max: None,
+            divergence: Some("UAV 1 diverged".into()),
+            ticks_run: 10,
+            lemma1_min_eigenvalue: 0.1,
+        };
+        assert!(!r.meets_target());
+        let s = ClassStats::of([&r]);
+        assert_eq!((s.cases, s.diverged, s.window_max), (1, 1, None));
+        let ok = CaseResult {
+            window_max: Some(0.01),
+            outcome: Outcome::Converged,
+            ..r.clone()
+        };
+        assert!(ok.meets_target());
+        let md = markdown(&BatterySpec::default(), &[r, ok]);
+        assert!(md.contains("1 of 2 diverged"), "{md}");
+    }
+}

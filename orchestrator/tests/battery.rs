@@ -1,0 +1,311 @@
+//! `quadswarm battery`: the case list is a pure function of the seed and covers every class and
+//! the whole of each parameter range; a small battery run by the real binary adds up, and
+//! gives the same bytes on one thread and on two.
+//!
+//! The convergence targets themselves are not asserted: the controller does not meet them yet
+//! (issue 8); the battery is what measures it.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use quadswarm::generate::{GraphKind, TrajectoryKind, generate};
+use quadswarm_orchestrator::battery::{
+    self, BatteryCase, BatterySpec, CSV_HEADER, DISTURBANCES, LEADER_LINKS, MASS, OFFSET_MAX, UAVS,
+    YAW_RATE_MAX,
+};
+
+const BIN: &str = env!("CARGO_BIN_EXE_quadswarm");
+
+fn spec(count: usize, seed: u64) -> BatterySpec {
+    BatterySpec {
+        count,
+        seed,
+        duration: 120.0,
+        jobs: 1,
+    }
+}
+
+fn quadswarm(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .output()
+        .expect("the quadswarm binary runs")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+fn scratch(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("qs-battery-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// `[min, max]` of `f` over the cases.
+fn range(cases: &[BatteryCase], f: impl Fn(&BatteryCase) -> f64) -> [f64; 2] {
+    cases
+        .iter()
+        .map(f)
+        .fold([f64::INFINITY, 0.0], |[lo, hi], x| [lo.min(x), hi.max(x)])
+}
+
+#[test]
+fn the_cases_are_a_function_of_the_seed() {
+    let cases = battery::scenarios(&spec(200, 0));
+    assert_eq!(cases.len(), 200);
+    assert_eq!(
+        battery::scenarios(&spec(200, 0)),
+        cases,
+        "same seed, same cases"
+    );
+    assert_eq!(
+        battery::scenarios(&spec(20, 0))[..],
+        cases[..20],
+        "a smaller battery is a prefix of the larger"
+    );
+    let other = battery::scenarios(&spec(200, 1));
+    let differ = cases.iter().zip(&other).filter(|(a, b)| a != b).count();
+    assert!(
+        differ > 190,
+        "another seed, other cases: only {differ} differ"
+    );
+    let names: BTreeSet<String> = cases.iter().map(BatteryCase::name).collect();
+    assert_eq!(names.len(), 200, "every case has its own name");
+}
+
+#[test]
+fn the_cases_cover_every_class_and_each_range() {
+    let cases = battery::scenarios(&spec(200, 0));
+    for g in GraphKind::ALL {
+        for d in DISTURBANCES {
+            let n = cases
+                .iter()
+                .filter(|c| c.graph == g && c.disturbance == d)
+                .count();
+            assert_eq!(n, 20, "{g}, {}", battery::disturbance_label(d));
+        }
+    }
+    for t in TrajectoryKind::ALL {
+        assert_eq!(
+            cases.iter().filter(|c| c.trajectory == t).count(),
+            50,
+            "{t}"
+        );
+    }
+    let within = |[lo, hi]: [f64; 2], [min, max]: [f64; 2], margin: f64, what: &str| {
+        assert!(
+            lo >= min && hi <= max,
+            "{what}: drawn {lo}..{hi}, outside {min}..{max}"
+        );
+        assert!(
+            lo <= min + margin && hi >= max - margin,
+            "{what}: drawn {lo}..{hi} does not span {min}..{max}"
+        );
+    };
+    let uavs = [*UAVS.start() as f64, *UAVS.end() as f64];
+    within(range(&cases, |c| c.uavs as f64), uavs, 0.0, "UAVs");
+    let links = [*LEADER_LINKS.start() as f64, *LEADER_LINKS.end() as f64];
+    within(
+        range(&cases, |c| c.leader_links as f64),
+        links,
+        0.0,
+        "links",
+    );
+    within(
+        range(&cases, |c| c.offset),
+        [0.0, OFFSET_MAX],
+        0.5,
+        "offset",
+    );
+    // A case's range is two draws sorted: its low end spans the bottom of MASS, its high end
+    // the top, and the ranges run from narrow to nearly the whole of MASS.
+    let masses = [
+        range(&cases, |c| c.mass[0])[0],
+        range(&cases, |c| c.mass[1])[1],
+    ];
+    within(masses, MASS, 0.1, "masses");
+    let widths = range(&cases, |c| c.mass[1] - c.mass[0]);
+    assert!(
+        widths[0] < 0.1 && widths[1] > 1.5,
+        "mass range widths {widths:?}"
+    );
+    within(
+        range(&cases, |c| c.yaw_rate),
+        [0.0, YAW_RATE_MAX],
+        0.05,
+        "yaw",
+    );
+    assert!(cases.iter().all(|c| c.mass[0] <= c.mass[1]));
+    assert!(cases.iter().all(|c| c.leader_links <= c.uavs));
+}
+
+#[test]
+fn every_case_generates_a_scenario_that_loads() {
+    for case in battery::scenarios(&spec(200, 0)) {
+        let s = case
+            .scenario(120.0)
+            .unwrap_or_else(|e| panic!("{}: {e}", case.name()));
+        assert_eq!(s.uavs(), case.uavs, "{}", case.name());
+        assert_eq!(s.spec.graph.leader.len(), case.leader_links);
+        assert_eq!(s.spec.trajectory.yaw.rate, case.yaw_rate);
+        assert_eq!(s.spec.disturbance.kind, case.disturbance);
+        assert_eq!(s.ticks, 120_000);
+        assert!(
+            s.vehicles
+                .iter()
+                .all(|v| (case.mass[0]..=case.mass[1]).contains(&v.mass)),
+            "{}",
+            case.name()
+        );
+    }
+}
+
+#[test]
+fn a_csv_command_rebuilds_its_case() {
+    let case = BatteryCase::draw(0, 7);
+    let spec = case.generate_spec(2.0);
+    let command = spec.command_line();
+    let args: Vec<&str> = command
+        .strip_prefix("quadswarm ")
+        .expect("a quadswarm command")
+        .split_whitespace()
+        .chain(["-o", "-"])
+        .collect();
+    let r = quadswarm(&args);
+    assert!(r.status.success(), "{command}: {}", text(&r.stderr));
+    assert_eq!(text(&r.stdout), generate(&spec).expect("generates"));
+}
+
+/// Runs a 20-case, 2 s battery into `out`; its exit code is 0 or 2, never an error.
+fn small_battery(out: &Path, jobs: &str) -> Output {
+    let out_s = out.display().to_string();
+    let r = quadswarm(&[
+        "battery",
+        "--count",
+        "20",
+        "--duration",
+        "2",
+        "--seed",
+        "3",
+        "--jobs",
+        jobs,
+        "--out",
+        &out_s,
+    ]);
+    assert!(
+        matches!(r.status.code(), Some(0 | 2)),
+        "--jobs {jobs}: {:?}\n{}",
+        r.status,
+        text(&r.stderr)
+    );
+    r
+}
+
+/// The numbers of a table row `| label | cases | converged | not converged | diverged | ...`.
+fn row(md: &str, label: &str) -> Vec<usize> {
+    let line = md
+        .lines()
+        .find(|l| l.starts_with(&format!("| {label} |")))
+        .unwrap_or_else(|| panic!("no row `{label}` in\n{md}"));
+    line.split('|')
+        .skip(2)
+        .take(5)
+        .map(|x| x.trim().parse().expect("a count"))
+        .collect()
+}
+
+#[test]
+fn a_small_battery_adds_up_and_does_not_depend_on_the_threads() {
+    let (one, two) = (scratch("one"), scratch("two"));
+    let r1 = small_battery(&one, "1");
+    let r2 = small_battery(&two, "2");
+    assert_eq!(r1.status.code(), r2.status.code());
+    let md = std::fs::read_to_string(one.join("battery.md")).expect("battery.md");
+    let csv = std::fs::read_to_string(one.join("battery.csv")).expect("battery.csv");
+    assert_eq!(
+        std::fs::read_to_string(two.join("battery.md")).expect("battery.md"),
+        md,
+        "--jobs 1 and --jobs 2 give other tables"
+    );
+    assert_eq!(
+        std::fs::read_to_string(two.join("battery.csv")).expect("battery.csv"),
+        csv,
+        "--jobs 1 and --jobs 2 give other rows"
+    );
+    assert!(
+        text(&r1.stdout).starts_with(md.trim_end()),
+        "stdout is the table"
+    );
+
+    let all = row(&md, "all");
+    assert_eq!(all[0], 20, "{md}");
+    assert_eq!(all[1] + all[2] + all[3], 20, "converged + not + diverged");
+    let by_class: usize = GraphKind::ALL
+        .iter()
+        .flat_map(|g| ["calm", "paper"].map(|d| row(&md, &format!("{g}, {d}"))[0]))
+        .sum();
+    assert_eq!(by_class, 20);
+    for (labels, what) in [
+        (&["calm", "paper"][..], "disturbance"),
+        (&TrajectoryKind::NAMES[..], "trajectory"),
+        (&["3-5", "6-10", "11-16"][..], "size"),
+        (&["0-5 m", "5-10 m", "10-15 m"][..], "offset"),
+    ] {
+        let n: usize = labels.iter().map(|l| row(&md, l)[0]).sum();
+        assert_eq!(n, 20, "by {what}");
+    }
+    let within: usize = row(&md, "all")[4];
+    assert_eq!(r1.status.code(), Some(if within == 20 { 0 } else { 2 }));
+
+    let mut reader = csv::Reader::from_reader(csv.as_bytes());
+    let header: Vec<String> = reader
+        .headers()
+        .expect("a header")
+        .iter()
+        .map(String::from)
+        .collect();
+    assert_eq!(header[..CSV_HEADER.len()], CSV_HEADER.map(String::from));
+    let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.expect("a row")).collect();
+    assert_eq!(rows.len(), 20);
+    for (k, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], k.to_string(), "rows in case order");
+        let diverged = &r[13] == "diverged";
+        assert_eq!(
+            r[15].is_empty(),
+            diverged,
+            "window max unless diverged: {r:?}"
+        );
+        assert_eq!(
+            r[17].is_empty(),
+            !diverged,
+            "divergence text iff diverged: {r:?}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&one);
+    let _ = std::fs::remove_dir_all(&two);
+}
+
+#[test]
+fn bad_battery_flags_are_refused() {
+    for (args, message) in [
+        (&["battery", "--count", "0"][..], "--count"),
+        (&["battery", "--jobs", "0"][..], "--jobs"),
+        (&["battery", "--duration", "x"][..], "--duration"),
+    ] {
+        let r = quadswarm(args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: clap's usage error");
+        assert!(text(&r.stderr).contains(message), "{}", text(&r.stderr));
+    }
+    let out = scratch("bad-duration");
+    let out_s = out.display().to_string();
+    let r = quadswarm(&["battery", "--duration=-1", "--out", &out_s]);
+    assert_eq!(r.status.code(), Some(1), "{}", text(&r.stderr));
+    assert!(
+        text(&r.stderr).contains("duration -1"),
+        "{}",
+        text(&r.stderr)
+    );
+    assert!(!out.exists(), "nothing written for a refused battery");
+}
