@@ -5,9 +5,11 @@
 //! The convergence targets themselves are not asserted: the controller does not meet them yet
 //! (issue 8); the battery is what measures it.
 
+mod common;
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use quadswarm::generate::{GraphKind, TrajectoryKind, generate};
 use quadswarm_orchestrator::battery::{
@@ -15,7 +17,7 @@ use quadswarm_orchestrator::battery::{
     YAW_RATE_MAX,
 };
 
-const BIN: &str = env!("CARGO_BIN_EXE_quadswarm");
+use common::{quadswarm, text};
 
 fn spec(count: usize, seed: u64) -> BatterySpec {
     BatterySpec {
@@ -24,17 +26,6 @@ fn spec(count: usize, seed: u64) -> BatterySpec {
         duration: 120.0,
         jobs: 1,
     }
-}
-
-fn quadswarm(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the quadswarm binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
 }
 
 fn scratch(tag: &str) -> PathBuf {

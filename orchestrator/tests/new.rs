@@ -1,21 +1,12 @@
 //! `quadswarm new` end to end: the real binary writes a scenario that `quadswarm check` accepts,
 //! refuses to overwrite without `--force`, prints to stdout with `-o -`, and names bad input.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
-const BIN: &str = env!("CARGO_BIN_EXE_quadswarm");
-
-fn quadswarm(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("the quadswarm binary runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
+use common::{quadswarm, text};
 
 fn assert_ok(r: &Output, what: &str) {
     assert!(

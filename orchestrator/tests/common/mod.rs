@@ -17,6 +17,11 @@ pub fn out_dir(tag: &str) -> PathBuf {
     d
 }
 
+/// Lossy UTF-8 of a process's output.
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
 pub fn quadswarm(args: &[&str]) -> Output {
     Command::new(BIN)
         .args(args)
