@@ -95,7 +95,7 @@ const PATIENT_REPORT: Duration = Duration::from_secs(3);
 
 /// The longest the orchestrator sleeps without looking at its children: a child's exit wakes
 /// nobody, so this bounds how late it is seen.
-const SUPERVISION_SLICE: Duration = Duration::from_millis(50);
+const SUPERVISION_SLICE: Duration = Duration::from_millis(20);
 
 /// A tick that has not completed after this long is checked for a stopped process.
 const STOPPED_AFTER: Duration = Duration::from_millis(500);
@@ -141,6 +141,8 @@ pub struct ProcessSwarm {
     opts: ProcessOptions,
     interrupted: Arc<AtomicBool>,
     last_tick_reached: Option<u64>,
+    /// When the children and the stall were last checked.
+    last_supervision: Instant,
 }
 
 static RUN_COUNTER: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
@@ -223,6 +225,7 @@ impl ProcessSwarm {
             opts,
             interrupted,
             last_tick_reached: None,
+            last_supervision: Instant::now(),
         };
         let exe = match &swarm.opts.executable {
             Some(p) => p.clone(),
@@ -573,28 +576,32 @@ impl SwarmRuntime for ProcessSwarm {
             if a && b && c && d && reference.is_some() {
                 break;
             }
-            let progress = TickProgress {
-                state: states.iter().map(Option::is_some).collect(),
-                shared: shared.iter().map(Option::is_some).collect(),
-                command: commands.iter().map(Option::is_some).collect(),
-                telemetry: telemetry.iter().map(Option::is_some).collect(),
-                reference: reference.is_some(),
-            };
-            self.check_children()?;
-            let what = || self.stall_report(k, &progress);
-            // A stopped process will not go on by itself: say so without waiting for the
-            // watchdog (a stall of a running process may be a loaded machine).
-            if !self.opts.patient()
-                && watchdog.start.elapsed() >= STOPPED_AFTER
-                && self.a_root_is_stopped(&progress)
-            {
-                bail!(
-                    "stalled for {:.1} s: {}",
-                    watchdog.start.elapsed().as_secs_f64(),
-                    what()
-                );
+            // Supervision costs system calls (a waitpid per child, /proc reads): once a slice,
+            // not at every wake-up of the tick loop.
+            if self.last_supervision.elapsed() >= SUPERVISION_SLICE {
+                self.last_supervision = Instant::now();
+                self.check_children()?;
+                if watchdog.start.elapsed() >= STOPPED_AFTER.min(watchdog.limit) {
+                    let progress = TickProgress {
+                        state: states.iter().map(Option::is_some).collect(),
+                        shared: shared.iter().map(Option::is_some).collect(),
+                        command: commands.iter().map(Option::is_some).collect(),
+                        telemetry: telemetry.iter().map(Option::is_some).collect(),
+                        reference: reference.is_some(),
+                    };
+                    let what = || self.stall_report(k, &progress);
+                    // A stopped process will not go on by itself: say so without waiting for
+                    // the watchdog (a stall of a running process may be a loaded machine).
+                    if !self.opts.patient() && self.a_root_is_stopped(&progress) {
+                        bail!(
+                            "stalled for {:.1} s: {}",
+                            watchdog.start.elapsed().as_secs_f64(),
+                            what()
+                        );
+                    }
+                    watchdog.check(&what)?;
+                }
             }
-            watchdog.check(&what)?;
             let wait = self.opts.wait;
             lockstep::wait(&self.ports()?.endpoint, wait, SUPERVISION_SLICE)?;
         }
