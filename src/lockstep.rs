@@ -134,14 +134,20 @@ impl std::str::FromStr for ProcessId {
     type Err = String;
 
     fn from_str(spec: &str) -> Result<Self, String> {
-        let uav = |id: &str| id.parse::<usize>().ok().filter(|&i| i > 0);
-        match spec.split_once(':') {
-            None if spec == LEADER => Ok(ProcessId::Leader),
-            Some(("agent", id)) if uav(id).is_some() => Ok(ProcessId::Agent(uav(id).unwrap_or(1))),
-            Some(("plant", id)) if uav(id).is_some() => Ok(ProcessId::Plant(uav(id).unwrap_or(1))),
-            _ => Err(format!(
-                "`{spec}`: expected agent:<id>, plant:<id> or leader"
-            )),
+        let bad = || format!("`{spec}`: expected agent:<id>, plant:<id> or leader");
+        if spec == LEADER {
+            return Ok(ProcessId::Leader);
+        }
+        let (role, id) = spec.split_once(':').ok_or_else(bad)?;
+        let uav = id
+            .parse::<usize>()
+            .ok()
+            .filter(|&i| i > 0)
+            .ok_or_else(bad)?;
+        match role {
+            "agent" => Ok(ProcessId::Agent(uav)),
+            "plant" => Ok(ProcessId::Plant(uav)),
+            _ => Err(bad()),
         }
     }
 }

@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use quadswarm::fault::Fault;
-use quadswarm::lockstep::{self, LockstepError, ORCHESTRATOR, ProcessId, TickInlet, WINDOW};
+use quadswarm::lockstep::{self, LockstepError, ORCHESTRATOR, ProcessId, TickInlet};
 use quadswarm::messages::{
     Command, ControllerTelemetry, PlantState, Ready, Reference, RunControl, SharedData,
 };
@@ -272,11 +272,7 @@ impl ProcessSwarm {
         // Every command line, complete: any process can be started by hand from it.
         let _ = std::fs::write(out_dir.join("commands.txt"), commands);
         swarm.join(&ready)?;
-        swarm.ports()?.control.send(RunControl {
-            tick_limit: WINDOW,
-            stop: 0,
-            _pad: 0,
-        })?;
+        swarm.grant_after(0)?;
         Ok(swarm)
     }
 
@@ -309,6 +305,18 @@ impl ProcessSwarm {
             words.extend(["--inject".to_string(), f.to_string()]);
         }
         words
+    }
+
+    /// Sends the grant due once `received` ticks are complete, if one is (the lockstep bound).
+    fn grant_after(&mut self, received: u64) -> Result<()> {
+        if let Some(tick_limit) = lockstep::grant_after(received) {
+            self.ports()?.control.send(RunControl {
+                tick_limit,
+                stop: 0,
+                _pad: 0,
+            })?;
+        }
+        Ok(())
     }
 
     fn ports(&mut self) -> Result<&mut Ports> {
@@ -606,13 +614,7 @@ impl SwarmRuntime for ProcessSwarm {
             lockstep::wait(&self.ports()?.endpoint, wait, SUPERVISION_SLICE)?;
         }
         self.last_tick_reached = Some(k);
-        if let Some(tick_limit) = lockstep::grant_after(k + 1) {
-            self.ports()?.control.send(RunControl {
-                tick_limit,
-                stop: 0,
-                _pad: 0,
-            })?;
-        }
+        self.grant_after(k + 1)?;
         out.states.clear();
         out.states.extend(states.into_iter().flatten());
         out.commands.clear();

@@ -1,6 +1,8 @@
 //! The priority mixer (`vehicle.mixer = "priority"`): exact within the rotor limits, and
 //! beyond them roll/pitch before collective thrust before yaw.
 
+mod common;
+
 use quadswarm::config::{MixerKind, VehicleParams};
 use quadswarm::messages::Command;
 use quadswarm_plant::Mixer;
@@ -8,19 +10,7 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 fn params(mixer: MixerKind) -> VehicleParams {
-    VehicleParams {
-        mass: 2.5,
-        inertia: [0.0291, 0.0291, 0.0467],
-        arm_length: 0.225,
-        thrust_coefficient: 1.29e-5,
-        drag_coefficient: 1.74e-7,
-        rotor_inertia: 6e-5,
-        translational_drag: [0.01; 3],
-        rotational_drag: [0.012; 3],
-        rotor_speed_min: 0.0,
-        rotor_speed_max: 1200.0,
-        mixer,
-    }
+    common::vehicle(mixer)
 }
 
 fn cmd(thrust: f64, torque: [f64; 3]) -> Command {

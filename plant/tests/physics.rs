@@ -6,7 +6,9 @@
 //! `d_phi / J_x = 0.412 /s`, so the RK4 truncation per step is `(k dt)^5 / 120 < 1e-13`
 //! relative, and what is left is rounding (`~1e-16` per step).
 
-use quadswarm::config::{DisturbanceKind, VehicleParams};
+mod common;
+
+use quadswarm::config::{DisturbanceKind, MixerKind, VehicleParams};
 use quadswarm::messages::Command;
 use quadswarm::scenario::Disturbance;
 use quadswarm_plant::{Mixer, QuadrotorPlant, RigidBodyState};
@@ -16,19 +18,7 @@ use rand::{Rng, SeedableRng};
 const G: f64 = 9.8;
 
 fn params() -> VehicleParams {
-    VehicleParams {
-        mass: 2.5,
-        inertia: [0.0291, 0.0291, 0.0467],
-        arm_length: 0.225,
-        thrust_coefficient: 1.29e-5,
-        drag_coefficient: 1.74e-7,
-        rotor_inertia: 6e-5,
-        translational_drag: [0.01; 3],
-        rotational_drag: [0.012; 3],
-        rotor_speed_min: 0.0,
-        rotor_speed_max: 1200.0,
-        mixer: Default::default(),
-    }
+    common::vehicle(MixerKind::Clamp)
 }
 
 fn plant_with(initial: RigidBodyState, kind: DisturbanceKind) -> QuadrotorPlant {
