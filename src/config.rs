@@ -317,6 +317,30 @@ pub struct Remedies {
     /// desired thrust direction is realised in the heading the vehicle actually has.
     #[serde(default)]
     pub remark1_measured_yaw: bool,
+    /// Divide the formation error `chi_i` (8) by `|N_i| + d_i`, so that the position loop's
+    /// gain on the vehicle's own state no longer grows with its number of neighbours.
+    #[serde(default)]
+    pub normalised_consensus: bool,
+    /// Normalised gradient laws for the parameter estimates: `Thetahat' = lambda v eta /
+    /// (1 + v^2)` (19) and `Phihat' = lambda rho xi / (1 + |xi|^2)` (43), so that a large
+    /// regressor (a fast transient, or the rotor imbalance `O` of saturated rotors) cannot
+    /// turn the adaptation into a high-gain loop.
+    #[serde(default)]
+    pub normalised_adaptation: bool,
+    /// A distributed observer of the leader's position `n`, and a term tracking it in `chi_i`.
+    pub leader_position_observer: Option<LeaderPositionObserver>,
+}
+
+/// The leader-position observer remedy: followers estimate `n` by consensus on their
+/// neighbours' estimates (software only, so it can be much faster than the vehicles), and
+/// `chi_i` gains `tracking (h_i - F_i - n_hat_i)`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeaderPositionObserver {
+    /// Consensus rate `c` (1/s) of `n_hat_i' = nu_i + c (mean_j n_hat_j - n_hat_i)`.
+    pub gain: f64,
+    /// Weight of the absolute term `h_i - F_i - n_hat_i` in `chi_i`.
+    pub tracking: f64,
 }
 
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
@@ -353,6 +377,9 @@ pub struct EstimatorGains {
 pub struct DisturbanceObserver {
     /// On `h' = v + w_h` (estimates `w_h`).
     pub position: Option<f64>,
+    /// On `h' = v + w_h` with `w_h` modelled as a ramp (an extended state observer): estimates
+    /// `w_h` and its rate, which then enters `d alpha/dt`. Instead of `position`.
+    pub position_ramp: Option<f64>,
     /// On `v' = u + Theta v + w_v` (estimates everything the command does not explain).
     pub velocity: Option<f64>,
     /// On the Euler kinematics `m' = n + f + w_m` (estimates `w_m`).
@@ -600,7 +627,7 @@ impl Validator<'_> {
             }
         }
         self.initial(&s.initial, n)?;
-        self.remedies(&s.remedies)?;
+        self.remedies(&s.remedies, s.dt)?;
         self.check(&s.check, s.duration)?;
         if s.output.every == 0 {
             return Err(self.err("output.every", "must be at least 1"));
@@ -725,7 +752,7 @@ impl Validator<'_> {
         Ok(())
     }
 
-    fn remedies(&self, r: &Remedies) -> Result<(), ConfigError> {
+    fn remedies(&self, r: &Remedies, dt: f64) -> Result<(), ConfigError> {
         let opt = |key: &str, x: Option<f64>| x.map_or(Ok(()), |x| self.positive(key, x));
         opt("remedies.accel_limit", r.accel_limit)?;
         opt("remedies.min_thrust_accel", r.min_thrust_accel)?;
@@ -766,11 +793,32 @@ impl Validator<'_> {
         }
         let o = r.disturbance_observer;
         opt("remedies.disturbance_observer.position", o.position)?;
+        opt(
+            "remedies.disturbance_observer.position_ramp",
+            o.position_ramp,
+        )?;
+        if o.position.is_some() && o.position_ramp.is_some() {
+            return Err(self.err(
+                "remedies.disturbance_observer.position_ramp",
+                "replaces `position`: set one of the two",
+            ));
+        }
         opt("remedies.disturbance_observer.velocity", o.velocity)?;
         opt("remedies.disturbance_observer.attitude", o.attitude)?;
         if let Some(c) = r.attitude_command_filter {
             self.positive("remedies.attitude_command_filter.omega", c.omega)?;
             self.positive("remedies.attitude_command_filter.zeta", c.zeta)?;
+        }
+        if let Some(o) = r.leader_position_observer {
+            self.positive("remedies.leader_position_observer.gain", o.gain)?;
+            self.non_negative("remedies.leader_position_observer.tracking", o.tracking)?;
+            // Explicit Euler of the consensus is a convex combination only for c dt <= 1.
+            if o.gain * dt > 1.0 {
+                return Err(self.err(
+                    "remedies.leader_position_observer.gain",
+                    format!("must be at most 1 / dt = {} (explicit Euler)", 1.0 / dt),
+                ));
+            }
         }
         Ok(())
     }

@@ -50,8 +50,8 @@ pub struct Reference {
 }
 
 /// What agent `i` shares with its neighbours at tick `k` (MODEL.md §3, §5, §9.1):
-/// `h_i, v_i, F_i(t_k), F_i'(t_k)`, its yaw estimate `psi_i0`, and its estimate of the
-/// leader's velocity (zero unless the leader-velocity estimator remedy is on).
+/// `h_i, v_i, F_i(t_k), F_i'(t_k)`, its yaw estimate `psi_i0`, and its estimates of the
+/// leader's velocity and position (zero unless their remedies are on).
 #[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
 #[repr(C)]
 #[type_name("quadswarm::SharedData")]
@@ -65,6 +65,12 @@ pub struct SharedData {
     pub formation_dot: [f64; 3],
     pub yaw_estimate: f64,
     pub leader_velocity_estimate: [f64; 3],
+    /// Estimate of the leader's position `n` (zero unless the leader-position observer remedy
+    /// is on).
+    pub leader_position_estimate: [f64; 3],
+    /// Estimate of `w_h` from the ramp observer (zero unless that remedy is on), so that a
+    /// neighbour's `h_j'` is known as `v_j + w_h_hat_j` in `d alpha/dt`.
+    pub position_disturbance_estimate: [f64; 3],
 }
 
 /// Agent `i`'s command to its own vehicle for tick `k`: `(U_s, U_p, U_q, U_r)`.

@@ -43,32 +43,38 @@ fn printed_law_is_reported_as_diverged_early() {
 }
 
 #[test]
-fn disturbed_swarm_with_remedies_stays_bounded_for_120_s() {
+fn disturbed_swarm_with_remedies_stays_below_5_cm() {
     let s = run("paper5.toml");
     assert_eq!(s.ticks_run, 120_000);
     assert!(s.divergence.is_none());
     assert_eq!(s.outcome, Outcome::Converged, "within the 1 m bound");
     for u in &s.uavs {
-        // The issue's bound is 1 m; this swarm reaches 0.14 m (docs/control.md), so a
-        // regression beyond 0.3 m is a real change of behaviour.
+        // Issue 8's target for paper5 is 0.05 m; the recommended remedies reach 0.009 m
+        // (docs/control.md), the earlier set 0.14 m.
         assert!(
-            u.window_max < 0.3,
+            u.window_max < 0.05,
             "UAV {}: {} m over [110, 120] s",
             u.uav,
             u.window_max
         );
-        assert!(u.final_error < 0.1, "UAV {} final {}", u.uav, u.final_error);
+        assert!(
+            u.final_error < 0.05,
+            "UAV {} final {}",
+            u.uav,
+            u.final_error
+        );
     }
 }
 
 #[test]
-fn calm_swarm_converges_below_5_cm() {
+fn calm_swarm_converges_below_5_mm() {
     let s = run("paper5-calm.toml");
     assert_eq!(s.outcome, Outcome::Converged);
     for (i, u) in s.uavs.iter().enumerate() {
-        assert!(u.window_max < 0.05, "UAV {}: {} m", u.uav, u.window_max);
-        // Converging, not merely small: far below the error at 10 s.
-        assert!(u.window_max < 0.1 * error_at(&s, i, 10.0));
+        // 0.3 mm here (docs/control.md); 5 mm is ten times the check's tolerance below it.
+        assert!(u.window_max < 0.005, "UAV {}: {} m", u.uav, u.window_max);
+        // Converging, not merely small: far below the error at 1 s (0.7-2.8 m).
+        assert!(u.window_max < 0.01 * error_at(&s, i, 1.0));
     }
 }
 
@@ -77,6 +83,6 @@ fn untuned_line8_converges() {
     let s = run("line8.toml");
     assert_eq!(s.outcome, Outcome::Converged);
     for u in &s.uavs {
-        assert!(u.window_max < 0.05, "UAV {}: {} m", u.uav, u.window_max);
+        assert!(u.window_max < 0.02, "UAV {}: {} m", u.uav, u.window_max);
     }
 }

@@ -44,6 +44,8 @@ pub struct AttitudeController {
     pub phi_hat: [[AdaptiveEstimate; 3]; 3],
     observer: Option<DisturbanceObserver>,
     filter: Option<CommandFilter>,
+    /// Remedy: divide the `Phihat` law by `1 + |xi_l|^2`.
+    normalised_adaptation: bool,
 }
 
 /// Length of the regressor `xi_il` per axis.
@@ -75,6 +77,7 @@ impl AttitudeController {
             filter: remedies
                 .attitude_command_filter
                 .map(|c| CommandFilter::new(c.omega, c.zeta)),
+            normalised_adaptation: remedies.normalised_adaptation,
         }
     }
 
@@ -165,8 +168,13 @@ impl AttitudeController {
         for l in 0..3 {
             let rho = out.rho[l];
             let len = REGRESSOR_LEN[l];
+            let norm = if self.normalised_adaptation {
+                1.0 + xi[l][..len].iter().map(|x| x * x).sum::<f64>()
+            } else {
+                1.0
+            };
             for (e, x) in self.phi_hat[l][..len].iter_mut().zip(&xi[l][..len]) {
-                let d = e.derivative(rho * x);
+                let d = e.derivative(if norm == 1.0 { rho * x } else { rho * x / norm });
                 e.euler_step(d, dt);
             }
             self.mu_m[l].euler_step(mu_m_dot[l], dt);

@@ -110,3 +110,108 @@ impl CommandFilter {
         }
     }
 }
+
+/// Remedy: a distributed observer of the leader's position `n`, a consensus on the
+/// neighbours' estimates pinned to `n` where an agent sees the leader (the distributed
+/// observer of Hong, Hu and Gao, Automatica 2006; Su and Huang, IEEE TAC 2012). A follower's
+/// estimate follows `n_hat_i' = nu_i + c (mean_j n_hat_j - n_hat_i)`, with `nu_i` its estimate
+/// of `n'`. It is software only, so `c` can be far faster than the vehicles; its slowest mode
+/// is `c` times the smallest eigenvalue of the graph's normalised grounded Laplacian.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeaderPositionObserver {
+    gain: f64,
+    /// `None` until the first tick, which starts it at the agent's own `h_i - F_i`.
+    value: Option<[f64; 3]>,
+}
+
+impl LeaderPositionObserver {
+    pub fn new(gain: f64) -> Self {
+        Self { gain, value: None }
+    }
+
+    /// The current estimate; before the first tick, `start` (the agent's `h_i - F_i`).
+    pub fn value(&self, start: [f64; 3]) -> [f64; 3] {
+        self.value.unwrap_or(start)
+    }
+
+    /// This tick's estimate and its rate. With the leader's reference the estimate is `n`
+    /// itself; otherwise the consensus above over the neighbours' shared estimates.
+    pub fn estimate(
+        &mut self,
+        start: [f64; 3],
+        leader: Option<([f64; 3], [f64; 3])>,
+        neighbours: &[[f64; 3]],
+        leader_velocity: [f64; 3],
+    ) -> ([f64; 3], [f64; 3]) {
+        if let Some((n, n_dot)) = leader {
+            self.value = Some(n);
+            return (n, n_dot);
+        }
+        let x = *self.value.get_or_insert(start);
+        let rate = std::array::from_fn(|l| {
+            if neighbours.is_empty() {
+                return leader_velocity[l];
+            }
+            let mean = neighbours.iter().map(|nj| nj[l]).sum::<f64>() / neighbours.len() as f64;
+            leader_velocity[l] + self.gain * (mean - x[l])
+        });
+        (x, rate)
+    }
+
+    pub fn euler_step(&mut self, rate: [f64; 3], dt: f64) {
+        if let Some(x) = self.value.as_mut() {
+            for (xl, r) in x.iter_mut().zip(rate) {
+                *xl += dt * r;
+            }
+        }
+    }
+}
+
+/// Remedy: an extended state observer (Han, IEEE TIE 2009; Gao's bandwidth parametrisation,
+/// ACC 2003) for `y' = known + w` that models `w` as a ramp, so that it estimates `w` *and*
+/// its rate `w'`: states `(y_hat, w_hat, w1_hat)` with
+/// `y_hat' = known + w_hat + 3 omega e`, `w_hat' = w1_hat + 3 omega^2 e`, `w1_hat' = omega^3 e`,
+/// `e = y - y_hat` (all three poles at `-omega`). The rate `w_hat' = w1_hat + 3 omega^2 e` is
+/// what `d alpha/dt` needs once `alpha` (11) contains `-w_hat`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RampDisturbanceObserver {
+    bandwidth: f64,
+    /// `(y_hat, w_hat, w1_hat)` per axis; `None` until the first measurement.
+    state: Option<[[f64; 3]; 3]>,
+}
+
+impl RampDisturbanceObserver {
+    pub fn new(bandwidth: f64) -> Self {
+        Self {
+            bandwidth,
+            state: None,
+        }
+    }
+
+    /// `(w_hat, w_hat')` for the measurement `y` (zero before the first step).
+    pub fn estimate(&self, y: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+        let w = self.bandwidth;
+        match self.state {
+            None => ([0.0; 3], [0.0; 3]),
+            Some(s) => (
+                s.map(|axis| axis[1]),
+                std::array::from_fn(|l| s[l][2] + 3.0 * w * w * (y[l] - s[l][0])),
+            ),
+        }
+    }
+
+    /// One Euler step with this tick's measurement and known part of `y'`.
+    pub fn euler_step(&mut self, y: [f64; 3], known: [f64; 3], dt: f64) {
+        let w = self.bandwidth;
+        let s = self.state.get_or_insert_with(|| y.map(|yl| [yl, 0.0, 0.0]));
+        for l in 0..3 {
+            let [y_hat, w_hat, w1] = s[l];
+            let e = y[l] - y_hat;
+            s[l] = [
+                y_hat + dt * (known[l] + w_hat + 3.0 * w * e),
+                w_hat + dt * (w1 + 3.0 * w * w * e),
+                w1 + dt * w * w * w * e,
+            ];
+        }
+    }
+}

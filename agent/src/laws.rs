@@ -19,6 +19,12 @@ pub struct AlphaArgs<'a> {
     pub k_h: f64,
     pub mu_h: f64,
     pub delta: f64,
+    /// Factor on the consensus sum of (8): 1 as printed, `1 / (|N_i| + d_i)` normalised.
+    pub consensus_scale: f64,
+    /// Weight of the absolute term `h_i - F_i - n_hat_i` (0 as printed).
+    pub tracking: f64,
+    /// The agent's estimate `n_hat_il` of `n_l` (used only if `tracking > 0`).
+    pub n_hat: f64,
 }
 
 /// Partial derivatives of `alpha_il`.
@@ -35,14 +41,23 @@ pub struct AlphaPartials {
     pub leader_velocity: f64,
     pub mu_h: f64,
     pub delta: f64,
+    pub n_hat: f64,
 }
 
 impl AlphaArgs<'_> {
-    /// The formation error `chi_il` (8).
+    /// The formation error `chi_il` (8), scaled by `consensus_scale`, plus the tracking term
+    /// of the leader-position observer remedy.
     pub fn chi(&self) -> f64 {
         let own = self.h_i - self.f_i;
         let mut chi: f64 = self.neighbours.iter().map(|&(hj, fj)| own - hj + fj).sum();
         chi += self.d_i * (own - self.n);
+        // Branches rather than `1 * chi + 0 * (..)`: as printed, chi keeps its exact bits.
+        if self.consensus_scale != 1.0 {
+            chi *= self.consensus_scale;
+        }
+        if self.tracking != 0.0 {
+            chi += self.tracking * (own - self.n_hat);
+        }
         chi
     }
 
@@ -56,18 +71,21 @@ impl AlphaArgs<'_> {
     pub fn partials(&self) -> AlphaPartials {
         let chi = self.chi();
         let d_chi = -self.k_h - self.mu_h * smooth_sign_dx(chi, self.delta);
-        let weight = self.neighbours.len() as f64 + self.d_i;
+        let s = self.consensus_scale;
+        // d chi / d h_i: the consensus weight |N_i| + d_i, scaled, plus the tracking weight.
+        let own = s * (self.neighbours.len() as f64 + self.d_i) + self.tracking;
         AlphaPartials {
             chi: d_chi,
-            h_i: d_chi * weight,
-            h_j: -d_chi,
-            f_i: -d_chi * weight,
-            f_j: d_chi,
+            h_i: d_chi * own,
+            h_j: -d_chi * s,
+            f_i: -d_chi * own,
+            f_j: d_chi * s,
             f_i_dot: 1.0,
-            n: -self.d_i * d_chi,
+            n: -self.d_i * s * d_chi,
             leader_velocity: 1.0,
             mu_h: -smooth_sign(chi, self.delta),
             delta: -self.mu_h * smooth_sign_ddelta(chi, self.delta),
+            n_hat: -self.tracking * d_chi,
         }
     }
 }

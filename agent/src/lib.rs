@@ -18,7 +18,10 @@ pub mod remark1;
 
 pub use adaptive::AdaptiveEstimate;
 pub use attitude::{AttitudeController, AttitudeInputs, AttitudeOutput};
-pub use estimators::{CommandFilter, DisturbanceObserver, SignConsensusEstimator};
+pub use estimators::{
+    CommandFilter, DisturbanceObserver, LeaderPositionObserver, RampDisturbanceObserver,
+    SignConsensusEstimator,
+};
 pub use position::{FormationController, PositionInputs, PositionOutput};
 
 use quadswarm::Scenario;
@@ -116,7 +119,13 @@ pub struct Agent {
 impl Agent {
     pub fn new(cfg: AgentConfig) -> Self {
         Self {
-            position: FormationController::new(&cfg.gains, &cfg.remedies, cfg.d_i, cfg.gravity),
+            position: FormationController::new(
+                &cfg.gains,
+                &cfg.remedies,
+                cfg.d_i,
+                cfg.neighbours.len(),
+                cfg.gravity,
+            ),
             attitude: AttitudeController::new(&cfg.gains, &cfg.remedies),
             yaw: SignConsensusEstimator::new(0.0, cfg.gains.eps1, cfg.gains.eps2),
             cfg,
@@ -152,6 +161,12 @@ impl Agent {
             formation_dot: fp.f_dot,
             yaw_estimate: self.yaw.value,
             leader_velocity_estimate: self.position.leader_velocity_estimate(),
+            leader_position_estimate: self
+                .position
+                .leader_position_estimate(std::array::from_fn(|l| own.position[l] - fp.f[l])),
+            position_disturbance_estimate: self
+                .position
+                .position_disturbance_estimate(own.position),
         }
     }
 

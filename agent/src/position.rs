@@ -6,7 +6,9 @@ use quadswarm::messages::{Reference, SharedData};
 use quadswarm::scenario::FormationPoint;
 
 use crate::adaptive::AdaptiveEstimate;
-use crate::estimators::{DisturbanceObserver, SignConsensusEstimator};
+use crate::estimators::{
+    DisturbanceObserver, LeaderPositionObserver, RampDisturbanceObserver, SignConsensusEstimator,
+};
 use crate::laws::AlphaArgs;
 
 /// What the position loop of agent `i` sees at one tick.
@@ -47,15 +49,38 @@ pub struct FormationController {
     /// Remedy: distributed estimate of the leader's velocity `n'` (built like (31)).
     pub leader_velocity: Option<[SignConsensusEstimator; 3]>,
     position_observer: Option<DisturbanceObserver>,
+    /// Remedy: the ramp observer of `w_h`, whose rate enters `d alpha/dt`.
+    position_ramp_observer: Option<RampDisturbanceObserver>,
     velocity_observer: Option<DisturbanceObserver>,
+    /// Remedy: distributed estimate of the leader's position `n`, tracked in `chi`.
+    leader_position: Option<LeaderPositionObserver>,
+    /// `1 / (|N_i| + d_i)` with the normalised-consensus remedy, else 1.
+    consensus_scale: f64,
+    /// The neighbours' leader-position estimates, kept to avoid an allocation per tick.
+    n_hat_buf: Vec<[f64; 3]>,
     /// `(h_j, F_j)` of the axis being computed, kept to avoid an allocation per tick.
     neighbour_buf: Vec<(f64, f64)>,
 }
 
 impl FormationController {
-    pub fn new(gains: &Gains, remedies: &Remedies, d_i: f64, gravity: f64) -> Self {
+    pub fn new(
+        gains: &Gains,
+        remedies: &Remedies,
+        d_i: f64,
+        neighbours: usize,
+        gravity: f64,
+    ) -> Self {
         let (lk, pj) = (remedies.leakage, remedies.projection);
         Self {
+            leader_position: remedies
+                .leader_position_observer
+                .map(|o| LeaderPositionObserver::new(o.gain)),
+            consensus_scale: if remedies.normalised_consensus {
+                1.0 / (neighbours as f64 + d_i)
+            } else {
+                1.0
+            },
+            n_hat_buf: Vec::new(),
             gains: gains.clone(),
             remedies: remedies.clone(),
             d_i,
@@ -66,6 +91,10 @@ impl FormationController {
             leader_velocity: remedies
                 .leader_velocity_estimator
                 .map(|e| [SignConsensusEstimator::new(0.0, e.eps1, e.eps2); 3]),
+            position_ramp_observer: remedies
+                .disturbance_observer
+                .position_ramp
+                .map(RampDisturbanceObserver::new),
             position_observer: remedies
                 .disturbance_observer
                 .position
@@ -84,11 +113,44 @@ impl FormationController {
             .map_or([0.0; 3], |e| e.map(|x| x.value))
     }
 
+    /// This agent's estimate of `w_h` from the ramp observer (zero without it), shared with its
+    /// neighbours for their `d alpha/dt`.
+    pub fn position_disturbance_estimate(&self, h: [f64; 3]) -> [f64; 3] {
+        self.position_ramp_observer
+            .map_or([0.0; 3], |o| o.estimate(h).0)
+    }
+
+    /// This agent's estimate of the leader's position, shared with its neighbours; `start` is
+    /// the agent's `h_i - F_i`, the estimate before the first tick.
+    pub fn leader_position_estimate(&self, start: [f64; 3]) -> [f64; 3] {
+        self.leader_position.map_or([0.0; 3], |o| o.value(start))
+    }
+
     /// Computes `u_i` for this tick, then advances every state of the loop by one Euler step.
     pub fn step(&mut self, inp: &PositionInputs, dt: f64) -> PositionOutput {
+        // Remedy: this tick's estimate of n and its rate (the leader's own n with its link).
+        let tracking = self
+            .remedies
+            .leader_position_observer
+            .map_or(0.0, |o| o.tracking);
+        let mut n_hat_nb = std::mem::take(&mut self.n_hat_buf);
+        n_hat_nb.clear();
+        n_hat_nb.extend(inp.neighbours.iter().map(|s| s.leader_position_estimate));
+        let start = std::array::from_fn(|l| inp.h[l] - inp.formation.f[l]);
+        let nu = self.leader_velocity_estimate();
+        let n_hat = self
+            .leader_position
+            .as_mut()
+            .map(|o| o.estimate(start, inp.leader.map(|r| (r.n, r.n_dot)), &n_hat_nb, nu));
+        self.n_hat_buf = n_hat_nb;
         let g = &self.gains;
         let mut out = PositionOutput::default();
-        let w_h = self.position_observer.as_ref().map(|o| o.estimate(inp.h));
+        let w_h_ramp = self.position_ramp_observer.map(|o| o.estimate(inp.h));
+        let w_h = match (&self.position_observer, w_h_ramp) {
+            (Some(o), _) => Some(o.estimate(inp.h)),
+            (None, Some((w, _))) => Some(w),
+            (None, None) => None,
+        };
         let w_v = self.velocity_observer.as_ref().map(|o| o.estimate(inp.v));
         let mut derivs = [[0.0; 3]; 4]; // mu_h', mu_v', Theta', nu_hat'
         let mut u_raw = [0.0; 3];
@@ -127,6 +189,9 @@ impl FormationController {
                 k_h: g.k_h,
                 mu_h: self.mu_h[l].value,
                 delta: inp.delta,
+                consensus_scale: self.consensus_scale,
+                tracking,
+                n_hat: n_hat.map_or(0.0, |(x, _)| x[l]),
             };
             let chi = args.chi();
             // Remedy: the position observer's estimate of w_h shifts the velocity target, since
@@ -149,6 +214,20 @@ impl FormationController {
                 + p.mu_h * mu_h_dot
                 + p.n * n_dot
                 + p.leader_velocity * leader_velocity_dot;
+            if let Some((_, rate)) = n_hat {
+                alpha_dot += p.n_hat * rate[l];
+            }
+            // Remedy: with the ramp observer, h' = v + w_h is known as v + w_h_hat (own and the
+            // neighbours' shared estimates), and alpha's -w_h_hat has a known rate too.
+            if let Some((w, rate)) = w_h_ramp {
+                alpha_dot += p.h_i * w[l]
+                    + inp
+                        .neighbours
+                        .iter()
+                        .map(|s| p.h_j * s.position_disturbance_estimate[l])
+                        .sum::<f64>()
+                    - rate[l];
+            }
             if g.alpha_derivative == AlphaDerivative::Full {
                 alpha_dot += p.f_i * inp.formation.f_dot[l]
                     + inp
@@ -171,7 +250,12 @@ impl FormationController {
             derivs[0][l] = mu_h_dot;
             derivs[1][l] =
                 self.mu_v[l].derivative(ev * ev / (ev * ev + inp.delta * inp.delta).sqrt());
-            derivs[2][l] = self.theta_hat[l].derivative(inp.v[l] * eta);
+            let theta_regressor = if self.remedies.normalised_adaptation {
+                inp.v[l] * eta / (1.0 + inp.v[l] * inp.v[l])
+            } else {
+                inp.v[l] * eta
+            };
+            derivs[2][l] = self.theta_hat[l].derivative(theta_regressor);
             out.chi[l] = chi;
             out.eta[l] = eta;
         }
@@ -181,6 +265,12 @@ impl FormationController {
         // Explicit Euler on every state of this loop (MODEL.md §9.1).
         if let (Some(o), Some(w)) = (self.position_observer.as_mut(), w_h) {
             o.euler_step(inp.h, inp.v, w, dt);
+        }
+        if let Some(o) = self.position_ramp_observer.as_mut() {
+            o.euler_step(inp.h, inp.v, dt);
+        }
+        if let (Some(o), Some((_, rate))) = (self.leader_position.as_mut(), n_hat) {
+            o.euler_step(rate, dt);
         }
         if let (Some(o), Some(w)) = (self.velocity_observer.as_mut(), w_v) {
             let known = std::array::from_fn(|l| out.u[l] + self.theta_hat[l].value * inp.v[l]);

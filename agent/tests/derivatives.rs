@@ -58,6 +58,9 @@ struct AlphaPoint {
     k_h: f64,
     mu_h: f64,
     delta: f64,
+    consensus_scale: f64,
+    tracking: f64,
+    n_hat: f64,
 }
 
 impl AlphaPoint {
@@ -73,6 +76,9 @@ impl AlphaPoint {
             k_h: self.k_h,
             mu_h: self.mu_h,
             delta: self.delta,
+            consensus_scale: self.consensus_scale,
+            tracking: self.tracking,
+            n_hat: self.n_hat,
         }
     }
 
@@ -82,6 +88,11 @@ impl AlphaPoint {
 
     fn weight(&self) -> f64 {
         self.neighbours.len() as f64 + self.d_i
+    }
+
+    /// `d chi / d h_i`: the scaled consensus weight plus the tracking weight.
+    fn own_weight(&self) -> f64 {
+        self.consensus_scale * self.weight() + self.tracking
     }
 
     /// `d alpha / d x` by central differences, `x` selected and set by `set`.
@@ -112,16 +123,29 @@ fn random_alpha_point(rng: &mut StdRng) -> AlphaPoint {
         k_h: rng.random_range(0.1..3.0),
         mu_h: rng.random_range(0.0..2.0),
         delta: rng.random_range(0.01..0.2),
+        consensus_scale: 1.0,
+        tracking: 0.0,
+        n_hat: rng.random_range(-5.0..5.0),
     };
-    let w = p.weight();
+    // Half as printed, half with the normalised-consensus remedy; half with the tracking term
+    // of the leader-position observer remedy.
+    if p.weight() > 0.0 && rng.random_bool(0.5) {
+        p.consensus_scale = 1.0 / p.weight();
+    }
+    if rng.random_bool(0.5) {
+        p.tracking = rng.random_range(0.2..2.0);
+    }
+    let w = p.own_weight();
     if w > 0.0 && rng.random_bool(1.0 / 3.0) {
-        // chi = w (h_i - f_i) - sum (h_j - f_j) - d_i n: solve for h_i.
+        // chi = c (W (h_i - f_i) - sum (h_j - f_j) - d_i n) + k (h_i - f_i - n_hat), with
+        // c the consensus scale, W the weight, k the tracking: solve for h_i.
         let target = match rng.random_range(0..4) {
             0 => 0.0,
             _ => rng.random_range(-3.0..3.0) * p.delta,
         };
         let s: f64 = p.neighbours.iter().map(|&(hj, fj)| hj - fj).sum();
-        p.h_i = p.f_i + (target + s + p.d_i * p.n) / w;
+        let rest = p.consensus_scale * (s + p.d_i * p.n) + p.tracking * p.n_hat;
+        p.h_i = p.f_i + (target + rest) / w;
     }
     p
 }
@@ -129,13 +153,15 @@ fn random_alpha_point(rng: &mut StdRng) -> AlphaPoint {
 /// Checks every field of `partials` against finite differences of `alpha` at `p`.
 fn check_alpha(p: &AlphaPoint, d: &AlphaPartials) -> Result<(), String> {
     let a0 = p.alpha();
-    let w = p.weight();
+    let w = p.own_weight();
     let fd_hi = p.fd(|p| p.h_i, |p, x| p.h_i = x);
     close("h_i", fd_hi, d.h_i, a0)?;
     if w > 0.0 {
-        // d alpha / d h_i = (d alpha / d chi) (d chi / d h_i), d chi / d h_i = |N_i| + d_i.
+        // d alpha / d h_i = (d alpha / d chi) (d chi / d h_i), d chi / d h_i = c (|N_i| + d_i)
+        // + k.
         close("chi (via h_i / weight)", fd_hi / w, d.chi, a0)?;
     }
+    close("n_hat", p.fd(|p| p.n_hat, |p, x| p.n_hat = x), d.n_hat, a0)?;
     close("f_i", p.fd(|p| p.f_i, |p, x| p.f_i = x), d.f_i, a0)?;
     close(
         "f_i_dot",
@@ -165,12 +191,15 @@ fn check_alpha(p: &AlphaPoint, d: &AlphaPartials) -> Result<(), String> {
 fn alpha_partials_match_finite_differences() {
     let mut rng = StdRng::seed_from_u64(0x5eed_a1fa);
     let (mut near_zero, mut leaders, mut isolated) = (0, 0, 0);
+    let (mut normalised, mut tracking) = (0, 0);
     for k in 0..POINTS {
         let p = random_alpha_point(&mut rng);
         let chi = p.args().chi();
         near_zero += usize::from(chi.abs() < 3.0 * p.delta);
         leaders += usize::from(p.d_i > 0.0);
-        isolated += usize::from(p.weight() == 0.0);
+        isolated += usize::from(p.own_weight() == 0.0);
+        normalised += usize::from(p.consensus_scale != 1.0);
+        tracking += usize::from(p.tracking > 0.0);
         if let Err(e) = check_alpha(&p, &p.args().partials()) {
             panic!("point {k}: {e}\n{p:?}");
         }
@@ -186,7 +215,15 @@ fn alpha_partials_match_finite_differences() {
     );
     assert!(
         isolated >= 10,
-        "only {isolated} points with no neighbour and d_i = 0"
+        "only {isolated} points with no neighbour, d_i = 0 and no tracking"
+    );
+    assert!(
+        normalised >= POINTS / 3,
+        "only {normalised} normalised points"
+    );
+    assert!(
+        tracking >= POINTS / 3,
+        "only {tracking} points with tracking"
     );
 }
 
@@ -207,9 +244,25 @@ fn alpha_chi_and_its_slope_at_zero() {
         k_h: 1.5,
         mu_h: 0.4,
         delta: 0.05,
+        consensus_scale: 1.0,
+        tracking: 0.0,
+        n_hat: 0.0,
     };
     // (0.25 - 0.5) + (0.25 + 2.25) + (0.25 - 3) = -0.25 + 2.5 - 2.75 = -0.5
     assert!((a.chi() + 0.5).abs() < 1e-15, "chi = {}", a.chi());
+    // Normalised by |N_i| + d_i = 3, plus 2 (h_i - f_i - n_hat) = 2 (0.25 - 1) = -1.5.
+    let remedied = AlphaArgs {
+        consensus_scale: 1.0 / 3.0,
+        tracking: 2.0,
+        n_hat: 1.0,
+        ..a.clone()
+    };
+    let expected = -0.5 / 3.0 - 1.5;
+    assert!(
+        (remedied.chi() - expected).abs() < 1e-15,
+        "{}",
+        remedied.chi()
+    );
 
     let none: [(f64, f64); 0] = [];
     let lonely = AlphaArgs {
@@ -236,7 +289,7 @@ fn alpha_check_rejects_wrong_partials() {
     // weight factor is invisible at weight 1, the smooth-sign partials vanish at chi = 0.
     let has_neighbour: Visible = |p| !p.neighbours.is_empty();
     let chi_off_zero: Visible = |p| p.mu_h > 1e-2 && p.args().chi().abs() > 1e-3 * p.delta;
-    let mutations: [(&str, Visible, Mutation); 6] = [
+    let mutations: [(&str, Visible, Mutation); 8] = [
         (
             "h_i <- h_j",
             |_| true,
@@ -251,7 +304,7 @@ fn alpha_check_rejects_wrong_partials() {
         }),
         (
             "h_i without the weight",
-            |p| p.weight() != 1.0,
+            |p| p.own_weight() != 1.0,
             |d| AlphaPartials {
                 h_i: d.chi,
                 ..d.clone()
@@ -269,9 +322,25 @@ fn alpha_check_rejects_wrong_partials() {
             mu_h: -d.mu_h,
             ..d.clone()
         }),
+        (
+            "n_hat <- -n_hat",
+            |p| p.tracking > 0.0,
+            |d| AlphaPartials {
+                n_hat: -d.n_hat,
+                ..d.clone()
+            },
+        ),
+        (
+            "h_j without the consensus scale",
+            |p| !p.neighbours.is_empty() && p.consensus_scale != 1.0,
+            |d| AlphaPartials {
+                h_j: -d.chi,
+                ..d.clone()
+            },
+        ),
     ];
     let mut rng = StdRng::seed_from_u64(0xbad_a1fa);
-    let points: Vec<AlphaPoint> = (0..100).map(|_| random_alpha_point(&mut rng)).collect();
+    let points: Vec<AlphaPoint> = (0..300).map(|_| random_alpha_point(&mut rng)).collect();
     for (name, visible, mutate) in mutations {
         let mut applicable = 0;
         for (k, p) in points.iter().filter(|p| visible(p)).enumerate() {
@@ -298,6 +367,9 @@ fn alpha_check_rejects_wrong_partials() {
         k_h: 1.0,
         mu_h: 0.5,
         delta: 0.1,
+        consensus_scale: 1.0,
+        tracking: 0.0,
+        n_hat: 0.0,
     };
     let d = p.args().partials();
     let fd_hi = p.fd(|p| p.h_i, |p, x| p.h_i = x);

@@ -7,8 +7,8 @@
 //! [`quadswarm::generate::generate`] exactly as `quadswarm new` would and run in process with
 //! the verdict of `quadswarm run --inproc` ([`run_ticks`], nothing recorded: 200 runs of
 //! timeseries and MCAP would be gigabytes). [`markdown`] and [`csv`] turn the results into the
-//! tables; both depend only on the spec's count, seed and duration, never on the number of
-//! threads or their timing.
+//! tables; both depend only on the spec's count, seed, duration and controller, never on the
+//! number of threads or their timing.
 //!
 //! Graph, disturbance and path are not drawn but cycled (see [`BatteryCase`]), so every class
 //! has the same number of cases, and the first 20 cases (a CI sample) hold every graph with
@@ -17,12 +17,12 @@
 use std::error::Error as StdError;
 use std::fmt::Write as _;
 use std::ops::RangeInclusive;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use quadswarm::Scenario;
-use quadswarm::config::{ConfigError, DisturbanceKind};
+use quadswarm::config::{ConfigError, DeltaSection, DisturbanceKind, Gains, Remedies};
 use quadswarm::generate::{
     GenerateError, GenerateSpec, GraphKind, LeaderLinks, TrajectoryKind, generate,
 };
@@ -59,7 +59,7 @@ pub const DISTURBANCES: [DisturbanceKind; 2] = [DisturbanceKind::None, Disturban
 const STEPS: u32 = 100;
 
 /// How big a battery, from which seed, how long each case, on how many threads.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct BatterySpec {
     pub count: usize,
     pub seed: u64,
@@ -67,6 +67,40 @@ pub struct BatterySpec {
     pub duration: f64,
     /// Worker threads; only the wall time depends on it.
     pub jobs: usize,
+    /// The controller flown on every case instead of the generator's (`--controller`).
+    pub controller: Option<Controller>,
+}
+
+/// A controller to fly on every case: the `[gains]`, `[delta]` and `[remedies]` of a scenario
+/// file, so that a tuning can be tried on the whole battery without editing the generator.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    /// The file the settings come from (for the table's header).
+    pub file: PathBuf,
+    pub gains: Gains,
+    pub delta: DeltaSection,
+    pub remedies: Remedies,
+}
+
+impl Controller {
+    /// The controller sections of the scenario file at `path` (the file is validated whole).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let s = Scenario::load(path)?;
+        Ok(Self {
+            file: path.to_path_buf(),
+            gains: s.spec.gains,
+            delta: s.spec.delta,
+            remedies: s.spec.remedies,
+        })
+    }
+
+    fn fly_on(&self, scenario: Scenario, label: &Path) -> Result<Scenario, ConfigError> {
+        let mut spec = scenario.spec;
+        spec.gains = self.gains.clone();
+        spec.delta = self.delta.clone();
+        spec.remedies = self.remedies.clone();
+        Scenario::from_spec(spec, label)
+    }
 }
 
 impl Default for BatterySpec {
@@ -76,6 +110,7 @@ impl Default for BatterySpec {
             seed: 0,
             duration: 120.0,
             jobs: default_jobs(),
+            controller: None,
         }
     }
 }
@@ -212,18 +247,29 @@ impl BatteryCase {
         }
     }
 
-    /// The case's scenario, generated and loaded in memory (no file).
-    pub fn scenario(&self, duration: f64) -> Result<Scenario, BatteryError> {
+    /// The case's scenario, generated and loaded in memory (no file), flying `controller`
+    /// instead of the generator's if one is given.
+    pub fn scenario(
+        &self,
+        duration: f64,
+        controller: Option<&Controller>,
+    ) -> Result<Scenario, BatteryError> {
         let text =
             generate(&self.generate_spec(duration)).map_err(|source| BatteryError::Generate {
                 case: self.name(),
                 source,
             })?;
         let label = format!("<battery {}>", self.name());
-        Scenario::from_toml(&text, Path::new(&label)).map_err(|source| BatteryError::Load {
+        let label = Path::new(&label);
+        let load_error = |source| BatteryError::Load {
             case: self.name(),
             source,
-        })
+        };
+        let scenario = Scenario::from_toml(&text, label).map_err(load_error)?;
+        match controller {
+            Some(c) => c.fly_on(scenario, label).map_err(load_error),
+            None => Ok(scenario),
+        }
     }
 
     /// The window max this case must stay below.
@@ -359,7 +405,10 @@ pub fn run_battery(
     spec.validate()?;
     let cases = scenarios(spec)
         .into_iter()
-        .map(|c| c.scenario(spec.duration).map(|s| (c, s)))
+        .map(|c| {
+            c.scenario(spec.duration, spec.controller.as_ref())
+                .map(|s| (c, s))
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let next = AtomicUsize::new(0);
     let failed = AtomicBool::new(false);
@@ -545,10 +594,21 @@ fn pick(results: &[CaseResult], keep: impl Fn(&BatteryCase) -> bool) -> Vec<&Cas
 }
 
 fn header(spec: &BatterySpec, cases: usize) -> String {
+    let (flag, whose) = match &spec.controller {
+        Some(c) => (
+            format!(" --controller {}", c.file.display()),
+            format!("the controller of {}", c.file.display()),
+        ),
+        None => (
+            String::new(),
+            "the recommended controller (paper5-calm's, which `quadswarm new` writes), untuned,"
+                .to_string(),
+        ),
+    };
     format!(
         "# Battery: {cases} generated scenarios, seed {seed}, {duration} s each\n\n\
-         `quadswarm battery --count {count} --seed {seed} --duration {duration}`: paper5-calm's \
-         controller, untuned, on swarms drawn from the seed: ring, path, star, complete and \
+         `quadswarm battery --count {count} --seed {seed} --duration {duration}{flag}`: {whose} \
+         on swarms drawn from the seed: ring, path, star, complete and \
          random graphs; {u0}-{u1} UAVs; {l0}-{l1} leader links; starts 0-{OFFSET_MAX} m off the \
          formation; masses in {m0}-{m1} kg; yaw rates 0-{YAW_RATE_MAX} rad/s; hover, circle, \
          helix and polynomial paths; calm and the paper's disturbances. Every case is in \

@@ -546,8 +546,8 @@ fn write_new_file(path: &std::path::Path, text: &str, force: bool) -> Result<()>
 
 #[derive(Debug, Clone, clap::Args)]
 #[command(
-    after_help = "Each case is a `quadswarm new` scenario (paper5-calm's controller, \
-                        untuned) drawn from the seed and run in process; nothing per run is \
+    after_help = "Each case is a `quadswarm new` scenario (the recommended controller, \
+                        paper5-calm's, untuned; or --controller's) drawn from the seed and run in process; nothing per run is \
                         written, only battery.md (the tables, also printed) and battery.csv \
                         (every case, with the `quadswarm new` line that rebuilds it). The \
                         tables do not depend on --jobs.\n\n\
@@ -572,6 +572,10 @@ pub struct BatteryArgs {
     /// Folder for battery.md and battery.csv [default: a new runs/battery-<unix time>/].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Fly this scenario file's [gains], [delta] and [remedies] on every case instead of the
+    /// generator's (paper5-calm's), to try a tuning on the whole battery.
+    #[arg(long, value_name = "FILE")]
+    pub controller: Option<PathBuf>,
     /// Do not show the progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -584,11 +588,19 @@ impl BatteryArgs {
             Some(j) => usize::try_from(j).context("--jobs: too many threads")?,
             None => crate::battery::default_jobs(),
         };
+        let controller = match &self.controller {
+            Some(path) => Some(
+                crate::battery::Controller::load(path)
+                    .with_context(|| format!("--controller {}", path.display()))?,
+            ),
+            None => None,
+        };
         Ok(crate::battery::BatterySpec {
             count,
             seed: self.seed,
             duration: self.duration,
             jobs,
+            controller,
         })
     }
 }

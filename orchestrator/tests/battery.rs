@@ -1,15 +1,16 @@
 //! `quadswarm battery`: the case list is a pure function of the seed and covers every class and
 //! the whole of each parameter range; a small battery run by the real binary adds up, and
-//! gives the same bytes on one thread and on two.
-//!
-//! The convergence targets themselves are not asserted: the controller does not meet them yet
-//! (issue 8); the battery is what measures it.
+//! gives the same bytes on one thread and on two; and issue 8's targets hold on a sample of
+//! full-length cases from a seed the recommended controller was not tuned on.
 
 mod common;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::Output;
+use std::sync::atomic::AtomicBool;
+
+use quadswarm::config::DisturbanceKind;
 
 use quadswarm::generate::{GraphKind, TrajectoryKind, generate};
 use quadswarm_orchestrator::battery::{
@@ -25,6 +26,7 @@ fn spec(count: usize, seed: u64) -> BatterySpec {
         seed,
         duration: 120.0,
         jobs: 1,
+        controller: None,
     }
 }
 
@@ -136,7 +138,7 @@ fn the_cases_cover_every_class_and_each_range() {
 fn every_case_generates_a_scenario_that_loads() {
     for case in battery::scenarios(&spec(200, 0)) {
         let s = case
-            .scenario(120.0)
+            .scenario(120.0, None)
             .unwrap_or_else(|e| panic!("{}: {e}", case.name()));
         assert_eq!(s.uavs(), case.uavs, "{}", case.name());
         assert_eq!(s.spec.graph.leader.len(), case.leader_links);
@@ -299,4 +301,49 @@ fn bad_battery_flags_are_refused() {
         text(&r.stderr)
     );
     assert!(!out.exists(), "nothing written for a refused battery");
+}
+
+/// Issue 8's CI sample: 40 full-length cases (every graph x path x disturbance combination
+/// once) from seed 7, which no tuning looked at, flown with the recommended controller that
+/// `quadswarm new` writes. The targets are checked on the raw results, not on the table.
+#[test]
+fn the_recommended_controller_meets_the_targets_on_a_sample() {
+    let spec = BatterySpec {
+        jobs: battery::default_jobs(),
+        ..spec(40, 7)
+    };
+    let never = AtomicBool::new(false);
+    let results = battery::run_battery(&spec, &never, &|_| {}).expect("the battery runs");
+    assert_eq!(results.len(), 40);
+    let classes: BTreeSet<_> = results
+        .iter()
+        .map(|r| {
+            let c = &r.case;
+            let disturbance = battery::disturbance_label(c.disturbance);
+            (c.graph.name(), c.trajectory.name(), disturbance)
+        })
+        .collect();
+    assert_eq!(classes.len(), 40, "every combination once");
+    for r in &results {
+        let c = &r.case;
+        assert!(
+            r.divergence.is_none(),
+            "{}: {:?}\n{}",
+            c.name(),
+            r.divergence,
+            c.generate_spec(120.0).command_line()
+        );
+        assert_eq!(r.ticks_run, 120_000, "{}", c.name());
+        let target = match c.disturbance {
+            DisturbanceKind::None => 0.05,
+            DisturbanceKind::Paper => 0.2,
+        };
+        let max = r.window_max.expect("a window max");
+        assert!(
+            max < target,
+            "{}: {max} m over the window, target {target} m\n{}",
+            c.name(),
+            c.generate_spec(120.0).command_line()
+        );
+    }
 }
