@@ -126,23 +126,27 @@ impl FormationController {
         self.leader_position.map_or([0.0; 3], |o| o.value(start))
     }
 
+    /// Remedy: this tick's estimate of `n` and its rate (the leader's own `n` where it is seen).
+    fn observe_leader_position(&mut self, inp: &PositionInputs) -> Option<([f64; 3], [f64; 3])> {
+        let nu = self.leader_velocity_estimate();
+        let observer = self.leader_position.as_mut()?;
+        let mut shared = std::mem::take(&mut self.n_hat_buf);
+        shared.clear();
+        shared.extend(inp.neighbours.iter().map(|s| s.leader_position_estimate));
+        let start = std::array::from_fn(|l| inp.h[l] - inp.formation.f[l]);
+        let leader = inp.leader.map(|r| (r.n, r.n_dot));
+        let estimate = observer.estimate(start, leader, &shared, nu);
+        self.n_hat_buf = shared;
+        Some(estimate)
+    }
+
     /// Computes `u_i` for this tick, then advances every state of the loop by one Euler step.
     pub fn step(&mut self, inp: &PositionInputs, dt: f64) -> PositionOutput {
-        // Remedy: this tick's estimate of n and its rate (the leader's own n with its link).
         let tracking = self
             .remedies
             .leader_position_observer
             .map_or(0.0, |o| o.tracking);
-        let mut n_hat_nb = std::mem::take(&mut self.n_hat_buf);
-        n_hat_nb.clear();
-        n_hat_nb.extend(inp.neighbours.iter().map(|s| s.leader_position_estimate));
-        let start = std::array::from_fn(|l| inp.h[l] - inp.formation.f[l]);
-        let nu = self.leader_velocity_estimate();
-        let n_hat = self
-            .leader_position
-            .as_mut()
-            .map(|o| o.estimate(start, inp.leader.map(|r| (r.n, r.n_dot)), &n_hat_nb, nu));
-        self.n_hat_buf = n_hat_nb;
+        let n_hat = self.observe_leader_position(inp);
         let g = &self.gains;
         let mut out = PositionOutput::default();
         let w_h_ramp = self.position_ramp_observer.map(|o| o.estimate(inp.h));

@@ -81,7 +81,7 @@ fn the_leader_position_observer_converges_on_a_path() {
     let n = |t: f64| [2.0 + 0.5 * t, -1.0, 3.0 - 0.2 * t];
     let nu = [0.5, 0.0, -0.2];
     let gain = 20.0;
-    let mut agents = vec![LeaderPositionObserver::new(gain); 5];
+    let mut agents = [LeaderPositionObserver::new(gain); 5];
     let starts: Vec<[f64; 3]> = (0..5).map(|i| [i as f64, -(i as f64), 0.5]).collect();
     let mut error_at = Vec::new();
     for k in 0..=10_000 {
