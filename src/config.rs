@@ -343,9 +343,11 @@ pub struct LeaderPositionObserver {
     pub tracking: f64,
 }
 
+/// One optional value per adaptive estimate of (13), (19), (36), (43): the leakage rates
+/// ([`Leakage`]) or the projection bounds ([`Projection`]).
 #[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Leakage {
+pub struct PerEstimate {
     pub mu_h: Option<f64>,
     pub mu_v: Option<f64>,
     pub theta: Option<f64>,
@@ -354,16 +356,24 @@ pub struct Leakage {
     pub phi: Option<f64>,
 }
 
-#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Projection {
-    pub mu_h: Option<f64>,
-    pub mu_v: Option<f64>,
-    pub theta: Option<f64>,
-    pub mu_m: Option<f64>,
-    pub mu_n: Option<f64>,
-    pub phi: Option<f64>,
+impl PerEstimate {
+    /// Every entry with its key.
+    pub fn entries(&self) -> [(&'static str, Option<f64>); 6] {
+        [
+            ("mu_h", self.mu_h),
+            ("mu_v", self.mu_v),
+            ("theta", self.theta),
+            ("mu_m", self.mu_m),
+            ("mu_n", self.mu_n),
+            ("phi", self.phi),
+        ]
+    }
 }
+
+/// sigma-modification rates `x' = .. - sigma x` of the adaptive laws.
+pub type Leakage = PerEstimate;
+/// Projection bounds: each estimate is kept in `[-bound, bound]` (`[0, bound]` for `mu`).
+pub type Projection = PerEstimate;
 
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -765,27 +775,10 @@ impl Validator<'_> {
         if let Some(d) = &r.attitude_delta {
             self.delta("remedies.attitude_delta", d)?;
         }
-        let l = r.leakage;
-        for (k, x) in [
-            ("mu_h", l.mu_h),
-            ("mu_v", l.mu_v),
-            ("theta", l.theta),
-            ("mu_m", l.mu_m),
-            ("mu_n", l.mu_n),
-            ("phi", l.phi),
-        ] {
-            opt(&format!("remedies.leakage.{k}"), x)?;
-        }
-        let p = r.projection;
-        for (k, x) in [
-            ("mu_h", p.mu_h),
-            ("mu_v", p.mu_v),
-            ("theta", p.theta),
-            ("mu_m", p.mu_m),
-            ("mu_n", p.mu_n),
-            ("phi", p.phi),
-        ] {
-            opt(&format!("remedies.projection.{k}"), x)?;
+        for (section, values) in [("leakage", r.leakage), ("projection", r.projection)] {
+            for (k, x) in values.entries() {
+                opt(&format!("remedies.{section}.{k}"), x)?;
+            }
         }
         if let Some(e) = r.leader_velocity_estimator {
             self.positive("remedies.leader_velocity_estimator.eps1", e.eps1)?;

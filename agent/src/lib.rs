@@ -7,8 +7,6 @@
 //! vehicle's parameters; [`AgentConfig::from_scenario`] is the one place that decides what an
 //! agent knows of the scenario.
 
-pub mod process;
-
 mod adaptive;
 mod attitude;
 mod estimators;

@@ -1,8 +1,6 @@
 //! The virtual leader: publishes the desired trajectory `n(t)`, its derivatives and the desired
 //! yaw `psi_0(t)` at every tick. Pure logic, no IPC.
 
-pub mod process;
-
 use quadswarm::Scenario;
 use quadswarm::messages::Reference;
 use quadswarm::scenario::DesiredTrajectory;

@@ -77,11 +77,11 @@ pub enum Command {
     /// per class of how they end: converged, not converged, diverged, window max.
     Battery(BatteryArgs),
     /// Run one agent process (spawned by `run`; start it by hand to debug it).
-    Agent(quadswarm_agent::process::ProcessArgs),
+    Agent(crate::roles::agent::ProcessArgs),
     /// Run one plant process (spawned by `run`; start it by hand to debug it).
-    Plant(quadswarm_plant::process::ProcessArgs),
+    Plant(crate::roles::plant::ProcessArgs),
     /// Run the leader process (spawned by `run`; start it by hand to debug it).
-    Leader(quadswarm_leader::process::ProcessArgs),
+    Leader(crate::roles::leader::ProcessArgs),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -183,20 +183,18 @@ fn report_error(e: &anyhow::Error) -> ExitCode {
 }
 
 fn dispatch(cli: Cli) -> Result<ExitCode> {
-    let role = |r: Result<()>| r.map(|()| ExitCode::SUCCESS);
+    // A role process logs with `tracing` (RUST_LOG); it is set up here, once for the three.
+    let role = |run: Result<()>| run.map(|()| ExitCode::SUCCESS);
+    if matches!(
+        cli.command,
+        Some(Command::Agent(_) | Command::Plant(_) | Command::Leader(_))
+    ) {
+        quadswarm::lockstep::init_logging();
+    }
     match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
-        Command::Agent(a) => {
-            quadswarm::lockstep::init_logging();
-            role(quadswarm_agent::process::run(a))
-        }
-        Command::Plant(a) => {
-            quadswarm::lockstep::init_logging();
-            role(quadswarm_plant::process::run(a))
-        }
-        Command::Leader(a) => {
-            quadswarm::lockstep::init_logging();
-            role(quadswarm_leader::process::run(a))
-        }
+        Command::Agent(a) => role(crate::roles::agent::run(a)),
+        Command::Plant(a) => role(crate::roles::plant::run(a)),
+        Command::Leader(a) => role(crate::roles::leader::run(a)),
         Command::Run(args) => run(&args),
         Command::New(args) => new_scenario(&args),
         Command::Battery(args) => battery(&args),

@@ -11,5 +11,6 @@ pub mod plot;
 pub mod processes;
 pub mod recording;
 pub mod report;
+pub mod roles;
 pub mod runtime;
 pub mod stall;

@@ -1,7 +1,6 @@
 //! The vehicle: a quadrotor with its true parameters, its rotor mixer and the disturbances.
-//! Pure logic, no IPC: the plant process and the in-process run both drive [`QuadrotorPlant`].
-
-pub mod process;
+//! Pure logic, no IPC: the plant process (`quadswarm_orchestrator::roles::plant`) and the
+//! in-process run both drive [`QuadrotorPlant`].
 
 mod dynamics;
 mod mixer;

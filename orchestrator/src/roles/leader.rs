@@ -1,9 +1,9 @@
 //! The leader process: publishes the reference of every tick the orchestrator grants.
 
-use crate::VirtualLeader;
 use anyhow::{Context, Result};
 use quadswarm::Scenario;
 use quadswarm::lockstep::{self, LEADER, REFERENCE, RoleArgs, RoleLink};
+use quadswarm_leader::VirtualLeader;
 
 /// quadswarm's virtual leader process (started by `quadswarm run`, or by hand from the
 /// command line it prints).

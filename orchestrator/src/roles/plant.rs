@@ -1,8 +1,8 @@
 //! The plant process of one UAV: integrates its vehicle with the commands of its agent.
 
-use crate::QuadrotorPlant;
 use anyhow::{Context, Result};
 use quadswarm::lockstep::{self, RoleLink, TickInlet};
+use quadswarm_plant::QuadrotorPlant;
 
 /// The command line of quadswarm's vehicle process for one UAV: `--id` and the common role arguments.
 pub type ProcessArgs = lockstep::UavRoleArgs;

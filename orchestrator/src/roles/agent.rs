@@ -2,10 +2,10 @@
 
 use std::cell::RefCell;
 
-use crate::{Agent, AgentConfig, AgentInputs};
 use anyhow::{Context, Result};
 use quadswarm::lockstep::{self, RoleLink, TickInlet};
 use quadswarm::messages::SharedData;
+use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
 
 /// The command line of quadswarm's controller process for one UAV: `--id` and the common role arguments.
 pub type ProcessArgs = lockstep::UavRoleArgs;
