@@ -11,6 +11,7 @@ pub mod math;
 pub mod messages;
 pub mod scenario;
 pub mod transport;
+pub mod wiring;
 
 pub use config::{ConfigError, Scenario};
 pub use graph::{CommGraph, GraphError};

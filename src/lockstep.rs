@@ -48,6 +48,7 @@ use crate::transport::{
     Endpoint, Inlet, Message, Outlet, PortLimits, RunLimits, RunNamespace, ServiceSizing,
     TransportError, WaitStrategy,
 };
+use crate::wiring::{Node, Topic, Wiring};
 use crate::{CommGraph, Scenario};
 
 pub const ORCHESTRATOR: &str = "orchestrator";
@@ -174,26 +175,6 @@ pub fn agent_name(uav: usize) -> String {
     format!("agent-{uav}")
 }
 
-pub fn state_service(uav: usize) -> String {
-    format!("state/{uav}")
-}
-
-pub fn shared_service(uav: usize) -> String {
-    format!("shared/{uav}")
-}
-
-pub fn command_service(uav: usize) -> String {
-    format!("command/{uav}")
-}
-
-pub fn telemetry_service(uav: usize) -> String {
-    format!("telemetry/{uav}")
-}
-
-pub fn ready_service(process: &str) -> String {
-    format!("ready/{process}")
-}
-
 /// The sizing of every service of a run of `uavs` vehicles: queues of [`QUEUE_DEPTH`]
 /// (module docs). The widest fan-out is the orchestrator's `control`, read by all `2N + 1`
 /// role processes.
@@ -206,64 +187,69 @@ pub fn sizing(uavs: usize) -> ServiceSizing {
 /// Room on every service for a process that is not a role (a test probe, a monitor).
 const SPARE_PORTS: usize = 4;
 
-/// The port limits of every pub-sub service of a run, from the graph: one publisher each,
+/// The port limits of every pub-sub service of a run, from the wiring: one publisher each,
 /// and its own readers. A service's shared memory grows with its subscriber limit (each
 /// publisher holds `QUEUE_DEPTH` samples per possible subscriber) and every port's bookkeeping
 /// with both limits, so sizing all services for the widest (`control`, read by all `2N + 1`
 /// roles) made memory grow as N².
-fn service_limits(graph: &CommGraph) -> HashMap<String, PortLimits> {
-    let n = graph.len();
-    let readers = |k: usize| PortLimits {
-        publishers: 1 + SPARE_PORTS,
-        subscribers: k + SPARE_PORTS,
-    };
-    let mut m = HashMap::new();
-    m.insert(CONTROL.to_string(), readers(2 * n + 1));
-    let linked = (0..n).filter(|&i| graph.sees_leader(i)).count();
-    m.insert(REFERENCE.to_string(), readers(linked + 1));
-    m.insert(ready_service(LEADER), readers(1));
-    for i in 1..=n {
-        // Agent i and the orchestrator; its plant and the orchestrator; the orchestrator.
-        m.insert(state_service(i), readers(2));
-        m.insert(command_service(i), readers(2));
-        m.insert(telemetry_service(i), readers(1));
-        // Every agent that has UAV i as a neighbour, and the orchestrator (stall.rs).
-        let agents = (0..n)
-            .filter(|&j| graph.neighbours(j).contains(&(i - 1)))
-            .count();
-        m.insert(shared_service(i), readers(agents + 1));
-        m.insert(ready_service(&plant_name(i)), readers(1));
-        m.insert(ready_service(&agent_name(i)), readers(1));
-    }
-    m
+fn service_limits(wiring: &Wiring) -> HashMap<String, PortLimits> {
+    wiring
+        .topics()
+        .into_iter()
+        .map(|t| {
+            let limits = PortLimits {
+                publishers: 1 + SPARE_PORTS,
+                subscribers: wiring.readers(t).len() + SPARE_PORTS,
+            };
+            (t.to_string(), limits)
+        })
+        .collect()
 }
 
-/// Who may wake each process's inbox (the `wake` lists of the roles' outlets): every process
-/// wakes the orchestrator (its ready message, then states, commands or the reference), the
-/// orchestrator wakes everyone (grants), a plant wakes its agent, an agent its plant and its
-/// neighbours, the leader the agents that see it.
-fn inbox_limits(graph: &CommGraph) -> HashMap<String, usize> {
-    let n = graph.len();
-    let mut m = HashMap::new();
-    m.insert(ORCHESTRATOR.to_string(), 2 * n + 1 + SPARE_PORTS);
-    m.insert(LEADER.to_string(), 1 + SPARE_PORTS);
-    for i in 0..n {
-        m.insert(plant_name(i + 1), 2 + SPARE_PORTS);
-        let leader = usize::from(graph.sees_leader(i));
-        m.insert(
-            agent_name(i + 1),
-            graph.neighbours(i).len() + leader + 2 + SPARE_PORTS,
-        );
-    }
-    m
+/// How many processes may wake each process's inbox (the `wake` lists of the wiring): every
+/// process wakes the orchestrator, the orchestrator wakes everyone (grants), a plant wakes its
+/// agent, an agent its plant and its neighbours, the leader the agents that see it.
+fn inbox_limits(wiring: &Wiring, uavs: usize) -> HashMap<String, usize> {
+    std::iter::once(Node::Orchestrator)
+        .chain(ProcessId::all(uavs).into_iter().map(Node::Role))
+        .map(|node| (node.to_string(), wiring.wakers(node).len() + SPARE_PORTS))
+        .collect()
 }
 
 /// The limits of every service of a run over `graph`, the same in every process.
 pub fn run_limits(graph: &CommGraph) -> RunLimits {
+    let wiring = Wiring::new(graph);
     RunLimits {
-        services: service_limits(graph),
-        inboxes: inbox_limits(graph),
+        services: service_limits(&wiring),
+        inboxes: inbox_limits(&wiring, graph.len()),
     }
+}
+
+/// The inlet of `topic` on `endpoint`, for the process `reader` (named in its errors).
+pub fn inlet<T: Message + Ticked>(
+    endpoint: &Endpoint,
+    topic: Topic,
+    reader: &str,
+) -> Result<TickInlet<T>, TransportError> {
+    Ok(TickInlet::new(
+        endpoint.subscriber(&topic.to_string())?,
+        reader,
+    ))
+}
+
+/// The outlet of `topic` on `endpoint`, waking whom the wiring says.
+pub fn outlet<T: Message>(
+    endpoint: &Endpoint,
+    wiring: &Wiring,
+    topic: Topic,
+) -> Result<Outlet<T>, TransportError> {
+    let wake: Vec<String> = wiring
+        .wakes(topic)
+        .iter()
+        .map(ToString::to_string)
+        .collect();
+    let wake: Vec<&str> = wake.iter().map(String::as_str).collect();
+    endpoint.publisher(&topic.to_string(), &wake)
 }
 
 /// The endpoint of process `process` in a run over `graph`, every service sized by
@@ -401,11 +387,16 @@ pub struct RoleLink {
 }
 
 impl RoleLink {
-    pub fn new(args: &RoleArgs, process: &str, graph: &CommGraph) -> Result<Self, LockstepError> {
+    pub fn new(
+        args: &RoleArgs,
+        process: ProcessId,
+        graph: &CommGraph,
+    ) -> Result<Self, LockstepError> {
         let ns = RunNamespace::new(args.run_id.clone())?;
-        let endpoint = endpoint(&ns, process, graph)?;
-        let control = endpoint.subscriber(CONTROL)?;
-        let ready = endpoint.publisher(&ready_service(process), &[ORCHESTRATOR])?;
+        let endpoint = endpoint(&ns, &process.to_string(), graph)?;
+        let wiring = Wiring::new(graph);
+        let control = endpoint.subscriber(&Topic::Control.to_string())?;
+        let ready = outlet(&endpoint, &wiring, Topic::Ready(process))?;
         Ok(Self {
             endpoint,
             control,

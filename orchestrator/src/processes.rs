@@ -16,6 +16,7 @@ use quadswarm::messages::{
     Command, ControllerTelemetry, PlantState, Ready, Reference, RunControl, SharedData,
 };
 use quadswarm::transport::{Endpoint, Inlet, Outlet, RunNamespace, RunOwner, WaitStrategy};
+use quadswarm::wiring::{Topic, Wiring};
 use quadswarm::{CommGraph, Scenario};
 
 use crate::runtime::{FrameBuffers, Interrupted, SwarmRuntime};
@@ -184,25 +185,16 @@ impl ProcessSwarm {
             .with_context(|| format!("cannot claim run {}", ns.run_id()))?;
         let endpoint = lockstep::endpoint(&ns, ORCHESTRATOR, &scenario.graph)?;
         let ids = ProcessId::all(n);
-        let names: Vec<String> = ids.iter().map(ToString::to_string).collect();
-        let wake: Vec<&str> = names.iter().map(String::as_str).collect();
-        let control = endpoint.publisher(lockstep::CONTROL, &wake)?;
-        let states = (1..=n)
-            .map(|i| tick_inlet(&endpoint, lockstep::state_service(i)))
-            .collect::<Result<_>>()?;
-        let shared = (1..=n)
-            .map(|i| tick_inlet(&endpoint, lockstep::shared_service(i)))
-            .collect::<Result<_>>()?;
-        let commands = (1..=n)
-            .map(|i| tick_inlet(&endpoint, lockstep::command_service(i)))
-            .collect::<Result<_>>()?;
-        let telemetry = (1..=n)
-            .map(|i| tick_inlet(&endpoint, lockstep::telemetry_service(i)))
-            .collect::<Result<_>>()?;
-        let reference = tick_inlet(&endpoint, lockstep::REFERENCE.to_string())?;
-        let ready: Vec<Inlet<Ready>> = names
+        let wiring = Wiring::new(&scenario.graph);
+        let control = lockstep::outlet(&endpoint, &wiring, Topic::Control)?;
+        let states = per_uav(&endpoint, n, Topic::State)?;
+        let shared = per_uav(&endpoint, n, Topic::Shared)?;
+        let commands = per_uav(&endpoint, n, Topic::Command)?;
+        let telemetry = per_uav(&endpoint, n, Topic::Telemetry)?;
+        let reference = lockstep::inlet(&endpoint, Topic::Reference, ORCHESTRATOR)?;
+        let ready: Vec<Inlet<Ready>> = ids
             .iter()
-            .map(|p| endpoint.subscriber(&lockstep::ready_service(p)))
+            .map(|&p| endpoint.subscriber(&Topic::Ready(p).to_string()))
             .collect::<Result<_, _>>()?;
 
         let logs = out_dir.join("logs");
@@ -536,11 +528,15 @@ impl Drop for ProcessSwarm {
     }
 }
 
-fn tick_inlet<T: quadswarm::transport::Message + quadswarm::messages::Ticked>(
+/// The orchestrator's inlets of one per-UAV topic, UAVs `1..=n` in order.
+fn per_uav<T: quadswarm::transport::Message + quadswarm::messages::Ticked>(
     endpoint: &Endpoint,
-    service: String,
-) -> Result<TickInlet<T>> {
-    Ok(TickInlet::new(endpoint.subscriber(&service)?, ORCHESTRATOR))
+    n: usize,
+    topic: fn(usize) -> Topic,
+) -> Result<Vec<TickInlet<T>>> {
+    (1..=n)
+        .map(|i| Ok(lockstep::inlet(endpoint, topic(i), ORCHESTRATOR)?))
+        .collect()
 }
 
 fn log_tail(path: &Path, lines: usize) -> String {

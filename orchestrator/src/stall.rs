@@ -13,6 +13,7 @@ use std::fmt;
 
 use quadswarm::CommGraph;
 use quadswarm::lockstep::ProcessId;
+use quadswarm::wiring::Topic;
 
 /// What the orchestrator has of tick `k`, per UAV (0-based index).
 #[derive(Debug, Clone, Default)]
@@ -68,7 +69,7 @@ pub fn analyse(graph: &CommGraph, p: &TickProgress) -> StallReport {
     if !p.reference {
         roots.push(Root {
             process: ProcessId::Leader,
-            missing: quadswarm::lockstep::REFERENCE.to_string(),
+            missing: Topic::Reference.to_string(),
         });
     }
     for i in 0..n {
@@ -76,7 +77,7 @@ pub fn analyse(graph: &CommGraph, p: &TickProgress) -> StallReport {
         if !p.state[i] {
             roots.push(Root {
                 process: ProcessId::Plant(id),
-                missing: quadswarm::lockstep::state_service(id),
+                missing: Topic::State(id).to_string(),
             });
         }
         let has_own_inputs = p.state[i] && (p.reference || !graph.sees_leader(i));
@@ -85,7 +86,7 @@ pub fn analyse(graph: &CommGraph, p: &TickProgress) -> StallReport {
             if has_own_inputs {
                 roots.push(Root {
                     process: agent,
-                    missing: quadswarm::lockstep::shared_service(id),
+                    missing: Topic::Shared(id).to_string(),
                 });
             } else {
                 waiting.push(agent);
@@ -95,9 +96,9 @@ pub fn analyse(graph: &CommGraph, p: &TickProgress) -> StallReport {
         if !(p.command[i] && p.telemetry[i]) {
             if graph.neighbours(i).iter().all(|&j| p.shared[j]) {
                 let service = if p.telemetry[i] {
-                    quadswarm::lockstep::command_service(id)
+                    Topic::Command(id).to_string()
                 } else {
-                    quadswarm::lockstep::telemetry_service(id)
+                    Topic::Telemetry(id).to_string()
                 };
                 roots.push(Root {
                     process: agent,

@@ -3,8 +3,9 @@
 use std::cell::RefCell;
 
 use anyhow::{Context, Result};
-use quadswarm::lockstep::{self, RoleLink, TickInlet};
+use quadswarm::lockstep::{self, ProcessId, RoleLink, TickInlet};
 use quadswarm::messages::SharedData;
+use quadswarm::wiring::{Topic, Wiring};
 use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
 
 /// The command line of quadswarm's controller process for one UAV: `--id` and the common role arguments.
@@ -16,40 +17,32 @@ pub fn run(args: ProcessArgs) -> Result<()> {
     let i = args.id;
     let name = lockstep::agent_name(i);
     let _span = tracing::info_span!("agent", id = i).entered();
-    let mut link = RoleLink::new(&args.role, &name, &scenario.graph)
+    let mut link = RoleLink::new(&args.role, ProcessId::Agent(i), &scenario.graph)
         .with_context(|| format!("{name}: connecting"))?;
     let cfg = AgentConfig::from_scenario(&scenario, i - 1);
+    let wiring = Wiring::new(&scenario.graph);
     let ep = &link.endpoint;
     // Only the subscriptions the graph allows: own plant, neighbours, leader iff d_i > 0.
-    let mut state = TickInlet::new(ep.subscriber(&lockstep::state_service(i))?, &name);
+    let mut state = lockstep::inlet(ep, Topic::State(i), &name)?;
     let mut reference = if cfg.d_i > 0.0 {
-        Some(TickInlet::new(ep.subscriber(lockstep::REFERENCE)?, &name))
+        Some(lockstep::inlet(ep, Topic::Reference, &name)?)
     } else {
         None
     };
     let mut neighbours: Vec<TickInlet<SharedData>> = cfg
         .neighbours
         .iter()
-        .map(|&j| {
-            Ok(TickInlet::new(
-                ep.subscriber(&lockstep::shared_service(j + 1))?,
-                &name,
-            ))
-        })
-        .collect::<Result<_>>()?;
+        .map(|&j| lockstep::inlet(ep, Topic::Shared(j + 1), &name))
+        .collect::<Result<_, _>>()?;
     let neighbour_names: Vec<String> = cfg
         .neighbours
         .iter()
         .map(|&j| lockstep::agent_name(j + 1))
         .collect();
-    let wake: Vec<&str> = neighbour_names.iter().map(String::as_str).collect();
-    let shared = ep.publisher(&lockstep::shared_service(i), &wake)?;
+    let shared = lockstep::outlet(ep, &wiring, Topic::Shared(i))?;
     let plant = lockstep::plant_name(i);
-    let command = ep.publisher(
-        &lockstep::command_service(i),
-        &[&plant, lockstep::ORCHESTRATOR],
-    )?;
-    let telemetry = ep.publisher(&lockstep::telemetry_service(i), &[])?;
+    let command = lockstep::outlet(ep, &wiring, Topic::Command(i))?;
+    let telemetry = lockstep::outlet(ep, &wiring, Topic::Telemetry(i))?;
     link.announce_ready()?;
 
     let mut agent = Agent::new(cfg);

@@ -2,7 +2,8 @@
 
 use anyhow::{Context, Result};
 use quadswarm::Scenario;
-use quadswarm::lockstep::{self, LEADER, REFERENCE, RoleArgs, RoleLink};
+use quadswarm::lockstep::{self, ProcessId, RoleArgs, RoleLink};
+use quadswarm::wiring::{Topic, Wiring};
 use quadswarm_leader::VirtualLeader;
 
 /// quadswarm's virtual leader process (started by `quadswarm run`, or by hand from the
@@ -17,15 +18,10 @@ pub struct ProcessArgs {
 pub fn run(args: ProcessArgs) -> Result<()> {
     let scenario = Scenario::load(&args.role.config)?;
     let _span = tracing::info_span!("leader").entered();
-    let mut link = RoleLink::new(&args.role, LEADER, &scenario.graph)
+    let mut link = RoleLink::new(&args.role, ProcessId::Leader, &scenario.graph)
         .context("leader: connecting to the run")?;
-    let mut wake: Vec<String> = (0..scenario.uavs())
-        .filter(|&i| scenario.graph.sees_leader(i))
-        .map(|i| lockstep::agent_name(i + 1))
-        .collect();
-    wake.push(lockstep::ORCHESTRATOR.to_string());
-    let wake: Vec<&str> = wake.iter().map(String::as_str).collect();
-    let reference = link.endpoint.publisher(REFERENCE, &wake)?;
+    let wiring = Wiring::new(&scenario.graph);
+    let reference = lockstep::outlet(&link.endpoint, &wiring, Topic::Reference)?;
     link.announce_ready()?;
     let leader = VirtualLeader::new(&scenario);
     for k in 0..scenario.ticks {

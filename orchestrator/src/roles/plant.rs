@@ -1,7 +1,8 @@
 //! The plant process of one UAV: integrates its vehicle with the commands of its agent.
 
 use anyhow::{Context, Result};
-use quadswarm::lockstep::{self, RoleLink, TickInlet};
+use quadswarm::lockstep::{self, ProcessId, RoleLink};
+use quadswarm::wiring::{Topic, Wiring};
 use quadswarm_plant::QuadrotorPlant;
 
 /// The command line of quadswarm's vehicle process for one UAV: `--id` and the common role arguments.
@@ -13,17 +14,12 @@ pub fn run(args: ProcessArgs) -> Result<()> {
     let i = args.id;
     let name = lockstep::plant_name(i);
     let _span = tracing::info_span!("plant", id = i).entered();
-    let mut link = RoleLink::new(&args.role, &name, &scenario.graph)
+    let mut link = RoleLink::new(&args.role, ProcessId::Plant(i), &scenario.graph)
         .with_context(|| format!("{name}: connecting"))?;
     let agent = lockstep::agent_name(i);
-    let state = link.endpoint.publisher(
-        &lockstep::state_service(i),
-        &[&agent, lockstep::ORCHESTRATOR],
-    )?;
-    let mut command = TickInlet::new(
-        link.endpoint.subscriber(&lockstep::command_service(i))?,
-        &name,
-    );
+    let wiring = Wiring::new(&scenario.graph);
+    let state = lockstep::outlet(&link.endpoint, &wiring, Topic::State(i))?;
+    let mut command = lockstep::inlet(&link.endpoint, Topic::Command(i), &name)?;
     link.announce_ready()?;
     let mut plant = QuadrotorPlant::from_scenario(&scenario, i - 1);
     if !link.wait_for_grant(0)? {
