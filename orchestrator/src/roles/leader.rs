@@ -3,8 +3,12 @@
 use anyhow::{Context, Result};
 use quadswarm::Scenario;
 use quadswarm::lockstep::{self, ProcessId, RoleArgs, RoleLink};
+use quadswarm::messages::Reference;
+use quadswarm::transport::Outlet;
 use quadswarm::wiring::{Topic, Wiring};
 use quadswarm_leader::VirtualLeader;
+
+use super::{Flow, RoleStep, run_role};
 
 /// quadswarm's virtual leader process (started by `quadswarm run`, or by hand from the
 /// command line it prints).
@@ -14,25 +18,29 @@ pub struct ProcessArgs {
     pub role: RoleArgs,
 }
 
+struct LeaderRole {
+    leader: VirtualLeader,
+    reference: Outlet<Reference>,
+}
+
+impl RoleStep for LeaderRole {
+    fn tick(&mut self, _link: &mut RoleLink, k: u64) -> Result<Flow> {
+        self.reference.send(self.leader.reference(k))?;
+        tracing::trace!(tick = k, "reference sent");
+        Ok(Flow::Continue)
+    }
+}
+
 /// Runs the process until the run ends or the orchestrator stops it.
 pub fn run(args: ProcessArgs) -> Result<()> {
     let scenario = Scenario::load(&args.role.config)?;
     let _span = tracing::info_span!("leader").entered();
-    let mut link = RoleLink::new(&args.role, ProcessId::Leader, &scenario.graph)
+    let link = RoleLink::new(&args.role, ProcessId::Leader, &scenario.graph)
         .context("leader: connecting to the run")?;
     let wiring = Wiring::new(&scenario.graph);
-    let reference = lockstep::outlet(&link.endpoint, &wiring, Topic::Reference)?;
-    link.announce_ready()?;
-    let leader = VirtualLeader::new(&scenario);
-    for k in 0..scenario.ticks {
-        let _tick = tracing::debug_span!("tick", k).entered();
-        if !link.begin_tick(k)? {
-            tracing::info!(tick = k, "stopped by the orchestrator");
-            return Ok(());
-        }
-        reference.send(leader.reference(k))?;
-        tracing::trace!(tick = k, "reference sent");
-    }
-    tracing::info!(ticks = scenario.ticks, "done");
-    Ok(())
+    let role = LeaderRole {
+        leader: VirtualLeader::new(&scenario),
+        reference: lockstep::outlet(&link.endpoint, &wiring, Topic::Reference)?,
+    };
+    run_role(link, scenario.ticks, role)
 }
