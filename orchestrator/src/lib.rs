@@ -3,6 +3,7 @@
 
 pub mod battery;
 pub mod cli;
+pub mod columns;
 pub mod frame;
 pub mod inproc;
 pub mod monitor;

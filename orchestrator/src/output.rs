@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use quadswarm::Scenario;
-use quadswarm::math::norm3;
 
+use crate::columns::{self, UavSample};
 use crate::frame::SwarmFrame;
 use crate::monitor::{Summary, SwarmMonitor};
 
@@ -42,33 +42,6 @@ pub struct RunRecorder {
     row: Vec<String>,
 }
 
-const PER_UAV: [&str; 24] = [
-    "x",
-    "y",
-    "z",
-    "vx",
-    "vy",
-    "vz",
-    "phi",
-    "theta",
-    "psi",
-    "ex",
-    "ey",
-    "ez",
-    "e",
-    "eps_phi",
-    "eps_theta",
-    "eps_psi",
-    "Us",
-    "Up",
-    "Uq",
-    "Ur",
-    "W1",
-    "W2",
-    "W3",
-    "W4",
-];
-
 impl RunRecorder {
     pub fn create(dir: &Path, scenario: &Scenario) -> Result<Self> {
         std::fs::create_dir_all(dir)
@@ -77,10 +50,7 @@ impl RunRecorder {
         let file =
             File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut csv = csv::Writer::from_writer(BufWriter::new(file));
-        let mut header: Vec<String> = ["t", "nx", "ny", "nz"].map(String::from).to_vec();
-        for i in 1..=scenario.uavs() {
-            header.extend(PER_UAV.iter().map(|c| format!("{c}_{i}")));
-        }
+        let header = columns::header(scenario.uavs());
         csv.write_record(&header)?;
         Ok(Self {
             dir: dir.to_path_buf(),
@@ -106,21 +76,17 @@ impl RunRecorder {
         self.row
             .extend(frame.reference.n.iter().map(|x| x.to_string()));
         for i in 0..self.uavs {
-            let s = &frame.states[i];
-            let e = monitor.error(frame, i);
-            let e_norm = [norm3(e)];
-            let cmd = frame.commands[i].values();
-            let values = s
-                .position
-                .iter()
-                .chain(&s.velocity)
-                .chain(&s.attitude)
-                .chain(&e)
-                .chain(&e_norm)
-                .chain(&frame.telemetry[i].eps)
-                .chain(&cmd)
-                .chain(&s.rotor_speeds);
-            self.row.extend(values.map(|x| x.to_string()));
+            let sample = UavSample {
+                state: &frame.states[i],
+                error: monitor.error(frame, i),
+                telemetry: &frame.telemetry[i],
+                command: &frame.commands[i],
+            };
+            self.row.extend(
+                columns::PER_UAV
+                    .iter()
+                    .map(|c| (c.value)(&sample).to_string()),
+            );
         }
         self.csv.write_record(&self.row)?;
         Ok(())

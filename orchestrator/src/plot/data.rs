@@ -9,47 +9,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 
-/// The per-UAV columns of `timeseries.csv`, in the order the recorder writes them; the CSV
-/// names them `<quantity>_<i>`.
-pub const PER_UAV: [&str; 24] = [
-    "x",
-    "y",
-    "z",
-    "vx",
-    "vy",
-    "vz",
-    "phi",
-    "theta",
-    "psi",
-    "ex",
-    "ey",
-    "ez",
-    "e",
-    "eps_phi",
-    "eps_theta",
-    "eps_psi",
-    "Us",
-    "Up",
-    "Uq",
-    "Ur",
-    "W1",
-    "W2",
-    "W3",
-    "W4",
-];
-
-/// Index of each quantity in [`PER_UAV`].
-pub mod q {
-    pub const X: usize = 0;
-    pub const Y: usize = 1;
-    pub const Z: usize = 2;
-    pub const EX: usize = 9;
-    pub const EY: usize = 10;
-    pub const E: usize = 12;
-    pub const EPS_PHI: usize = 13;
-    pub const US: usize = 16;
-    pub const W1: usize = 20;
-}
+pub use crate::columns::{LEADING, PER_UAV, q};
 
 /// What the figures need from a run's output folder.
 pub struct RunData {
@@ -116,10 +76,13 @@ impl RunData {
             );
         }
         // Slot s of `wanted` receives CSV column wanted[s]: t, nx, ny, nz, then UAV-major.
-        let mut wanted = vec![column("t")?, column("nx")?, column("ny")?, column("nz")?];
+        let mut wanted = LEADING
+            .iter()
+            .map(|c| column(c))
+            .collect::<Result<Vec<_>>>()?;
         for i in 1..=uavs {
-            for name in PER_UAV {
-                wanted.push(column(&format!("{name}_{i}"))?);
+            for c in &PER_UAV {
+                wanted.push(column(&format!("{}_{i}", c.name))?);
             }
         }
         let mut slots: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
