@@ -89,6 +89,11 @@ pub enum GenerateError {
     Offset { offset: f64 },
     #[error("dt {dt} s: must be finite and > 0")]
     Dt { dt: f64 },
+    #[error(
+        "dt {dt} s: paper5-calm's controller needs dt <= {max} s (its leader-position observer, \
+         gain {gain} 1/s, steps by explicit Euler)"
+    )]
+    DtTooLong { dt: f64, max: f64, gain: f64 },
     #[error("duration {duration} s: must be finite and at least one tick (dt = {dt} s)")]
     Duration { duration: f64, dt: f64 },
     #[error(
@@ -375,6 +380,15 @@ impl Plan {
     fn new(spec: &GenerateSpec) -> Result<Self, GenerateError> {
         validate(spec)?;
         let template = Template::load()?;
+        if let Some(o) = template.scenario.spec.remedies.leader_position_observer
+            && o.gain * spec.dt > 1.0
+        {
+            return Err(GenerateError::DtTooLong {
+                dt: spec.dt,
+                max: 1.0 / o.gain,
+                gain: o.gain,
+            });
+        }
         let n = spec.uavs;
         let (edges, density_note) = edges(spec);
         let leaders = leaders(spec)?;

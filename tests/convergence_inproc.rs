@@ -71,7 +71,7 @@ fn calm_swarm_converges_below_5_mm() {
     let s = run("paper5-calm.toml");
     assert_eq!(s.outcome, Outcome::Converged);
     for (i, u) in s.uavs.iter().enumerate() {
-        // 0.3 mm here (docs/control.md); 5 mm is ten times the check's tolerance below it.
+        // 0.2 mm here (docs/control.md); 5 mm is a tenth of the check's tolerance.
         assert!(u.window_max < 0.005, "UAV {}: {} m", u.uav, u.window_max);
         // Converging, not merely small: far below the error at 1 s (0.7-2.8 m).
         assert!(u.window_max < 0.01 * error_at(&s, i, 1.0));

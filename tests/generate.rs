@@ -622,6 +622,15 @@ fn bad_input_gives_the_documented_errors() {
             "at least one tick",
         ),
         (
+            // Longer than the leader-position observer's explicit Euler allows (c dt <= 1).
+            GenerateSpec {
+                dt: 0.02,
+                ..spec(5, GraphKind::Ring)
+            },
+            |e| matches!(e, E::DtTooLong { .. }),
+            "needs dt <= 0.01 s",
+        ),
+        (
             GenerateSpec {
                 name: Some("my run/1".into()),
                 ..spec(5, GraphKind::Ring)
