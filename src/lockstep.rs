@@ -210,9 +210,13 @@ fn service_limits(wiring: &Wiring) -> HashMap<String, PortLimits> {
 /// process wakes the orchestrator, the orchestrator wakes everyone (grants), a plant wakes its
 /// agent, an agent its plant and its neighbours, the leader the agents that see it.
 fn inbox_limits(wiring: &Wiring, uavs: usize) -> HashMap<String, usize> {
+    let wakers = wiring.wakers();
     std::iter::once(Node::Orchestrator)
         .chain(ProcessId::all(uavs).into_iter().map(Node::Role))
-        .map(|node| (node.to_string(), wiring.wakers(node).len() + SPARE_PORTS))
+        .map(|node| {
+            let n = wakers.get(&node).map_or(0, |w| w.len());
+            (node.to_string(), n + SPARE_PORTS)
+        })
         .collect()
 }
 

@@ -6,6 +6,7 @@
 //! can never disagree (the graph's edges decide the `shared/j` readers of every agent, and
 //! the leader links who reads `reference`).
 
+use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 
 use crate::CommGraph;
@@ -150,16 +151,16 @@ impl<'g> Wiring<'g> {
         r
     }
 
-    /// The distinct nodes whose sends may wake `node`.
-    pub fn wakers(&self, node: Node) -> Vec<Node> {
-        let mut w: Vec<Node> = self
-            .topics()
-            .into_iter()
-            .filter(|&t| self.wakes(t).contains(&node))
-            .map(|t| self.publisher(t))
-            .collect();
-        w.sort();
-        w.dedup();
+    /// For every node, the distinct nodes whose sends may wake it, in one pass over the topics
+    /// (each process computes this at start-up, so it stays linear in the run's size).
+    pub fn wakers(&self) -> BTreeMap<Node, BTreeSet<Node>> {
+        let mut w: BTreeMap<Node, BTreeSet<Node>> = BTreeMap::new();
+        for t in self.topics() {
+            let publisher = self.publisher(t);
+            for woken in self.wakes(t) {
+                w.entry(woken).or_default().insert(publisher);
+            }
+        }
         w
     }
 }
@@ -211,8 +212,10 @@ mod tests {
         let w = Wiring::new(&g);
         let agent = |i| Node::Role(ProcessId::Agent(i));
         // Agent 2: the orchestrator (grants), its plant (state), agents 1 and 3 (shared).
+        let wakers = w.wakers();
+        let of = |node: Node| wakers[&node].iter().copied().collect::<Vec<_>>();
         assert_eq!(
-            w.wakers(agent(2)),
+            of(agent(2)),
             [
                 Node::Orchestrator,
                 Node::Role(ProcessId::Plant(2)),
@@ -221,11 +224,8 @@ mod tests {
             ]
         );
         // Agent 1 also hears the leader.
-        assert_eq!(w.wakers(agent(1)).len(), 4);
-        assert_eq!(w.wakers(Node::Orchestrator).len(), 7, "every role");
-        assert_eq!(
-            w.wakers(Node::Role(ProcessId::Leader)),
-            [Node::Orchestrator]
-        );
+        assert_eq!(of(agent(1)).len(), 4);
+        assert_eq!(of(Node::Orchestrator).len(), 7, "every role");
+        assert_eq!(of(Node::Role(ProcessId::Leader)), [Node::Orchestrator]);
     }
 }

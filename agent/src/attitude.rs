@@ -174,7 +174,8 @@ impl AttitudeController {
                 1.0
             };
             for (e, x) in self.phi_hat[l][..len].iter_mut().zip(&xi[l][..len]) {
-                let d = e.derivative(if norm == 1.0 { rho * x } else { rho * x / norm });
+                // As printed `norm` is 1.0, and `/ 1.0` changes no bit.
+                let d = e.derivative(rho * x / norm);
                 e.euler_step(d, dt);
             }
             self.mu_m[l].euler_step(mu_m_dot[l], dt);

@@ -188,6 +188,11 @@ impl RampDisturbanceObserver {
         }
     }
 
+    /// `w_hat` (zero before the first step).
+    pub fn w_hat(&self) -> [f64; 3] {
+        self.state.map_or([0.0; 3], |s| s.map(|axis| axis[1]))
+    }
+
     /// `(w_hat, w_hat')` for the measurement `y` (zero before the first step).
     pub fn estimate(&self, y: [f64; 3]) -> ([f64; 3], [f64; 3]) {
         let w = self.bandwidth;

@@ -51,10 +51,9 @@ impl AlphaArgs<'_> {
         let own = self.h_i - self.f_i;
         let mut chi: f64 = self.neighbours.iter().map(|&(hj, fj)| own - hj + fj).sum();
         chi += self.d_i * (own - self.n);
-        // Branches rather than `1 * chi + 0 * (..)`: as printed, chi keeps its exact bits.
-        if self.consensus_scale != 1.0 {
-            chi *= self.consensus_scale;
-        }
+        // `chi * 1.0` is `chi` exactly, but `chi + 0.0` turns -0.0 into +0.0: the branch keeps
+        // the printed chi's bits.
+        chi *= self.consensus_scale;
         if self.tracking != 0.0 {
             chi += self.tracking * (own - self.n_hat);
         }

@@ -162,9 +162,7 @@ impl Agent {
             leader_position_estimate: self
                 .position
                 .leader_position_estimate(std::array::from_fn(|l| own.position[l] - fp.f[l])),
-            position_disturbance_estimate: self
-                .position
-                .position_disturbance_estimate(own.position),
+            position_disturbance_estimate: self.position.position_disturbance_estimate(),
         }
     }
 

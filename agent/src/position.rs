@@ -56,6 +56,8 @@ pub struct FormationController {
     leader_position: Option<LeaderPositionObserver>,
     /// `1 / (|N_i| + d_i)` with the normalised-consensus remedy, else 1.
     consensus_scale: f64,
+    /// Weight of `h_i - F_i - n_hat_i` in `chi` (the leader-position observer remedy), else 0.
+    tracking: f64,
     /// The neighbours' leader-position estimates, kept to avoid an allocation per tick.
     n_hat_buf: Vec<[f64; 3]>,
     /// `(h_j, F_j)` of the axis being computed, kept to avoid an allocation per tick.
@@ -80,6 +82,9 @@ impl FormationController {
             } else {
                 1.0
             },
+            tracking: remedies
+                .leader_position_observer
+                .map_or(0.0, |o| o.tracking),
             n_hat_buf: Vec::new(),
             gains: gains.clone(),
             remedies: remedies.clone(),
@@ -115,9 +120,8 @@ impl FormationController {
 
     /// This agent's estimate of `w_h` from the ramp observer (zero without it), shared with its
     /// neighbours for their `d alpha/dt`.
-    pub fn position_disturbance_estimate(&self, h: [f64; 3]) -> [f64; 3] {
-        self.position_ramp_observer
-            .map_or([0.0; 3], |o| o.estimate(h).0)
+    pub fn position_disturbance_estimate(&self) -> [f64; 3] {
+        self.position_ramp_observer.map_or([0.0; 3], |o| o.w_hat())
     }
 
     /// This agent's estimate of the leader's position, shared with its neighbours; `start` is
@@ -142,10 +146,6 @@ impl FormationController {
 
     /// Computes `u_i` for this tick, then advances every state of the loop by one Euler step.
     pub fn step(&mut self, inp: &PositionInputs, dt: f64) -> PositionOutput {
-        let tracking = self
-            .remedies
-            .leader_position_observer
-            .map_or(0.0, |o| o.tracking);
         let n_hat = self.observe_leader_position(inp);
         let g = &self.gains;
         let mut out = PositionOutput::default();
@@ -194,7 +194,7 @@ impl FormationController {
                 mu_h: self.mu_h[l].value,
                 delta: inp.delta,
                 consensus_scale: self.consensus_scale,
-                tracking,
+                tracking: self.tracking,
                 n_hat: n_hat.map_or(0.0, |(x, _)| x[l]),
             };
             let chi = args.chi();
