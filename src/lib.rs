@@ -1,6 +1,7 @@
-//! quadswarm's shared library: the scenario schema and its validation, the communication
-//! graph, the known functions of time every process evaluates, the per-tick messages, and
-//! small math helpers of the paper.
+//! quadswarm's core: the scenario schema and its validation, the communication graph, the
+//! known functions of time every process evaluates, the per-tick messages, the wiring of a run
+//! (topics, who publishes, reads and wakes whom) and the lockstep bound, and small math helpers
+//! of the paper. No IPC and no command line: the role crates build on this alone.
 
 pub mod config;
 pub mod fault;
@@ -10,7 +11,6 @@ pub mod lockstep;
 pub mod math;
 pub mod messages;
 pub mod scenario;
-pub mod transport;
 pub mod wiring;
 
 pub use config::{ConfigError, Scenario};

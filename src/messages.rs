@@ -1,16 +1,51 @@
 //! The messages exchanged once per tick between plants, the leader and agents.
 //!
-//! Every message is a fixed-size `#[repr(C)]` value so that the process runtime can place it
-//! in iceoryx2 shared memory without serialisation (`ZeroCopySend`), and every message carries
-//! the tick it belongs to so that no process ever acts on data of the wrong tick.
+//! Every message is a fixed-size `#[repr(C)]` value of plain data ([`Message`]), so that a
+//! shared-memory backend can place it in memory another process reads without serialisation,
+//! and a network backend can serialise it (serde); this module knows no transport. Every
+//! message carries the tick it belongs to so that no process ever acts on data of the wrong
+//! tick.
 
-use iceoryx2::prelude::ZeroCopySend;
+use std::fmt::Debug;
+
+use serde::{Deserialize, Serialize};
+
+/// What a transport can carry.
+///
+/// # Safety
+/// The type is `#[repr(C)]` and made only of plain data (integers, floats and arrays of
+/// them): no pointers, references or heap. A shared-memory backend hands another process a
+/// copy of its bytes, which must then be a valid value; [`TYPE_NAME`](Self::TYPE_NAME) is the
+/// same in every process of a run and names this layout only.
+pub unsafe trait Message: Copy + Debug + Send + Sync + 'static {
+    /// The name of the type across processes (a backend checks it when two processes open
+    /// the same topic).
+    const TYPE_NAME: &'static str;
+}
+
+/// Implements [`Message`] for plain-data message types, named `quadswarm::<Type>`.
+macro_rules! message {
+    ($($t:ident),*) => { $(
+        // SAFETY: each is `#[repr(C)]` with only integer, float and array fields (below).
+        unsafe impl Message for $t {
+            const TYPE_NAME: &'static str = concat!("quadswarm::", stringify!($t));
+        }
+    )* };
+}
+message!(
+    PlantState,
+    Reference,
+    SharedData,
+    Command,
+    ControllerTelemetry,
+    RunControl,
+    Ready
+);
 
 /// What a vehicle reports at tick `k`: its measured state and the rotor speeds it applied over
 /// the previous step (MODEL.md §9.2: `O` in the attitude regressor uses those).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[repr(C)]
-#[type_name("quadswarm::PlantState")]
 pub struct PlantState {
     pub tick: u64,
     pub uav: u32,
@@ -37,9 +72,8 @@ impl PlantState {
 }
 
 /// The virtual leader's reference at tick `k`: desired trajectory `n(t)` and desired yaw.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[repr(C)]
-#[type_name("quadswarm::Reference")]
 pub struct Reference {
     pub tick: u64,
     pub n: [f64; 3],
@@ -52,9 +86,8 @@ pub struct Reference {
 /// What agent `i` shares with its neighbours at tick `k` (MODEL.md §3, §5, §9.1):
 /// `h_i, v_i, F_i(t_k), F_i'(t_k)`, its yaw estimate `psi_i0`, and its estimates of the
 /// leader's velocity and position (zero unless their remedies are on).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[repr(C)]
-#[type_name("quadswarm::SharedData")]
 pub struct SharedData {
     pub tick: u64,
     pub uav: u32,
@@ -74,9 +107,8 @@ pub struct SharedData {
 }
 
 /// Agent `i`'s command to its own vehicle for tick `k`: `(U_s, U_p, U_q, U_r)`.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[repr(C)]
-#[type_name("quadswarm::Command")]
 pub struct Command {
     pub tick: u64,
     pub uav: u32,
@@ -94,9 +126,8 @@ impl Command {
 }
 
 /// Controller internals of agent `i` at tick `k`, for recording and plotting.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[repr(C)]
-#[type_name("quadswarm::ControllerTelemetry")]
 pub struct ControllerTelemetry {
     pub tick: u64,
     pub uav: u32,
@@ -124,9 +155,8 @@ pub struct ControllerTelemetry {
 
 /// The orchestrator's grant: processes may publish ticks `< tick_limit`; `stop != 0` ends the
 /// run early.
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[repr(C)]
-#[type_name("quadswarm::RunControl")]
 pub struct RunControl {
     pub tick_limit: u64,
     pub stop: u32,
@@ -134,9 +164,8 @@ pub struct RunControl {
 }
 
 /// A process announces that all its ports exist (the start-up barrier).
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[repr(C)]
-#[type_name("quadswarm::Ready")]
 pub struct Ready {
     pub pid: u32,
     pub _pad: u32,

@@ -1,16 +1,114 @@
 //! One wiring for a run: which topics exist, who publishes each, who reads it and whom a send
 //! wakes, derived once from the communication graph.
 //!
-//! The role processes open their outlets and inlets from it, the orchestrator its own, and
-//! [`crate::lockstep::run_limits`] sizes every service and inbox from it, so that the three
-//! can never disagree (the graph's edges decide the `shared/j` readers of every agent, and
-//! the leader links who reads `reference`).
+//! The roles open their publishers and subscribers from it, the orchestrator its own, both
+//! runtimes (processes and in process) feed their roles by it, and every transport backend
+//! names, sizes and wakes from it, so that they can never disagree (the graph's edges decide
+//! the `shared/j` readers of every agent, and the leader links who reads `reference`).
+//!
+//! [`Port`] pairs a topic with the message it carries, so a subscriber of `state/3` cannot be
+//! opened for the wrong type.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
+use std::marker::PhantomData;
 
 use crate::CommGraph;
-use crate::lockstep::ProcessId;
+use crate::fault::Fault;
+use crate::messages::{
+    Command, ControllerTelemetry, Message, PlantState, Ready, Reference, RunControl, SharedData,
+};
+
+pub const ORCHESTRATOR: &str = "orchestrator";
+pub const LEADER: &str = "leader";
+pub const REFERENCE: &str = "reference";
+pub const CONTROL: &str = "control";
+
+/// One process of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum ProcessId {
+    Leader,
+    /// The plant of UAV `i` (1-based).
+    Plant(usize),
+    /// The agent of UAV `i` (1-based).
+    Agent(usize),
+}
+
+impl ProcessId {
+    /// Every role process of a swarm of `uavs`, in spawn order.
+    pub fn all(uavs: usize) -> Vec<ProcessId> {
+        std::iter::once(ProcessId::Leader)
+            .chain((1..=uavs).flat_map(|i| [ProcessId::Plant(i), ProcessId::Agent(i)]))
+            .collect()
+    }
+
+    /// The subcommand that runs this role.
+    pub fn role(self) -> &'static str {
+        match self {
+            ProcessId::Leader => LEADER,
+            ProcessId::Plant(_) => "plant",
+            ProcessId::Agent(_) => "agent",
+        }
+    }
+
+    /// The UAV of a plant or agent.
+    pub fn uav(self) -> Option<usize> {
+        match self {
+            ProcessId::Leader => None,
+            ProcessId::Plant(i) | ProcessId::Agent(i) => Some(i),
+        }
+    }
+
+    /// Whether this process exists in a swarm of `uavs`.
+    pub fn exists_in(self, uavs: usize) -> bool {
+        self.uav().is_none_or(|i| (1..=uavs).contains(&i))
+    }
+}
+
+/// Process names (`agent-3`) are node, inbox and log names.
+impl fmt::Display for ProcessId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ProcessId::Leader => f.write_str(LEADER),
+            ProcessId::Plant(i) => write!(f, "plant-{i}"),
+            ProcessId::Agent(i) => write!(f, "agent-{i}"),
+        }
+    }
+}
+
+/// The user's spelling: `agent:3`, `plant:2` or `leader`.
+impl std::str::FromStr for ProcessId {
+    type Err = String;
+
+    fn from_str(spec: &str) -> Result<Self, String> {
+        let bad = || format!("`{spec}`: expected agent:<id>, plant:<id> or leader");
+        if spec == LEADER {
+            return Ok(ProcessId::Leader);
+        }
+        let (role, id) = spec.split_once(':').ok_or_else(bad)?;
+        let uav = id
+            .parse::<usize>()
+            .ok()
+            .filter(|&i| i > 0)
+            .ok_or_else(bad)?;
+        match role {
+            "agent" => Ok(ProcessId::Agent(uav)),
+            "plant" => Ok(ProcessId::Plant(uav)),
+            _ => Err(bad()),
+        }
+    }
+}
+
+/// A fault for one process, as the orchestrator's hidden `--inject KIND:ROLE@TICK` takes it.
+pub fn parse_targeted_fault(spec: &str) -> Result<(ProcessId, Fault), String> {
+    let usage = || format!("`{spec}`: expected KIND:ROLE@TICK, e.g. kill:agent:3@500");
+    let (kind, rest) = spec.split_once(':').ok_or_else(usage)?;
+    let (role, tick) = rest.rsplit_once('@').ok_or_else(usage)?;
+    let fault: Fault = format!("{kind}@{tick}")
+        .parse()
+        .map_err(|e| format!("{e}"))?;
+    Ok((role.parse()?, fault))
+}
 
 /// A node of the run: the orchestrator or one role process.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -22,7 +120,7 @@ pub enum Node {
 impl fmt::Display for Node {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Node::Orchestrator => f.write_str(crate::lockstep::ORCHESTRATOR),
+            Node::Orchestrator => f.write_str(ORCHESTRATOR),
             Node::Role(p) => p.fmt(f),
         }
     }
@@ -51,14 +149,66 @@ pub enum Topic {
 impl fmt::Display for Topic {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Topic::Control => f.write_str(crate::lockstep::CONTROL),
+            Topic::Control => f.write_str(CONTROL),
             Topic::Ready(p) => write!(f, "ready/{p}"),
-            Topic::Reference => f.write_str(crate::lockstep::REFERENCE),
+            Topic::Reference => f.write_str(REFERENCE),
             Topic::State(i) => write!(f, "state/{i}"),
             Topic::Shared(i) => write!(f, "shared/{i}"),
             Topic::Command(i) => write!(f, "command/{i}"),
             Topic::Telemetry(i) => write!(f, "telemetry/{i}"),
         }
+    }
+}
+
+/// A topic and the message type it carries.
+#[derive(Debug)]
+pub struct Port<T> {
+    topic: Topic,
+    _message: PhantomData<fn() -> T>,
+}
+
+impl<T> Clone for Port<T> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<T> Copy for Port<T> {}
+
+impl<T: Message> Port<T> {
+    const fn new(topic: Topic) -> Self {
+        Self {
+            topic,
+            _message: PhantomData,
+        }
+    }
+
+    pub fn topic(self) -> Topic {
+        self.topic
+    }
+}
+
+/// The typed topics: the only way to make a [`Port`].
+impl Topic {
+    pub const fn control() -> Port<RunControl> {
+        Port::new(Topic::Control)
+    }
+    pub const fn ready(p: ProcessId) -> Port<Ready> {
+        Port::new(Topic::Ready(p))
+    }
+    pub const fn reference() -> Port<Reference> {
+        Port::new(Topic::Reference)
+    }
+    pub const fn state(i: usize) -> Port<PlantState> {
+        Port::new(Topic::State(i))
+    }
+    pub const fn shared(i: usize) -> Port<SharedData> {
+        Port::new(Topic::Shared(i))
+    }
+    pub const fn command(i: usize) -> Port<Command> {
+        Port::new(Topic::Command(i))
+    }
+    pub const fn telemetry(i: usize) -> Port<ControllerTelemetry> {
+        Port::new(Topic::Telemetry(i))
     }
 }
 
@@ -73,8 +223,15 @@ impl<'g> Wiring<'g> {
         Self { graph }
     }
 
-    fn uavs(&self) -> usize {
+    pub fn uavs(&self) -> usize {
         self.graph.len()
+    }
+
+    /// Every node of the run: the orchestrator, then the roles in spawn order.
+    pub fn nodes(&self) -> Vec<Node> {
+        std::iter::once(Node::Orchestrator)
+            .chain(ProcessId::all(self.uavs()).into_iter().map(Node::Role))
+            .collect()
     }
 
     /// The agents (1-based) that see the leader.
@@ -84,8 +241,14 @@ impl<'g> Wiring<'g> {
             .map(|i| i + 1)
     }
 
-    /// The neighbours (1-based, sorted) of UAV `i` (1-based).
-    fn neighbours(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+    /// Whether agent `i` (1-based) reads the leader's reference (`d_i > 0`).
+    pub fn sees_leader(&self, i: usize) -> bool {
+        self.graph.sees_leader(i - 1)
+    }
+
+    /// The neighbours (1-based, sorted) of UAV `i` (1-based), whose shared data agent `i`
+    /// reads, in the order the control law takes them (`AgentConfig::neighbours`).
+    pub fn neighbours(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
         self.graph.neighbours(i - 1).iter().map(|&j| j + 1)
     }
 
@@ -168,7 +331,12 @@ impl<'g> Wiring<'g> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lockstep::{agent_name, plant_name};
+    fn agent_name(i: usize) -> String {
+        ProcessId::Agent(i).to_string()
+    }
+    fn plant_name(i: usize) -> String {
+        ProcessId::Plant(i).to_string()
+    }
 
     fn path3() -> CommGraph {
         // 1 - 2 - 3, UAV 1 sees the leader.
@@ -227,5 +395,24 @@ mod tests {
         assert_eq!(of(agent(1)).len(), 4);
         assert_eq!(of(Node::Orchestrator).len(), 7, "every role");
         assert_eq!(of(Node::Role(ProcessId::Leader)), [Node::Orchestrator]);
+    }
+
+    #[test]
+    fn process_ids_round_trip_and_reject_bad_specs() {
+        for (spec, id) in [
+            ("leader", ProcessId::Leader),
+            ("agent:3", ProcessId::Agent(3)),
+            ("plant:12", ProcessId::Plant(12)),
+        ] {
+            assert_eq!(spec.parse::<ProcessId>().unwrap(), id);
+        }
+        assert_eq!(ProcessId::Agent(3).to_string(), "agent-3");
+        for bad in ["agent:0", "plant", "agent:x", "boss:1"] {
+            assert!(bad.parse::<ProcessId>().is_err(), "{bad}");
+        }
+        let (id, f) = parse_targeted_fault("kill:agent:3@500").unwrap();
+        assert_eq!((id, f.tick), (ProcessId::Agent(3), 500));
+        assert!(parse_targeted_fault("kill:agent:3").is_err());
+        assert_eq!(ProcessId::all(2).len(), 5);
     }
 }

@@ -11,8 +11,9 @@ use std::time::Duration;
 
 use quadswarm::Scenario;
 use quadswarm::fault::{Fault, FaultKind};
-use quadswarm::lockstep::ProcessId;
-use quadswarm::transport::{RunNamespace, WaitStrategy};
+use quadswarm::wiring::ProcessId;
+use quadswarm_runtime::iceoryx::RunNamespace;
+use quadswarm_runtime::transport::WaitStrategy;
 
 use crate::monitor::Outcome;
 use crate::runtime::Interrupted;
@@ -89,8 +90,12 @@ pub struct RunArgs {
     /// Scenario file (TOML); the built-in default scenario if omitted.
     pub config: Option<PathBuf>,
     /// Run the whole swarm inside this process instead of one process per role.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "threads")]
     pub inproc: bool,
+    /// Run every role as a thread of this process, in the same lockstep as the processes but
+    /// over the in-process transport instead of shared memory.
+    #[arg(long)]
+    pub threads: bool,
     /// Output folder (default: a new folder under runs/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -114,7 +119,7 @@ pub struct RunArgs {
     pub wrap: Vec<(ProcessId, Vec<String>)>,
     /// Inject a fault (tests): KIND:ROLE@TICK, e.g. kill:agent:3@500, stop:plant:2@800,
     /// nan:plant:4@300; KIND is kill, stop, hang, fail or nan (repeatable).
-    #[arg(long, hide = true, value_parser = quadswarm::lockstep::parse_targeted_fault)]
+    #[arg(long, hide = true, value_parser = quadswarm::wiring::parse_targeted_fault)]
     pub inject: Vec<(ProcessId, Fault)>,
 }
 
@@ -137,6 +142,7 @@ impl Default for RunArgs {
         Self {
             config: None,
             inproc: false,
+            threads: false,
             out: None,
             quiet: false,
             wait: WaitStrategy::Block,
@@ -182,6 +188,24 @@ fn report_error(e: &anyhow::Error) -> ExitCode {
     }
 }
 
+/// iceoryx2's own log (its `tracing` target) is quieter than ours: its warnings about the
+/// dead nodes of crashed runs it cleans up are not the user's business.
+pub const DEFAULT_ROLE_LOG: &str = "info,iceoryx2_bb_loggers=error";
+/// The orchestrator's default filter.
+pub const DEFAULT_ORCHESTRATOR_LOG: &str = "warn,iceoryx2_bb_loggers=error";
+
+/// Logs of a role process: `tracing` to stderr (the orchestrator sends it to the run's log
+/// folder); `RUST_LOG` sets the level (default `info`).
+fn init_role_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_ROLE_LOG));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .try_init();
+}
+
 fn dispatch(cli: Cli) -> Result<ExitCode> {
     // A role process logs with `tracing` (RUST_LOG); it is set up here, once for the three.
     let role = |run: Result<()>| run.map(|()| ExitCode::SUCCESS);
@@ -189,7 +213,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         cli.command,
         Some(Command::Agent(_) | Command::Plant(_) | Command::Leader(_))
     ) {
-        quadswarm::lockstep::init_logging();
+        init_role_logging();
     }
     match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
         Command::Agent(a) => role(crate::roles::agent::run(a)),
@@ -225,15 +249,17 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
 }
 
 fn run(args: &RunArgs) -> Result<ExitCode> {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
-        tracing_subscriber::EnvFilter::new(quadswarm::lockstep::DEFAULT_ORCHESTRATOR_LOG)
-    });
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_ORCHESTRATOR_LOG));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .try_init();
     if args.inproc && (!args.external.is_empty() || !args.wrap.is_empty()) {
         anyhow::bail!("--external and --wrap need the process runtime: drop --inproc");
+    }
+    if args.threads && (!args.external.is_empty() || !args.wrap.is_empty()) {
+        anyhow::bail!("--external and --wrap need the process runtime: drop --threads");
     }
     let (scenario, text) = load(args.config.as_ref())?;
     let out = args
@@ -257,6 +283,18 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         }
         let mut swarm = crate::inproc::InProcessSwarm::with_faults(&scenario, &args.inject)?;
         crate::runtime::drive_until(&scenario, &mut swarm, &out, show, &interrupted)
+    } else if args.threads {
+        let watchdog = Duration::from_secs_f64(args.watchdog.max(0.1));
+        crate::threads::ThreadSwarm::start(
+            &scenario,
+            args.wait,
+            watchdog,
+            &args.inject,
+            interrupted.clone(),
+        )
+        .and_then(|mut swarm| {
+            crate::runtime::drive_until(&scenario, &mut swarm, &out, show, &interrupted)
+        })
     } else {
         let opts = crate::processes::ProcessOptions {
             wait: args.wait,
@@ -315,7 +353,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         crate::report::render(&result.summary).trim_end()
     ));
     figures();
-    if !args.inproc {
+    if !args.inproc && !args.threads {
         say(format_args!(
             "process logs in {}",
             out.join("logs").display()

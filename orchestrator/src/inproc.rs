@@ -1,12 +1,12 @@
 //! The whole swarm in one process, tick by tick, in the order the processes use
 //! (MODEL.md §9.1): plants report, the leader publishes, agents share, agents command,
-//! plants integrate.
+//! plants integrate. Each agent reads what the run's wiring gives it, as over a transport.
 
 use anyhow::{Result, bail};
 use quadswarm::Scenario;
 use quadswarm::fault::{Fault, FaultKind};
-use quadswarm::lockstep::ProcessId;
 use quadswarm::messages::{Reference, SharedData};
+use quadswarm::wiring::{ProcessId, Wiring};
 use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
 use quadswarm_leader::VirtualLeader;
 use quadswarm_plant::QuadrotorPlant;
@@ -20,6 +20,9 @@ pub struct InProcessSwarm {
     dt: f64,
     shared: Vec<SharedData>,
     neighbour_buf: Vec<SharedData>,
+    /// Per agent (0-based), the agents whose shared data it reads (0-based) and whether it
+    /// reads the reference, from the wiring.
+    inputs: Vec<(Vec<usize>, bool)>,
     /// NaN faults (tests), per UAV: of the plant's state, of the agent's estimates.
     plant_nan: Vec<Option<Fault>>,
     agent_nan: Vec<Option<Fault>>,
@@ -28,7 +31,15 @@ pub struct InProcessSwarm {
 impl InProcessSwarm {
     pub fn new(s: &Scenario) -> Self {
         let n = s.uavs();
+        let wiring = Wiring::new(&s.graph);
+        let inputs = (1..=n)
+            .map(|i| {
+                let neighbours = wiring.neighbours(i).map(|j| j - 1).collect();
+                (neighbours, wiring.sees_leader(i))
+            })
+            .collect();
         Self {
+            inputs,
             plants: (0..n)
                 .map(|i| QuadrotorPlant::from_scenario(s, i))
                 .collect(),
@@ -89,12 +100,12 @@ impl SwarmRuntime for InProcessSwarm {
         );
         out.commands.clear();
         out.telemetry.clear();
-        for (agent, state) in self.agents.iter_mut().zip(&out.states) {
+        let agents = self.agents.iter_mut().zip(&out.states).zip(&self.inputs);
+        for ((agent, state), (neighbours, sees_leader)) in agents {
             self.neighbour_buf.clear();
-            let cfg = agent.config();
             self.neighbour_buf
-                .extend(cfg.neighbours.iter().map(|&j| self.shared[j]));
-            let leader: Option<&Reference> = (cfg.d_i > 0.0).then_some(&out.reference);
+                .extend(neighbours.iter().map(|&j| self.shared[j]));
+            let leader: Option<&Reference> = sees_leader.then_some(&out.reference);
             let o = agent.step(&AgentInputs {
                 own: state,
                 neighbours: &self.neighbour_buf,

@@ -1,9 +1,11 @@
 //! The orchestrator: the user-facing `quadswarm` CLI. It loads a scenario, runs the swarm
-//! (in process, or as one OS process per role), writes the outputs and gives the verdict.
+//! (in process, as one thread per role, or as one OS process per role), writes the outputs
+//! and gives the verdict.
 
 pub mod battery;
 pub mod cli;
 pub mod columns;
+pub mod conductor;
 pub mod frame;
 pub mod inproc;
 pub mod monitor;
@@ -15,3 +17,4 @@ pub mod report;
 pub mod roles;
 pub mod runtime;
 pub mod stall;
+pub mod threads;

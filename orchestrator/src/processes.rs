@@ -11,14 +11,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use quadswarm::fault::Fault;
-use quadswarm::lockstep::{self, LockstepError, ORCHESTRATOR, ProcessId, TickInlet};
-use quadswarm::messages::{
-    Command, ControllerTelemetry, PlantState, Ready, Reference, RunControl, SharedData,
-};
-use quadswarm::transport::{Endpoint, Inlet, Outlet, RunNamespace, RunOwner, WaitStrategy};
-use quadswarm::wiring::{Topic, Wiring};
+use quadswarm::wiring::{Node, ProcessId};
 use quadswarm::{CommGraph, Scenario};
+use quadswarm_runtime::iceoryx::{IceoryxEndpoint, IceoryxTransport, RunNamespace, RunOwner};
+use quadswarm_runtime::transport::{Transport, WaitStrategy};
 
+use crate::conductor::Conductor;
 use crate::runtime::{FrameBuffers, Interrupted, SwarmRuntime};
 use crate::stall::{self, ProcState, TickProgress};
 
@@ -119,26 +117,20 @@ struct Role {
     log: PathBuf,
 }
 
-/// The orchestrator's own ports (dropped before the run's shared memory is removed).
-struct Ports {
-    states: Vec<TickInlet<PlantState>>,
-    /// Read only to find who holds a stalled tick (stall.rs); sends to it wake nobody.
-    shared: Vec<TickInlet<SharedData>>,
-    commands: Vec<TickInlet<Command>>,
-    telemetry: Vec<TickInlet<ControllerTelemetry>>,
-    reference: TickInlet<Reference>,
-    control: Outlet<RunControl>,
-    endpoint: Endpoint,
-}
-
 /// The running swarm. Dropping it stops every child and removes the run's shared memory.
 pub struct ProcessSwarm {
     ns: RunNamespace,
     /// Held for the whole run: a run whose owner lock nobody holds is stale.
     owner: Option<RunOwner>,
+    /// The orchestrator's ports (dropped before the run's shared memory is removed).
+    conductor: Option<Conductor<IceoryxEndpoint>>,
+    sup: Supervisor,
+}
+
+/// The children of a run and what the orchestrator knows of them.
+struct Supervisor {
     graph: CommGraph,
     roles: Vec<Role>,
-    ports: Option<Ports>,
     opts: ProcessOptions,
     interrupted: Arc<AtomicBool>,
     last_tick_reached: Option<u64>,
@@ -183,19 +175,9 @@ impl ProcessSwarm {
         let owner = ns
             .claim()
             .with_context(|| format!("cannot claim run {}", ns.run_id()))?;
-        let endpoint = lockstep::endpoint(&ns, ORCHESTRATOR, &scenario.graph)?;
+        let transport = IceoryxTransport::new(ns.clone(), &scenario.graph);
+        let conductor = Conductor::open(transport.endpoint(Node::Orchestrator)?, n)?;
         let ids = ProcessId::all(n);
-        let wiring = Wiring::new(&scenario.graph);
-        let control = lockstep::outlet(&endpoint, &wiring, Topic::Control)?;
-        let states = per_uav(&endpoint, n, Topic::State)?;
-        let shared = per_uav(&endpoint, n, Topic::Shared)?;
-        let commands = per_uav(&endpoint, n, Topic::Command)?;
-        let telemetry = per_uav(&endpoint, n, Topic::Telemetry)?;
-        let reference = lockstep::inlet(&endpoint, Topic::Reference, ORCHESTRATOR)?;
-        let ready: Vec<Inlet<Ready>> = ids
-            .iter()
-            .map(|&p| endpoint.subscriber(&Topic::Ready(p).to_string()))
-            .collect::<Result<_, _>>()?;
 
         let logs = out_dir.join("logs");
         std::fs::create_dir_all(&logs)
@@ -203,32 +185,26 @@ impl ProcessSwarm {
         let mut swarm = Self {
             ns,
             owner: Some(owner),
-            graph: scenario.graph.clone(),
-            roles: Vec::new(),
-            ports: Some(Ports {
-                states,
-                shared,
-                commands,
-                telemetry,
-                reference,
-                control,
-                endpoint,
-            }),
-            opts,
-            interrupted,
-            last_tick_reached: None,
-            last_supervision: Instant::now(),
+            conductor: Some(conductor),
+            sup: Supervisor {
+                graph: scenario.graph.clone(),
+                roles: Vec::new(),
+                opts,
+                interrupted,
+                last_tick_reached: None,
+                last_supervision: Instant::now(),
+            },
         };
-        let exe = match &swarm.opts.executable {
+        let exe = match &swarm.sup.opts.executable {
             Some(p) => p.clone(),
             None => std::env::current_exe().context("cannot locate the running executable")?,
         };
-        for id in swarm
-            .opts
+        let opts = &swarm.sup.opts;
+        for id in opts
             .external
             .iter()
-            .chain(swarm.opts.wrap.iter().map(|(id, _)| id))
-            .chain(swarm.opts.inject.iter().map(|(id, _)| id))
+            .chain(opts.wrap.iter().map(|(id, _)| id))
+            .chain(opts.inject.iter().map(|(id, _)| id))
         {
             if !id.exists_in(n) {
                 bail!("there is no process `{id}` in this scenario ({n} UAVs)");
@@ -242,7 +218,7 @@ impl ProcessSwarm {
             commands.push_str(&line);
             commands.push('\n');
             let log = logs.join(format!("{id}.log"));
-            let child = if swarm.opts.external.contains(&id) {
+            let child = if swarm.sup.opts.external.contains(&id) {
                 crate::cli::say(format_args!(
                     "external process {id}: start it yourself (the swarm waits for it):\n  {line}"
                 ));
@@ -254,7 +230,7 @@ impl ProcessSwarm {
                         .with_context(|| format!("cannot start {id} ({})", words[0]))?,
                 )
             };
-            swarm.roles.push(Role {
+            swarm.sup.roles.push(Role {
                 id,
                 child,
                 pid: None,
@@ -263,14 +239,19 @@ impl ProcessSwarm {
         }
         // Every command line, complete: any process can be started by hand from it.
         let _ = std::fs::write(out_dir.join("commands.txt"), commands);
-        swarm.join(&ready)?;
-        swarm.grant_after(0)?;
+        swarm.join()?;
+        swarm.conductor()?.grant_after(0)?;
         Ok(swarm)
+    }
+
+    fn conductor(&mut self) -> Result<&mut Conductor<IceoryxEndpoint>> {
+        self.conductor.as_mut().context("the run was shut down")
     }
 
     /// The complete command line of role `id` (with any `--wrap` prefix).
     fn command_line(&self, id: ProcessId, exe: &Path, config: &Path) -> Vec<String> {
         let mut words: Vec<String> = self
+            .sup
             .opts
             .wrap
             .iter()
@@ -287,63 +268,66 @@ impl ProcessSwarm {
             "--run-id".to_string(),
             self.ns.run_id().to_string(),
             "--wait".to_string(),
-            self.opts.wait.to_string(),
+            self.sup.opts.wait.to_string(),
             // The orchestrator supervises: it names the process a stall waits for, and a
             // child dies with it (PR_SET_PDEATHSIG), so the roles need no watchdog of their own.
             "--watchdog".to_string(),
             "0".to_string(),
         ]);
-        if let Some((_, f)) = self.opts.inject.iter().find(|(p, _)| *p == id) {
+        if let Some((_, f)) = self.sup.opts.inject.iter().find(|(p, _)| *p == id) {
             words.extend(["--inject".to_string(), f.to_string()]);
         }
         words
     }
 
-    /// Sends the grant due once `received` ticks are complete, if one is (the lockstep bound).
-    fn grant_after(&mut self, received: u64) -> Result<()> {
-        if let Some(tick_limit) = lockstep::grant_after(received) {
-            self.ports()?.control.send(RunControl {
-                tick_limit,
-                stop: 0,
-                _pad: 0,
-            })?;
-        }
-        Ok(())
-    }
-
-    fn ports(&mut self) -> Result<&mut Ports> {
-        self.ports.as_mut().context("the run was shut down")
-    }
-
     /// The start-up barrier: every process has created all its ports.
-    fn join(&mut self, ready: &[Inlet<Ready>]) -> Result<()> {
-        let mut watchdog = Watchdog::new(&self.opts);
-        let limit = startup_limit(self.opts.watchdog, self.graph.len());
-        while self.roles.iter().any(|r| r.pid.is_none()) {
-            for (role, inlet) in self.roles.iter_mut().zip(ready) {
-                if let Some(r) = inlet.try_recv()? {
-                    role.pid = Some(r.pid);
-                }
+    fn join(&mut self) -> Result<()> {
+        let sup = &mut self.sup;
+        let conductor = self.conductor.as_ref().context("the run was shut down")?;
+        let mut watchdog = Watchdog::new(&sup.opts);
+        let limit = startup_limit(sup.opts.watchdog, sup.graph.len());
+        let mut pids: Vec<Option<u32>> = sup.roles.iter().map(|r| r.pid).collect();
+        while pids.iter().any(Option::is_none) {
+            conductor.collect_ready(&mut pids)?;
+            for (role, pid) in sup.roles.iter_mut().zip(&pids) {
+                role.pid = *pid;
             }
-            self.check_children()?;
+            sup.check_children()?;
             let missing = || {
-                let m: Vec<String> = self
+                let m: Vec<String> = sup
                     .roles
                     .iter()
                     .filter(|r| r.pid.is_none())
-                    .map(|r| self.describe(r.id))
+                    .map(|r| sup.describe(r.id))
                     .collect();
                 format!("start-up: waiting for {} to join", m.join(", "))
             };
             watchdog.check_for(limit, &missing)?;
-            if self.roles.iter().any(|r| r.pid.is_none()) {
-                let ep = &self.ports()?.endpoint;
-                lockstep::wait(ep, WaitStrategy::Block, SUPERVISION_SLICE)?;
+            if pids.iter().any(Option::is_none) {
+                conductor.wait(WaitStrategy::Block, SUPERVISION_SLICE)?;
             }
         }
         Ok(())
     }
 
+    /// Stops every child (politely, then by force), reports their exits and removes the
+    /// run's shared memory.
+    pub fn shutdown(&mut self) {
+        let Some(conductor) = self.conductor.take() else {
+            return;
+        };
+        conductor.stop();
+        drop(conductor);
+        self.sup.stop_children();
+        match self.ns.cleanup() {
+            Ok(r) => tracing::debug!(files = r.files(), "removed the run's shared memory"),
+            Err(e) => tracing::warn!("cleanup of run {}: {e}", self.ns.run_id()),
+        }
+        self.owner = None;
+    }
+}
+
+impl Supervisor {
     /// Fails if a child has exited before the end of the run, naming it.
     fn check_children(&mut self) -> Result<()> {
         if self.interrupted.load(Ordering::Relaxed) {
@@ -371,18 +355,9 @@ impl ProcessSwarm {
         Ok(())
     }
 
-    /// Stops every child (politely, then by force), reports their exits and removes the
-    /// run's shared memory.
-    pub fn shutdown(&mut self) {
-        let Some(ports) = self.ports.take() else {
-            return;
-        };
-        let _ = ports.control.send(RunControl {
-            tick_limit: 0,
-            stop: 1,
-            _pad: 0,
-        });
-        drop(ports);
+    /// Stops every child (after the stop message, politely, then by force) and reports their
+    /// exits.
+    fn stop_children(&mut self) {
         let deadline = Instant::now() + STOP_GRACE;
         for role in &mut self.roles {
             let Some(mut child) = role.child.take() else {
@@ -408,11 +383,6 @@ impl ProcessSwarm {
                 None => tracing::warn!(process = %role.id, "could not be reaped"),
             }
         }
-        match self.ns.cleanup() {
-            Ok(r) => tracing::debug!(files = r.files(), "removed the run's shared memory"),
-            Err(e) => tracing::warn!("cleanup of run {}: {e}", self.ns.run_id()),
-        }
-        self.owner = None;
     }
 
     /// A process name, marked if the user runs it by hand.
@@ -528,96 +498,55 @@ impl Drop for ProcessSwarm {
     }
 }
 
-/// The orchestrator's inlets of one per-UAV topic, UAVs `1..=n` in order.
-fn per_uav<T: quadswarm::transport::Message + quadswarm::messages::Ticked>(
-    endpoint: &Endpoint,
-    n: usize,
-    topic: fn(usize) -> Topic,
-) -> Result<Vec<TickInlet<T>>> {
-    (1..=n)
-        .map(|i| Ok(lockstep::inlet(endpoint, topic(i), ORCHESTRATOR)?))
-        .collect()
-}
-
 fn log_tail(path: &Path, lines: usize) -> String {
     let text = std::fs::read_to_string(path).unwrap_or_default();
     let all: Vec<&str> = text.lines().collect();
     all[all.len().saturating_sub(lines)..].join("\n")
 }
 
-/// Fills `slots` from `inlets` with tick `k`; true when all are there.
-fn gather<T: quadswarm::transport::Message + quadswarm::messages::Ticked>(
-    inlets: &mut [TickInlet<T>],
-    slots: &mut [Option<T>],
-    k: u64,
-) -> Result<bool, LockstepError> {
-    for (slot, inlet) in slots.iter_mut().zip(inlets.iter_mut()) {
-        if slot.is_none() {
-            *slot = inlet.take(k)?;
+impl Supervisor {
+    /// Between two waits of tick `k`: once a slice (supervision costs system calls, a waitpid
+    /// per child and /proc reads), checks the children and, once the tick is late, who holds
+    /// it.
+    fn supervise(
+        &mut self,
+        k: u64,
+        watchdog: &mut Watchdog,
+        progress: &dyn Fn() -> TickProgress,
+    ) -> Result<()> {
+        if self.last_supervision.elapsed() < SUPERVISION_SLICE {
+            return Ok(());
         }
+        self.last_supervision = Instant::now();
+        self.check_children()?;
+        if watchdog.start.elapsed() >= STOPPED_AFTER.min(watchdog.limit) {
+            let progress = progress();
+            let what = || self.stall_report(k, &progress);
+            // A stopped process will not go on by itself: say so without waiting for the
+            // watchdog (a stall of a running process may be a loaded machine).
+            if !self.opts.patient() && self.a_root_is_stopped(&progress) {
+                bail!(
+                    "stalled for {:.1} s: {}",
+                    watchdog.start.elapsed().as_secs_f64(),
+                    what()
+                );
+            }
+            watchdog.check(&what)?;
+        }
+        Ok(())
     }
-    Ok(slots.iter().all(Option::is_some))
 }
 
 impl SwarmRuntime for ProcessSwarm {
     fn tick(&mut self, k: u64, out: &mut FrameBuffers) -> Result<()> {
-        let n = self.ports()?.states.len();
-        let mut states = vec![None; n];
-        let mut shared = vec![None; n];
-        let mut commands = vec![None; n];
-        let mut telemetry = vec![None; n];
-        let mut reference = None;
-        let mut watchdog = Watchdog::new(&self.opts);
-        loop {
-            let p = self.ports()?;
-            let a = gather(&mut p.states, &mut states, k)?;
-            let b = gather(&mut p.shared, &mut shared, k)?;
-            let c = gather(&mut p.commands, &mut commands, k)?;
-            let d = gather(&mut p.telemetry, &mut telemetry, k)?;
-            if reference.is_none() {
-                reference = p.reference.take(k)?;
-            }
-            if a && b && c && d && reference.is_some() {
-                break;
-            }
-            // Supervision costs system calls (a waitpid per child, /proc reads): once a slice,
-            // not at every wake-up of the tick loop.
-            if self.last_supervision.elapsed() >= SUPERVISION_SLICE {
-                self.last_supervision = Instant::now();
-                self.check_children()?;
-                if watchdog.start.elapsed() >= STOPPED_AFTER.min(watchdog.limit) {
-                    let progress = TickProgress {
-                        state: states.iter().map(Option::is_some).collect(),
-                        shared: shared.iter().map(Option::is_some).collect(),
-                        command: commands.iter().map(Option::is_some).collect(),
-                        telemetry: telemetry.iter().map(Option::is_some).collect(),
-                        reference: reference.is_some(),
-                    };
-                    let what = || self.stall_report(k, &progress);
-                    // A stopped process will not go on by itself: say so without waiting for
-                    // the watchdog (a stall of a running process may be a loaded machine).
-                    if !self.opts.patient() && self.a_root_is_stopped(&progress) {
-                        bail!(
-                            "stalled for {:.1} s: {}",
-                            watchdog.start.elapsed().as_secs_f64(),
-                            what()
-                        );
-                    }
-                    watchdog.check(&what)?;
-                }
-            }
-            let wait = self.opts.wait;
-            lockstep::wait(&self.ports()?.endpoint, wait, SUPERVISION_SLICE)?;
-        }
-        self.last_tick_reached = Some(k);
-        self.grant_after(k + 1)?;
-        out.states.clear();
-        out.states.extend(states.into_iter().flatten());
-        out.commands.clear();
-        out.commands.extend(commands.into_iter().flatten());
-        out.telemetry.clear();
-        out.telemetry.extend(telemetry.into_iter().flatten());
-        out.reference = reference.unwrap_or_default();
+        let sup = &mut self.sup;
+        let conductor = self.conductor.as_mut().context("the run was shut down")?;
+        let mut watchdog = Watchdog::new(&sup.opts);
+        let wait = sup.opts.wait;
+        conductor.gather(k, wait, SUPERVISION_SLICE, out, |progress| {
+            sup.supervise(k, &mut watchdog, progress)
+        })?;
+        sup.last_tick_reached = Some(k);
         Ok(())
     }
 }

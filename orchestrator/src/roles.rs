@@ -1,56 +1,121 @@
-//! The role processes of a run over processes: each wires its role's pure logic
-//! (`quadswarm_agent`, `quadswarm_plant`, `quadswarm_leader`) to the lockstep protocol through
-//! the run's wiring, and plugs its step into the one role loop, [`run_role`]. The single
-//! `quadswarm` binary runs them as its `agent`, `plant` and `leader` subcommands.
+//! The roles of a run: each wires its pure logic (`quadswarm_agent`, `quadswarm_plant`,
+//! `quadswarm_leader`) to the topics the wiring gives it, on any transport backend, and plugs
+//! its step into the one role loop (`quadswarm_runtime::lockstep::run_role`).
+//!
+//! [`run_on`] runs one role on an endpoint: a role process does it on iceoryx2 (the
+//! `quadswarm agent|plant|leader` subcommands, [`run_process`]), the threads runtime on the
+//! in-process backend. A new role is a module here with its `wire` and `RoleStep`, and one arm
+//! in [`run_on`].
 
 pub mod agent;
 pub mod leader;
 pub mod plant;
 
-use anyhow::Result;
-use quadswarm::lockstep::RoleLink;
+use std::path::PathBuf;
+use std::time::Duration;
 
-/// Whether a role goes on after its step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Flow {
-    Continue,
-    /// The orchestrator stopped the run while the role waited for an input.
-    Stopped,
+use anyhow::{Context, Result};
+use quadswarm::Scenario;
+use quadswarm::fault::Fault;
+use quadswarm::wiring::{Node, ProcessId};
+use quadswarm_runtime::iceoryx::{IceoryxTransport, RunNamespace};
+use quadswarm_runtime::lockstep::{RoleLink, RoleOptions, run_role};
+use quadswarm_runtime::transport::{Endpoint, Transport, WaitStrategy};
+
+/// The command line every role process (agent, plant, leader) shares. The orchestrator
+/// prints it in full, so a process can be started by hand.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RoleArgs {
+    /// Scenario file (the orchestrator writes the one of the run into its output folder).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Run id: isolates this run's shared memory from every other run.
+    #[arg(long)]
+    pub run_id: String,
+    /// How to wait for messages: block, spin, or spin:<duration> (e.g. spin:20us).
+    #[arg(long, default_value = "block")]
+    pub wait: WaitStrategy,
+    /// Give up after waiting this long (s) for one input; 0 waits for ever.
+    #[arg(long, default_value_t = 30.0)]
+    pub watchdog: f64,
+    /// A fault to carry out (tests only): KIND@TICK, KIND one of kill, stop, hang, fail, nan.
+    #[arg(long, hide = true)]
+    pub inject: Option<Fault>,
 }
 
-impl From<Option<()>> for Flow {
-    fn from(got: Option<()>) -> Self {
-        got.map_or(Flow::Stopped, |()| Flow::Continue)
-    }
-}
-
-/// One role's part of each tick.
-pub trait RoleStep {
-    /// Before tick 0, once the start-up barrier is passed (the plant publishes its first
-    /// state here).
-    fn start(&mut self, _link: &mut RoleLink) -> Result<Flow> {
-        Ok(Flow::Continue)
-    }
-
-    /// Tick `k`, once the orchestrator has granted it.
-    fn tick(&mut self, link: &mut RoleLink, k: u64) -> Result<Flow>;
-}
-
-/// The one role loop: announce readiness, then for every tick wait for the orchestrator's
-/// grant (the lockstep bound) and carry out any injected fault, then the role's step.
-pub fn run_role(mut link: RoleLink, ticks: u64, mut role: impl RoleStep) -> Result<()> {
-    link.announce_ready()?;
-    if role.start(&mut link)? == Flow::Stopped {
-        tracing::info!("stopped by the orchestrator before tick 0");
-        return Ok(());
-    }
-    for k in 0..ticks {
-        let _tick = tracing::debug_span!("tick", k).entered();
-        if !link.begin_tick(k)? || role.tick(&mut link, k)? == Flow::Stopped {
-            tracing::info!(tick = k, "stopped by the orchestrator");
-            return Ok(());
+impl RoleArgs {
+    pub fn options(&self) -> RoleOptions {
+        RoleOptions {
+            wait: self.wait,
+            watchdog: (self.watchdog > 0.0).then(|| Duration::from_secs_f64(self.watchdog)),
+            inject: self.inject,
         }
     }
-    tracing::info!(ticks, "done");
-    Ok(())
+}
+
+/// The command line of a per-UAV role process (agent, plant).
+#[derive(Debug, Clone, clap::Args)]
+pub struct UavRoleArgs {
+    /// UAV id (1-based).
+    #[arg(long)]
+    pub id: usize,
+    #[command(flatten)]
+    pub role: RoleArgs,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RoleSetupError {
+    #[error(transparent)]
+    Config(#[from] quadswarm::ConfigError),
+    #[error("--id {id}: the scenario has UAVs 1..={n}")]
+    IdOutOfRange { id: usize, n: usize },
+}
+
+/// Loads the scenario of a role process and checks that `--id` names one of its UAVs.
+fn load(args: &RoleArgs, uav: Option<usize>) -> Result<Scenario, RoleSetupError> {
+    let scenario = Scenario::load(&args.config)?;
+    let n = scenario.uavs();
+    match uav {
+        Some(id) if !(1..=n).contains(&id) => Err(RoleSetupError::IdOutOfRange { id, n }),
+        _ => Ok(scenario),
+    }
+}
+
+/// The process of role `id`: joins run `--run-id` over shared memory and runs the role until
+/// the run ends or the orchestrator stops it.
+pub fn run_process(args: &RoleArgs, id: ProcessId) -> Result<()> {
+    let scenario = load(args, id.uav())?;
+    let ns = RunNamespace::new(args.run_id.clone())?;
+    let transport = IceoryxTransport::new(ns, &scenario.graph);
+    let endpoint = transport
+        .endpoint(Node::Role(id))
+        .with_context(|| format!("{id}: connecting to the run"))?;
+    run_on(endpoint, id, &scenario, args.options())
+}
+
+/// Wires role `id` on `endpoint` and runs it: the same code in a process and in a thread.
+pub fn run_on<E: Endpoint>(
+    endpoint: E,
+    id: ProcessId,
+    scenario: &Scenario,
+    opts: RoleOptions,
+) -> Result<()> {
+    let ticks = scenario.ticks;
+    match id {
+        ProcessId::Agent(i) => {
+            let _span = tracing::info_span!("agent", id = i).entered();
+            let role = agent::AgentRole::wire(&endpoint, scenario, i)?;
+            run_role(RoleLink::new(endpoint, id, opts)?, ticks, role)
+        }
+        ProcessId::Plant(i) => {
+            let _span = tracing::info_span!("plant", id = i).entered();
+            let role = plant::PlantRole::wire(&endpoint, scenario, i)?;
+            run_role(RoleLink::new(endpoint, id, opts)?, ticks, role)
+        }
+        ProcessId::Leader => {
+            let _span = tracing::info_span!("leader").entered();
+            let role = leader::LeaderRole::wire(&endpoint, scenario)?;
+            run_role(RoleLink::new(endpoint, id, opts)?, ticks, role)
+        }
+    }
 }

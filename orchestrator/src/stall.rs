@@ -12,8 +12,7 @@
 use std::fmt;
 
 use quadswarm::CommGraph;
-use quadswarm::lockstep::ProcessId;
-use quadswarm::wiring::Topic;
+use quadswarm::wiring::{ProcessId, Topic};
 
 /// What the orchestrator has of tick `k`, per UAV (0-based index).
 #[derive(Debug, Clone, Default)]

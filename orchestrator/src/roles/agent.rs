@@ -1,41 +1,103 @@
-//! The agent process of one UAV: its distributed controller, fed over shared memory.
+//! The agent of one UAV: its distributed controller, fed by the topics the wiring gives it.
 
-use anyhow::{Context, Result};
-use quadswarm::lockstep::{self, ProcessId, RoleLink, TickInlet};
+use anyhow::Result;
+use quadswarm::Scenario;
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
-use quadswarm::transport::Outlet;
-use quadswarm::wiring::{Topic, Wiring};
+use quadswarm::wiring::{ProcessId, Topic, Wiring};
 use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
-
-use super::{Flow, RoleStep, run_role};
+use quadswarm_runtime::lockstep::{Flow, Outbox, RoleLink, RoleStep, TickInlet};
+use quadswarm_runtime::transport::{Endpoint, Publish};
 
 /// The command line of quadswarm's controller process for one UAV: `--id` and the common role arguments.
-pub type ProcessArgs = lockstep::UavRoleArgs;
+pub type ProcessArgs = super::UavRoleArgs;
 
-struct AgentRole {
+pub struct AgentRole<E: Endpoint> {
     agent: Agent,
-    plant: String,
-    state: TickInlet<PlantState>,
+    plant: ProcessId,
+    state: TickInlet<E, PlantState>,
     /// Only if `d_i > 0`.
-    reference: Option<TickInlet<Reference>>,
-    neighbours: Vec<TickInlet<SharedData>>,
-    neighbour_names: Vec<String>,
+    reference: Option<TickInlet<E, Reference>>,
+    neighbours: Vec<TickInlet<E, SharedData>>,
+    neighbour_ids: Vec<ProcessId>,
     /// This tick's shared data, per neighbour, as it arrives.
     got: Vec<Option<SharedData>>,
-    shared: Outlet<SharedData>,
-    command: Outlet<Command>,
-    telemetry: Outlet<ControllerTelemetry>,
+    shared: Outbox<E, SharedData>,
+    command: Outbox<E, Command>,
+    telemetry: Outbox<E, ControllerTelemetry>,
 }
 
-impl RoleStep for AgentRole {
+impl<E: Endpoint> AgentRole<E> {
+    /// Only the subscriptions the graph allows: own plant, neighbours, the leader iff
+    /// `d_i > 0`.
+    pub fn wire(endpoint: &E, scenario: &Scenario, i: usize) -> Result<Self> {
+        let wiring = Wiring::new(&scenario.graph);
+        let reference = if wiring.sees_leader(i) {
+            Some(TickInlet::open(endpoint, Topic::reference())?)
+        } else {
+            None
+        };
+        let ids: Vec<usize> = wiring.neighbours(i).collect();
+        let neighbours = ids
+            .iter()
+            .map(|&j| TickInlet::open(endpoint, Topic::shared(j)))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(Self {
+            agent: Agent::new(AgentConfig::from_scenario(scenario, i - 1)),
+            plant: ProcessId::Plant(i),
+            state: TickInlet::open(endpoint, Topic::state(i))?,
+            reference,
+            got: vec![None; ids.len()],
+            neighbours,
+            neighbour_ids: ids.into_iter().map(ProcessId::Agent).collect(),
+            shared: endpoint.publisher(Topic::shared(i))?,
+            command: endpoint.publisher(Topic::command(i))?,
+            telemetry: endpoint.publisher(Topic::telemetry(i))?,
+        })
+    }
+
+    /// Every neighbour's shared data of tick `k`; the watchdog's message names who is missing.
+    fn gather_neighbours(
+        &mut self,
+        link: &mut RoleLink<E>,
+        k: u64,
+    ) -> Result<Option<Vec<SharedData>>> {
+        let got = std::cell::RefCell::new(&mut self.got);
+        let (ids, inlets) = (&self.neighbour_ids, &mut self.neighbours);
+        Ok(link.wait_for(
+            || {
+                let got = got.borrow();
+                let missing: Vec<String> = got
+                    .iter()
+                    .zip(ids)
+                    .filter(|(g, _)| g.is_none())
+                    .map(|(_, n)| n.to_string())
+                    .collect();
+                format!("shared data {k} from {missing:?}")
+            },
+            |_| {
+                let mut got = got.borrow_mut();
+                for (slot, inlet) in got.iter_mut().zip(inlets.iter_mut()) {
+                    if slot.is_none() {
+                        *slot = inlet.take(k)?;
+                    }
+                }
+                Ok(got.iter().copied().collect::<Option<Vec<SharedData>>>())
+            },
+        )?)
+    }
+}
+
+impl<E: Endpoint> RoleStep<E> for AgentRole<E> {
+    type Error = anyhow::Error;
+
     /// Own state (and the reference iff `d_i > 0`), then the shared data out and the
     /// neighbours' in, then the step; telemetry goes before the command, which wakes the
     /// orchestrator for both.
-    fn tick(&mut self, link: &mut RoleLink, k: u64) -> Result<Flow> {
+    fn tick(&mut self, link: &mut RoleLink<E>, k: u64) -> Result<Flow> {
         if link.nan_at(k) {
             self.agent.inject_nan();
         }
-        let (plant, state) = (&self.plant, &mut self.state);
+        let (plant, state) = (self.plant, &mut self.state);
         let Some(own) = link.wait_for(|| format!("state {k} from {plant}"), |_| state.take(k))?
         else {
             return Ok(Flow::Stopped);
@@ -63,76 +125,7 @@ impl RoleStep for AgentRole {
     }
 }
 
-impl AgentRole {
-    /// Every neighbour's shared data of tick `k`; the watchdog's message names who is missing.
-    fn gather_neighbours(
-        &mut self,
-        link: &mut RoleLink,
-        k: u64,
-    ) -> Result<Option<Vec<SharedData>>> {
-        let got = std::cell::RefCell::new(&mut self.got);
-        let (names, inlets) = (&self.neighbour_names, &mut self.neighbours);
-        Ok(link.wait_for(
-            || {
-                let got = got.borrow();
-                let missing: Vec<&str> = got
-                    .iter()
-                    .zip(names)
-                    .filter(|(g, _)| g.is_none())
-                    .map(|(_, n)| n.as_str())
-                    .collect();
-                format!("shared data {k} from {missing:?}")
-            },
-            |_| {
-                let mut got = got.borrow_mut();
-                for (slot, inlet) in got.iter_mut().zip(inlets.iter_mut()) {
-                    if slot.is_none() {
-                        *slot = inlet.take(k)?;
-                    }
-                }
-                Ok(got.iter().copied().collect::<Option<Vec<SharedData>>>())
-            },
-        )?)
-    }
-}
-
 /// Runs the process until the run ends or the orchestrator stops it.
 pub fn run(args: ProcessArgs) -> Result<()> {
-    let scenario = args.load()?;
-    let i = args.id;
-    let name = lockstep::agent_name(i);
-    let _span = tracing::info_span!("agent", id = i).entered();
-    let link = RoleLink::new(&args.role, ProcessId::Agent(i), &scenario.graph)
-        .with_context(|| format!("{name}: connecting"))?;
-    let cfg = AgentConfig::from_scenario(&scenario, i - 1);
-    let wiring = Wiring::new(&scenario.graph);
-    let ep = &link.endpoint;
-    // Only the subscriptions the graph allows: own plant, neighbours, leader iff d_i > 0.
-    let reference = if cfg.d_i > 0.0 {
-        Some(lockstep::inlet(ep, Topic::Reference, &name)?)
-    } else {
-        None
-    };
-    let neighbours = cfg
-        .neighbours
-        .iter()
-        .map(|&j| lockstep::inlet(ep, Topic::Shared(j + 1), &name))
-        .collect::<Result<Vec<_>, _>>()?;
-    let role = AgentRole {
-        plant: lockstep::plant_name(i),
-        state: lockstep::inlet(ep, Topic::State(i), &name)?,
-        reference,
-        got: vec![None; neighbours.len()],
-        neighbours,
-        neighbour_names: cfg
-            .neighbours
-            .iter()
-            .map(|&j| lockstep::agent_name(j + 1))
-            .collect(),
-        shared: lockstep::outlet(ep, &wiring, Topic::Shared(i))?,
-        command: lockstep::outlet(ep, &wiring, Topic::Command(i))?,
-        telemetry: lockstep::outlet(ep, &wiring, Topic::Telemetry(i))?,
-        agent: Agent::new(cfg),
-    };
-    run_role(link, scenario.ticks, role)
+    super::run_process(&args.role, ProcessId::Agent(args.id))
 }

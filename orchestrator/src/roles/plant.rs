@@ -1,29 +1,41 @@
-//! The plant process of one UAV: integrates its vehicle with the commands of its agent.
+//! The plant of one UAV: integrates its vehicle with the commands of its agent.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use quadswarm::Scenario;
-use quadswarm::lockstep::{self, ProcessId, RoleLink, TickInlet};
 use quadswarm::messages::{Command, PlantState};
-use quadswarm::transport::Outlet;
-use quadswarm::wiring::{Topic, Wiring};
+use quadswarm::wiring::{ProcessId, Topic};
 use quadswarm_plant::QuadrotorPlant;
-
-use super::{Flow, RoleStep, run_role};
+use quadswarm_runtime::lockstep::{Flow, Outbox, RoleLink, RoleStep, TickInlet};
+use quadswarm_runtime::transport::{Endpoint, Publish};
 
 /// The command line of quadswarm's vehicle process for one UAV: `--id` and the common role arguments.
-pub type ProcessArgs = lockstep::UavRoleArgs;
+pub type ProcessArgs = super::UavRoleArgs;
 
-struct PlantRole<'s> {
+pub struct PlantRole<'s, E: Endpoint> {
     scenario: &'s Scenario,
     plant: QuadrotorPlant,
-    agent: String,
-    state: Outlet<PlantState>,
-    command: TickInlet<Command>,
+    agent: ProcessId,
+    state: Outbox<E, PlantState>,
+    command: TickInlet<E, Command>,
 }
 
-impl RoleStep for PlantRole<'_> {
+impl<'s, E: Endpoint> PlantRole<'s, E> {
+    pub fn wire(endpoint: &E, scenario: &'s Scenario, i: usize) -> Result<Self> {
+        Ok(Self {
+            scenario,
+            plant: QuadrotorPlant::from_scenario(scenario, i - 1),
+            agent: ProcessId::Agent(i),
+            state: endpoint.publisher(Topic::state(i))?,
+            command: TickInlet::open(endpoint, Topic::command(i))?,
+        })
+    }
+}
+
+impl<E: Endpoint> RoleStep<E> for PlantRole<'_, E> {
+    type Error = anyhow::Error;
+
     /// The state of tick 0 goes out once tick 0 is granted.
-    fn start(&mut self, link: &mut RoleLink) -> Result<Flow> {
+    fn start(&mut self, link: &mut RoleLink<E>) -> Result<Flow> {
         if !link.wait_for_grant(0)? {
             return Ok(Flow::Stopped);
         }
@@ -35,8 +47,8 @@ impl RoleStep for PlantRole<'_> {
     }
 
     /// Integrates tick `k` with its command, then publishes the state of `k + 1`.
-    fn tick(&mut self, link: &mut RoleLink, k: u64) -> Result<Flow> {
-        let agent = &self.agent;
+    fn tick(&mut self, link: &mut RoleLink<E>, k: u64) -> Result<Flow> {
+        let agent = self.agent;
         let command = &mut self.command;
         let Some(cmd) =
             link.wait_for(|| format!("command {k} from {agent}"), |_| command.take(k))?
@@ -57,19 +69,5 @@ impl RoleStep for PlantRole<'_> {
 
 /// Runs the process until the run ends or the orchestrator stops it.
 pub fn run(args: ProcessArgs) -> Result<()> {
-    let scenario = args.load()?;
-    let i = args.id;
-    let name = lockstep::plant_name(i);
-    let _span = tracing::info_span!("plant", id = i).entered();
-    let link = RoleLink::new(&args.role, ProcessId::Plant(i), &scenario.graph)
-        .with_context(|| format!("{name}: connecting"))?;
-    let wiring = Wiring::new(&scenario.graph);
-    let role = PlantRole {
-        scenario: &scenario,
-        plant: QuadrotorPlant::from_scenario(&scenario, i - 1),
-        agent: lockstep::agent_name(i),
-        state: lockstep::outlet(&link.endpoint, &wiring, Topic::State(i))?,
-        command: lockstep::inlet(&link.endpoint, Topic::Command(i), &name)?,
-    };
-    run_role(link, scenario.ticks, role)
+    super::run_process(&args.role, ProcessId::Plant(args.id))
 }

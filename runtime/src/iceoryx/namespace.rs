@@ -23,7 +23,7 @@ use iceoryx2::config::Config;
 use iceoryx2::prelude::{CallbackProgression, FileName, Node, NodeState, ipc};
 use iceoryx2::prelude::{Path as IoxPath, SemanticString};
 
-use super::error::{Result, TransportError};
+use crate::error::{Result, TransportError};
 
 /// Directory under which every run has its root directory.
 pub const ROOT_BASE: &str = "/tmp/quadswarm";

@@ -1,4 +1,4 @@
-//! Integration tests of `quadswarm::transport` (iceoryx2 backend).
+//! Integration tests of the iceoryx2 backend of the transport seam (`quadswarm_runtime::iceoryx`).
 //!
 //! Every test uses its own run id (`<pid>-<tag>`), so tests running in parallel, or a
 //! concurrent simulation run, never share a namespace, and every test cleans up through a
@@ -9,9 +9,8 @@ use std::process::{Command as Process, Stdio};
 use std::time::{Duration, Instant};
 
 use quadswarm::messages::{Command, PlantState};
-use quadswarm::transport::{
-    Endpoint, Inlet, RunNamespace, ServiceSizing, TransportError, WaitOutcome, WaitStrategy,
-};
+use quadswarm_runtime::iceoryx::{Endpoint, Inlet, RunNamespace, ServiceSizing};
+use quadswarm_runtime::transport::{TransportError, WaitOutcome, WaitStrategy};
 
 /// Longest a healthy test ever waits for one message; a lost wake-up shows up as a panic
 /// instead of a hang.
@@ -59,7 +58,7 @@ fn wait_until(what: &str, mut cond: impl FnMut() -> bool) {
 
 /// Waits on `ep` and drains `inlet` until one sample arrives; asserts that it is the only
 /// one queued.
-fn recv_one<T: quadswarm::transport::Message>(
+fn recv_one<T: quadswarm::messages::Message>(
     ep: &Endpoint,
     inlet: &Inlet<T>,
     strategy: WaitStrategy,
@@ -444,10 +443,10 @@ fn wait_strategy_parse_and_display() {
 #[test]
 fn run_id_validation() {
     assert!(RunNamespace::new("ok-123").is_ok());
-    assert!(RunNamespace::new("a".repeat(quadswarm::transport::MAX_RUN_ID_LEN)).is_ok());
+    assert!(RunNamespace::new("a".repeat(quadswarm_runtime::iceoryx::MAX_RUN_ID_LEN)).is_ok());
     for bad in [
         String::new(),
-        "a".repeat(quadswarm::transport::MAX_RUN_ID_LEN + 1),
+        "a".repeat(quadswarm_runtime::iceoryx::MAX_RUN_ID_LEN + 1),
         "a_b".into(),
         "a/b".into(),
         "a b".into(),

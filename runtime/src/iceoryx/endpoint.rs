@@ -1,4 +1,5 @@
-//! One process's attachment to the run: [`Endpoint`], and its ports [`Outlet`] and [`Inlet`].
+//! One process's attachment to the run: [`Endpoint`], and its ports [`Outlet`] and [`Inlet`],
+//! by service name. [`super::IceoryxEndpoint`] puts the seam's typed topics on top.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -16,19 +17,29 @@ use iceoryx2::prelude::{
     SignalHandlingMode, ZeroCopySend, ipc,
 };
 use iceoryx2::service::port_factory::{event, publish_subscribe};
+use quadswarm::messages::Message;
 
-use super::error::{Result, TransportError, service_error};
 use super::namespace::RunNamespace;
 use super::sizing::{PortLimits, RunLimits, ServiceSizing};
-use super::wait::{WaitOutcome, WaitStrategy};
+use crate::error::{Result, TransportError, service_error};
+use crate::wait::{WaitOutcome, WaitStrategy};
 
 /// iceoryx2 service variant: inter-process, single-threaded ports.
 type Svc = ipc::Service;
 
-/// What can be sent through the transport: a fixed-size `#[repr(C)]` value deriving
-/// `ZeroCopySend` (all of [`crate::messages`]). Implemented for every such type.
-pub trait Message: Copy + Debug + ZeroCopySend + 'static {}
-impl<T: Copy + Debug + ZeroCopySend + 'static> Message for T {}
+/// A message as iceoryx2 places it in shared memory. The core's messages know no transport,
+/// so the shared-memory promise is made here, from theirs.
+#[derive(Debug, Clone, Copy)]
+#[repr(transparent)]
+struct Wire<T>(T);
+
+// SAFETY: `Message` promises a `#[repr(C)]` type of plain data, the same layout in every
+// process, named by `TYPE_NAME`; `Wire` is transparent over it.
+unsafe impl<T: Message> ZeroCopySend for Wire<T> {
+    unsafe fn type_name() -> &'static str {
+        T::TYPE_NAME
+    }
+}
 
 /// Timeouts at least this long block without a timeout. iceoryx2 passes a timeout to the
 /// kernel as `SO_RCVTIMEO`, whose seconds field would overflow for `Duration::MAX`; its own
@@ -286,7 +297,7 @@ impl Endpoint {
     fn open_pubsub<T: Message>(
         &self,
         service: &str,
-    ) -> Result<publish_subscribe::PortFactory<Svc, T, ()>> {
+    ) -> Result<publish_subscribe::PortFactory<Svc, Wire<T>, ()>> {
         let s = &self.sizing;
         let limits = self
             .limits
@@ -304,7 +315,7 @@ impl Endpoint {
             .map_or(s.max_nodes, PortLimits::nodes);
         self.node
             .service_builder(&self.service_name(service)?)
-            .publish_subscribe::<T>()
+            .publish_subscribe::<Wire<T>>()
             .history_size(0)
             .subscriber_max_buffer_size(s.buffer_size)
             .enable_safe_overflow(false)
@@ -386,9 +397,9 @@ fn open_event(
 
 /// Sending side of one pub-sub service, plus the inboxes to wake after each send.
 pub struct Outlet<T: Message> {
-    publisher: Publisher<Svc, T, ()>,
+    publisher: Publisher<Svc, Wire<T>, ()>,
     wake: Vec<Rc<Wake>>,
-    factory: publish_subscribe::PortFactory<Svc, T, ()>,
+    factory: publish_subscribe::PortFactory<Svc, Wire<T>, ()>,
     process: String,
     service: String,
 }
@@ -413,7 +424,7 @@ impl<T: Message> Outlet<T> {
     /// Fails with [`TransportError::BufferFull`] if a subscriber's buffer was full (the others
     /// got the sample and every inbox was still notified).
     pub fn send(&self, value: T) -> Result<usize> {
-        let sent = self.publisher.send_copy(value).map_err(|e| match e {
+        let sent = self.publisher.send_copy(Wire(value)).map_err(|e| match e {
             SendError::UnableToDeliver => TransportError::BufferFull {
                 process: self.process.clone(),
                 service: self.service.clone(),
@@ -441,8 +452,8 @@ impl<T: Message> Outlet<T> {
 
 /// Receiving side of one pub-sub service.
 pub struct Inlet<T: Message> {
-    subscriber: Subscriber<Svc, T, ()>,
-    factory: publish_subscribe::PortFactory<Svc, T, ()>,
+    subscriber: Subscriber<Svc, Wire<T>, ()>,
+    factory: publish_subscribe::PortFactory<Svc, Wire<T>, ()>,
     process: String,
     service: String,
 }
@@ -461,7 +472,7 @@ impl<T: Message> Inlet<T> {
     /// one publisher arrive in order; across publishers the order is not defined.
     pub fn try_recv(&self) -> Result<Option<T>> {
         match self.subscriber.receive() {
-            Ok(Some(sample)) => Ok(Some(*sample.payload())),
+            Ok(Some(sample)) => Ok(Some(sample.payload().0)),
             Ok(None) => Ok(None),
             Err(e) => Err(service_error(&self.process, &self.service, "receive", e)),
         }

@@ -4,7 +4,7 @@ use std::fmt;
 use std::str::FromStr;
 use std::time::Duration;
 
-/// How [`Endpoint::wait`](super::Endpoint::wait) waits. Parsed from and printed as
+/// How [`Endpoint::wait`](crate::transport::Endpoint::wait) waits. Parsed from and printed as
 /// `block`, `spin` or `spin:<duration>` (e.g. `spin:20us`; units `ns`, `us`/`µs`, `ms`, `s`),
 /// for a CLI flag like `--wait block|spin|spin:20us`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -21,7 +21,7 @@ pub enum WaitStrategy {
     SpinThenBlock { spin: Duration },
 }
 
-/// What [`Endpoint::wait`](super::Endpoint::wait) saw. Whatever it is, the caller drains all
+/// What [`Endpoint::wait`](crate::transport::Endpoint::wait) saw. Whatever it is, the caller drains all
 /// its inlets afterwards: wake-ups are coalesced, one wake-up may stand for many samples, and
 /// a wake-up can be spurious.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

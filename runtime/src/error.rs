@@ -5,8 +5,8 @@ use std::error::Error as StdError;
 /// A boxed backend error (an iceoryx2 error enum today, something else for another backend).
 pub type BackendError = Box<dyn StdError + Send + Sync + 'static>;
 
-/// Everything that can go wrong in [`crate::transport`]. Every variant names the process
-/// (the [`Endpoint`](super::Endpoint)'s name) and, where there is one, the service that failed.
+/// Everything that can go wrong in [`crate::transport`] and its backends. Every variant names the process
+/// (the endpoint's name) and, where there is one, the service that failed.
 #[derive(Debug, thiserror::Error)]
 pub enum TransportError {
     /// The run id cannot be used to build an isolated namespace.

@@ -16,7 +16,7 @@ pub struct ServiceSizing {
     pub max_nodes: usize,
     /// Samples a subscriber may have queued per publisher: how many ticks a sender may run
     /// ahead of a receiver. With safe overflow off, one more is a
-    /// [`TransportError::BufferFull`](super::TransportError::BufferFull).
+    /// [`TransportError::BufferFull`](crate::transport::TransportError::BufferFull).
     pub buffer_size: usize,
     /// Listeners per inbox. 1: a second process with the same name fails instead of
     /// silently stealing wake-ups.
@@ -64,7 +64,7 @@ impl ServiceSizing {
 }
 
 /// The port limits of one pub-sub service, for a service whose readers and writers are known
-/// (see [`Endpoint::with_fan_out`](super::Endpoint::with_fan_out)). Per-port bookkeeping in
+/// (see [`Endpoint::with_limits`](super::Endpoint::with_limits)). Per-port bookkeeping in
 /// every process grows with these, so a run sized by its widest service pays that width on
 /// every port.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
