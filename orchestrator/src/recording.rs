@@ -3,14 +3,16 @@
 //! `/uav1/controller.chi[0]`).
 //!
 //! One channel per service the orchestrator subscribes to, each with message encoding `json`
-//! and a JSON Schema (schema encoding `jsonschema`) per message type:
+//! and a JSON Schema (schema encoding `jsonschema`) per message type. Each message type is one
+//! table of fields in [`channels`] (name, description with unit, accessor), from which both
+//! its schema and its messages are generated:
 //!
-//! | topic | schema | fields |
+//! | topic | schema | table |
 //! |---|---|---|
-//! | `/reference` | `quadswarm.Reference` | `n`, `n_dot`, `n_ddot`, `psi0`, `psi0_dot` |
-//! | `/uav<i>/state` | `quadswarm.PlantState` | `position`, `velocity`, `attitude`, `body_rates`, `rotor_speeds`, `saturated_ticks` |
-//! | `/uav<i>/command` | `quadswarm.Command` | `thrust`, `torque` |
-//! | `/uav<i>/controller` | `quadswarm.ControllerTelemetry` | every field of [`ControllerTelemetry`]: `chi`, `eta`, `accel_command`, `attitude_reference`, `eps`, `rho` and the adaptive estimates `mu_h`, `mu_v`, `theta_hat`, `mu_m`, `mu_n`, `phi_hat` |
+//! | `/reference` | `quadswarm.Reference` | [`channels::REFERENCE`] |
+//! | `/uav<i>/state` | `quadswarm.PlantState` | [`channels::STATE`] |
+//! | `/uav<i>/command` | `quadswarm.Command` | [`channels::COMMAND`] |
+//! | `/uav<i>/controller` | `quadswarm.ControllerTelemetry` | [`channels::CONTROLLER`] |
 //!
 //! `i` is the paper's 1-based UAV id, as in `timeseries.csv`. Every message also carries
 //! `tick` and `t` (s), and the per-UAV ones `uav`. Field names are the Rust field names,
@@ -28,6 +30,8 @@
 //! chunk indexes and a summary, so Foxglove can seek in it; a metadata record `quadswarm` holds
 //! the scenario name, `dt`, `every` and the number of UAVs.
 
+pub mod channels;
+
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
@@ -36,11 +40,9 @@ use std::path::Path;
 use anyhow::{Context, Result};
 use mcap::records::{MessageHeader, Metadata};
 use quadswarm::Scenario;
-use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
-use serde::Serialize;
-use serde_json::{Map, Value, json};
 
 use crate::frame::SwarmFrame;
+use channels::{COMMAND, CONTROLLER, Channel, Message, REFERENCE, STATE, Stamp};
 
 /// The file name inside the output folder.
 pub const FILE_NAME: &str = "run.mcap";
@@ -108,16 +110,10 @@ impl McapRecorder {
                 .add_channel(schema, topic, MESSAGE_ENCODING, &no_metadata)
                 .with_context(|| format!("cannot add the channel {topic}"))
         };
-        let mut schema = |s: SchemaDef| -> Result<u16> {
-            let data = serde_json::to_vec_pretty(&s.json())?;
-            writer
-                .add_schema(s.name, SCHEMA_ENCODING, &data)
-                .with_context(|| format!("cannot add the schema {}", s.name))
-        };
-        let reference_schema = schema(REFERENCE)?;
-        let state_schema = schema(STATE)?;
-        let command_schema = schema(COMMAND)?;
-        let controller_schema = schema(CONTROLLER)?;
+        let reference_schema = add_schema(&mut writer, &REFERENCE)?;
+        let state_schema = add_schema(&mut writer, &STATE)?;
+        let command_schema = add_schema(&mut writer, &COMMAND)?;
+        let controller_schema = add_schema(&mut writer, &CONTROLLER)?;
 
         let reference = channel(&mut writer, reference_schema, "/reference")?;
         let mut uavs = Vec::with_capacity(scenario.uavs());
@@ -154,138 +150,25 @@ impl McapRecorder {
             return Ok(());
         }
         let time = self.log_time(frame.tick);
-        let (tick, t) = (frame.tick, frame.t);
-        let Reference {
-            tick: _,
-            n,
-            n_dot,
-            n_ddot,
-            psi0,
-            psi0_dot,
-        } = frame.reference;
-        self.write(
-            self.reference,
+        let stamp = Stamp {
+            tick: frame.tick,
+            t: frame.t,
+        };
+        let mut out = Out {
+            writer: &mut self.writer,
+            buf: &mut self.buf,
+            sequence: self.sequence,
             time,
-            &ReferenceMsg {
-                tick,
-                t,
-                n,
-                n_dot,
-                n_ddot,
-                psi0: *psi0,
-                psi0_dot: *psi0_dot,
-            },
-        )?;
+            stamp,
+        };
+        out.write(self.reference, &REFERENCE, frame.reference)?;
         for (i, ids) in self.uavs.iter().enumerate() {
-            let PlantState {
-                tick: _,
-                uav,
-                saturated_ticks,
-                position,
-                velocity,
-                attitude,
-                body_rates,
-                rotor_speeds,
-            } = &frame.states[i];
-            let msg = StateMsg {
-                tick,
-                t,
-                uav: *uav,
-                position,
-                velocity,
-                attitude,
-                body_rates,
-                rotor_speeds,
-                saturated_ticks: *saturated_ticks,
-            };
-            write_message(
-                &mut self.writer,
-                &mut self.buf,
-                ids.state,
-                self.sequence,
-                time,
-                &msg,
-            )?;
-
-            let Command {
-                tick: _,
-                uav,
-                _pad: _,
-                thrust,
-                torque,
-            } = &frame.commands[i];
-            let msg = CommandMsg {
-                tick,
-                t,
-                uav: *uav,
-                thrust: *thrust,
-                torque,
-            };
-            write_message(
-                &mut self.writer,
-                &mut self.buf,
-                ids.command,
-                self.sequence,
-                time,
-                &msg,
-            )?;
-
-            let ControllerTelemetry {
-                tick: _,
-                uav,
-                _pad: _,
-                chi,
-                eta,
-                accel_command,
-                attitude_reference,
-                eps,
-                rho,
-                mu_h,
-                mu_v,
-                theta_hat,
-                mu_m,
-                mu_n,
-                phi_hat,
-            } = &frame.telemetry[i];
-            let msg = ControllerMsg {
-                tick,
-                t,
-                uav: *uav,
-                chi,
-                eta,
-                accel_command,
-                attitude_reference,
-                eps,
-                rho,
-                mu_h,
-                mu_v,
-                theta_hat,
-                mu_m,
-                mu_n,
-                phi_hat,
-            };
-            write_message(
-                &mut self.writer,
-                &mut self.buf,
-                ids.controller,
-                self.sequence,
-                time,
-                &msg,
-            )?;
+            out.write(ids.state, &STATE, &frame.states[i])?;
+            out.write(ids.command, &COMMAND, &frame.commands[i])?;
+            out.write(ids.controller, &CONTROLLER, &frame.telemetry[i])?;
         }
         self.sequence = self.sequence.wrapping_add(1);
         Ok(())
-    }
-
-    fn write<M: Serialize>(&mut self, channel: u16, time: u64, msg: &M) -> Result<()> {
-        write_message(
-            &mut self.writer,
-            &mut self.buf,
-            channel,
-            self.sequence,
-            time,
-            msg,
-        )
     }
 
     /// Writes the last chunk, the indexes and the summary, and flushes the file.
@@ -300,347 +183,46 @@ impl McapRecorder {
     }
 }
 
-fn write_message<M: Serialize>(
+/// Adds the schema of `channel`, pretty-printed JSON.
+fn add_schema<S: Default>(
     writer: &mut mcap::Writer<BufWriter<File>>,
-    buf: &mut Vec<u8>,
-    channel_id: u16,
+    channel: &Channel<S>,
+) -> Result<u16> {
+    let data = serde_json::to_vec_pretty(&channel.schema_json())?;
+    writer
+        .add_schema(channel.schema, SCHEMA_ENCODING, &data)
+        .with_context(|| format!("cannot add the schema {}", channel.schema))
+}
+
+/// Where the messages of one recorded tick go: they share its sequence number and time.
+struct Out<'a> {
+    writer: &'a mut mcap::Writer<BufWriter<File>>,
+    /// Serialisation buffer, reused for every message.
+    buf: &'a mut Vec<u8>,
     sequence: u32,
     time: u64,
-    msg: &M,
-) -> Result<()> {
-    buf.clear();
-    serde_json::to_writer(&mut *buf, msg)?;
-    writer.write_to_known_channel(
-        &MessageHeader {
-            channel_id,
-            sequence,
-            log_time: time,
-            publish_time: time,
-        },
-        buf,
-    )?;
-    Ok(())
+    stamp: Stamp,
 }
 
-#[derive(Serialize)]
-struct ReferenceMsg<'a> {
-    tick: u64,
-    t: f64,
-    n: &'a [f64; 3],
-    n_dot: &'a [f64; 3],
-    n_ddot: &'a [f64; 3],
-    psi0: f64,
-    psi0_dot: f64,
-}
-
-#[derive(Serialize)]
-struct StateMsg<'a> {
-    tick: u64,
-    t: f64,
-    uav: u32,
-    position: &'a [f64; 3],
-    velocity: &'a [f64; 3],
-    attitude: &'a [f64; 3],
-    body_rates: &'a [f64; 3],
-    rotor_speeds: &'a [f64; 4],
-    saturated_ticks: u32,
-}
-
-#[derive(Serialize)]
-struct CommandMsg<'a> {
-    tick: u64,
-    t: f64,
-    uav: u32,
-    thrust: f64,
-    torque: &'a [f64; 3],
-}
-
-#[derive(Serialize)]
-struct ControllerMsg<'a> {
-    tick: u64,
-    t: f64,
-    uav: u32,
-    chi: &'a [f64; 3],
-    eta: &'a [f64; 3],
-    accel_command: &'a [f64; 3],
-    attitude_reference: &'a [f64; 3],
-    eps: &'a [f64; 3],
-    rho: &'a [f64; 3],
-    mu_h: &'a [f64; 3],
-    mu_v: &'a [f64; 3],
-    theta_hat: &'a [f64; 3],
-    mu_m: &'a [f64; 3],
-    mu_n: &'a [f64; 3],
-    phi_hat: &'a [f64; 8],
-}
-
-/// The JSON type of a field.
-#[derive(Clone, Copy)]
-enum Kind {
-    Integer,
-    Number,
-    /// An array of exactly this many numbers.
-    Vector(usize),
-}
-
-/// A message type's JSON Schema: its name and its fields in message order.
-struct SchemaDef {
-    name: &'static str,
-    description: &'static str,
-    fields: &'static [(&'static str, Kind, &'static str)],
-}
-
-const TICK: (&str, Kind, &str) = ("tick", Kind::Integer, "tick k");
-const T: (&str, Kind, &str) = ("t", Kind::Number, "simulated time t_k = k dt (s)");
-const UAV: (&str, Kind, &str) = ("uav", Kind::Integer, "UAV id i (1-based)");
-
-const REFERENCE: SchemaDef = SchemaDef {
-    name: "quadswarm.Reference",
-    description: "The virtual leader's reference at tick k: desired trajectory n(t) and desired yaw",
-    fields: &[
-        TICK,
-        T,
-        (
-            "n",
-            Kind::Vector(3),
-            "desired trajectory n (m), earth frame",
-        ),
-        ("n_dot", Kind::Vector(3), "n' (m/s)"),
-        ("n_ddot", Kind::Vector(3), "n'' (m/s^2)"),
-        ("psi0", Kind::Number, "desired yaw psi_0 (rad)"),
-        ("psi0_dot", Kind::Number, "psi_0' (rad/s)"),
-    ],
-};
-
-const STATE: SchemaDef = SchemaDef {
-    name: "quadswarm.PlantState",
-    description: "What vehicle i reports at tick k: its measured state and the rotor speeds it applied over the previous step",
-    fields: &[
-        TICK,
-        T,
-        UAV,
-        ("position", Kind::Vector(3), "position h_i (m), earth frame"),
-        (
-            "velocity",
-            Kind::Vector(3),
-            "velocity v_i (m/s), earth frame",
-        ),
-        (
-            "attitude",
-            Kind::Vector(3),
-            "Euler angles [phi, theta, psi] (rad), not wrapped",
-        ),
-        (
-            "body_rates",
-            Kind::Vector(3),
-            "body rates [p, q, r] (rad/s)",
-        ),
-        (
-            "rotor_speeds",
-            Kind::Vector(4),
-            "rotor speeds W_1..W_4 (rad/s) applied over the step that ended at this tick",
-        ),
-        (
-            "saturated_ticks",
-            Kind::Integer,
-            "number of ticks so far in which at least one rotor hit its speed limit",
-        ),
-    ],
-};
-
-const COMMAND: SchemaDef = SchemaDef {
-    name: "quadswarm.Command",
-    description: "Agent i's command to its own vehicle for tick k: (U_s, U_p, U_q, U_r)",
-    fields: &[
-        TICK,
-        T,
-        UAV,
-        ("thrust", Kind::Number, "specific thrust U_s (m/s^2)"),
-        (
-            "torque",
-            Kind::Vector(3),
-            "angular accelerations [U_p, U_q, U_r] (rad/s^2)",
-        ),
-    ],
-};
-
-const CONTROLLER: SchemaDef = SchemaDef {
-    name: "quadswarm.ControllerTelemetry",
-    description: "Controller internals of agent i at tick k",
-    fields: &[
-        TICK,
-        T,
-        UAV,
-        ("chi", Kind::Vector(3), "formation error chi_i (8)"),
-        ("eta", Kind::Vector(3), "velocity error eta_i (9)"),
-        (
-            "accel_command",
-            Kind::Vector(3),
-            "commanded acceleration u_i (16), after any limit",
-        ),
-        (
-            "attitude_reference",
-            Kind::Vector(3),
-            "desired attitude [phi_i0, theta_i0, psi_i0] (22), (31)",
-        ),
-        ("eps", Kind::Vector(3), "attitude error eps_i (32)"),
-        ("rho", Kind::Vector(3), "body-rate error rho_i (33)"),
-        (
-            "mu_h",
-            Kind::Vector(3),
-            "adaptive robust gain mu_h (position loop)",
-        ),
-        (
-            "mu_v",
-            Kind::Vector(3),
-            "adaptive robust gain mu_v (velocity loop)",
-        ),
-        (
-            "theta_hat",
-            Kind::Vector(3),
-            "adaptive estimate Thetahat (velocity-proportional term, drag)",
-        ),
-        (
-            "mu_m",
-            Kind::Vector(3),
-            "adaptive robust gain mu_m (attitude loop)",
-        ),
-        (
-            "mu_n",
-            Kind::Vector(3),
-            "adaptive robust gain mu_n (body-rate loop)",
-        ),
-        (
-            "phi_hat",
-            Kind::Vector(8),
-            "adaptive estimates Phihat_1 (3), Phihat_2 (3), Phihat_3 (2)",
-        ),
-    ],
-};
-
-impl SchemaDef {
-    fn json(&self) -> Value {
-        let mut properties = Map::new();
-        for &(name, kind, description) in self.fields {
-            let p = match kind {
-                Kind::Integer => json!({ "type": "integer", "description": description }),
-                Kind::Number => json!({ "type": "number", "description": description }),
-                Kind::Vector(n) => json!({
-                    "type": "array",
-                    "description": description,
-                    "items": { "type": "number" },
-                    "minItems": n,
-                    "maxItems": n,
-                }),
-            };
-            properties.insert(name.into(), p);
-        }
-        let required: Vec<&str> = self.fields.iter().map(|f| f.0).collect();
-        json!({
-            "$schema": "https://json-schema.org/draft/2020-12/schema",
-            "title": self.name,
-            "description": self.description,
-            "type": "object",
-            "properties": properties,
-            "required": required,
-            "additionalProperties": false,
-        })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The schemas list exactly the fields the messages carry, in the same order.
-    #[test]
-    fn schemas_match_messages() {
-        let (r, s, c, k) = (
-            Reference::default(),
-            PlantState::default(),
-            Command::default(),
-            ControllerTelemetry::default(),
-        );
-        let msgs: [(SchemaDef, Value); 4] = [
-            (
-                REFERENCE,
-                serde_json::to_value(ReferenceMsg {
-                    tick: 0,
-                    t: 0.0,
-                    n: &r.n,
-                    n_dot: &r.n_dot,
-                    n_ddot: &r.n_ddot,
-                    psi0: 0.0,
-                    psi0_dot: 0.0,
-                })
-                .unwrap(),
-            ),
-            (
-                STATE,
-                serde_json::to_value(StateMsg {
-                    tick: 0,
-                    t: 0.0,
-                    uav: 1,
-                    position: &s.position,
-                    velocity: &s.velocity,
-                    attitude: &s.attitude,
-                    body_rates: &s.body_rates,
-                    rotor_speeds: &s.rotor_speeds,
-                    saturated_ticks: 0,
-                })
-                .unwrap(),
-            ),
-            (
-                COMMAND,
-                serde_json::to_value(CommandMsg {
-                    tick: 0,
-                    t: 0.0,
-                    uav: 1,
-                    thrust: 0.0,
-                    torque: &c.torque,
-                })
-                .unwrap(),
-            ),
-            (
-                CONTROLLER,
-                serde_json::to_value(ControllerMsg {
-                    tick: 0,
-                    t: 0.0,
-                    uav: 1,
-                    chi: &k.chi,
-                    eta: &k.eta,
-                    accel_command: &k.accel_command,
-                    attitude_reference: &k.attitude_reference,
-                    eps: &k.eps,
-                    rho: &k.rho,
-                    mu_h: &k.mu_h,
-                    mu_v: &k.mu_v,
-                    theta_hat: &k.theta_hat,
-                    mu_m: &k.mu_m,
-                    mu_n: &k.mu_n,
-                    phi_hat: &k.phi_hat,
-                })
-                .unwrap(),
-            ),
-        ];
-        for (def, msg) in msgs {
-            let obj = msg.as_object().unwrap();
-            let keys: Vec<&str> = obj.keys().map(String::as_str).collect();
-            let mut fields: Vec<&str> = def.fields.iter().map(|f| f.0).collect();
-            fields.sort_unstable();
-            let mut sorted = keys.clone();
-            sorted.sort_unstable();
-            assert_eq!(sorted, fields, "{}", def.name);
-            for &(name, kind, _) in def.fields {
-                let v = &obj[name];
-                match kind {
-                    Kind::Integer => assert!(v.is_u64(), "{}.{name}", def.name),
-                    Kind::Number => assert!(v.is_number(), "{}.{name}", def.name),
-                    Kind::Vector(n) => {
-                        assert_eq!(v.as_array().unwrap().len(), n, "{}.{name}", def.name)
-                    }
-                }
-            }
-        }
+impl Out<'_> {
+    /// Writes `source` as a message of `channel` on the channel `channel_id`.
+    fn write<S>(&mut self, channel_id: u16, channel: &Channel<S>, source: &S) -> Result<()> {
+        let msg = Message {
+            stamp: self.stamp,
+            channel,
+            source,
+        };
+        self.buf.clear();
+        serde_json::to_writer(&mut *self.buf, &msg)?;
+        self.writer.write_to_known_channel(
+            &MessageHeader {
+                channel_id,
+                sequence: self.sequence,
+                log_time: self.time,
+                publish_time: self.time,
+            },
+            self.buf,
+        )?;
+        Ok(())
     }
 }
