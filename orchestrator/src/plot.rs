@@ -21,6 +21,7 @@
 //! (`orchestrator/assets/`), so no system font is needed.
 
 mod data;
+mod draw;
 mod figures;
 
 use std::path::{Path, PathBuf};
@@ -31,7 +32,8 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use data::RunData;
-use figures::{Cx, FONT, Figure};
+use draw::FONT;
+use figures::{Cx, Figure};
 
 /// At most about this many points per line.
 pub const MAX_POINTS: usize = 4000;

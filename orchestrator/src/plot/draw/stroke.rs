@@ -1,0 +1,61 @@
+//! Lines that look alike on PNG and SVG.
+
+use plotters::element::{Drawable, PointCollection};
+use plotters::prelude::*;
+use plotters_backend::{BackendCoord, DrawingErrorKind};
+
+/// A polyline `width` px wide. plotters turns a wide line on a bitmap into a polygon whose inner
+/// corners shoot far out at sharp reversals (which min/max-decimated noise is full of), so on a
+/// bitmap this draws 1-px lines shifted by a pixel instead; in SVG it is one wide polyline.
+pub struct Stroke<C> {
+    points: Vec<C>,
+    color: RGBAColor,
+    width: u32,
+    png: bool,
+}
+
+impl<C> Stroke<C> {
+    pub fn new(png: bool, points: Vec<C>, color: impl Color, width: u32) -> Self {
+        Self {
+            points,
+            color: color.to_rgba(),
+            width,
+            png,
+        }
+    }
+}
+
+impl<'a, C: 'a> PointCollection<'a, C> for &'a Stroke<C> {
+    type Point = &'a C;
+    type IntoIter = &'a [C];
+    fn point_iter(self) -> &'a [C] {
+        &self.points
+    }
+}
+
+impl<C, DB: DrawingBackend> Drawable<DB> for Stroke<C> {
+    fn draw<I: Iterator<Item = BackendCoord>>(
+        &self,
+        pos: I,
+        backend: &mut DB,
+        _: (u32, u32),
+    ) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
+        let pts: Vec<BackendCoord> = pos.collect();
+        if pts.len() < 2 {
+            return Ok(());
+        }
+        if !self.png {
+            return backend.draw_path(pts, &self.color.stroke_width(self.width));
+        }
+        let offsets: &[(i32, i32)] = match self.width {
+            0 | 1 => &[(0, 0)],
+            2 => &[(0, 0), (1, 0), (0, 1)],
+            _ => &[(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1)],
+        };
+        let style = self.color.stroke_width(1);
+        for &(dx, dy) in offsets {
+            backend.draw_path(pts.iter().map(|&(x, y)| (x + dx, y + dy)), &style)?;
+        }
+        Ok(())
+    }
+}
