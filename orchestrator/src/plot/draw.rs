@@ -22,7 +22,7 @@ pub use scale::{extent, fmt_num, linear_range, log_range, robust_range, snapshot
 pub use series::{Polyline, clip_y, path3, time_polyline};
 pub use stroke::Stroke;
 pub use time_chart::{Panel, draw_time_panel, time_range};
-pub use xy_chart::xy_chart;
+pub use xy_chart::{Labels, xy_chart};
 
 pub type Area<DB> = DrawingArea<DB, Shift>;
 

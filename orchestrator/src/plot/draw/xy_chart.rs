@@ -5,8 +5,9 @@ use std::ops::Range;
 use anyhow::Result;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, VPos};
 
-use super::{Area, FONT, extent, linear_range, tick_fmt};
+use super::{Area, FONT, extent, linear_range, style, tick_fmt};
 
 /// Widens one of the ranges so that a unit is as long on both axes of a `w x h` px area.
 fn equal_aspect(x: Range<f64>, y: Range<f64>, w: f64, h: f64) -> (Range<f64>, Range<f64>) {
@@ -75,4 +76,47 @@ where
     }
     mesh.draw()?;
     Ok(chart)
+}
+
+/// Text labels on a chart that skip a label rather than draw it over one already placed.
+#[derive(Default)]
+pub struct Labels {
+    /// The placed labels' boxes in pixels: left, top, right, bottom.
+    placed: Vec<(i32, i32, i32, i32)>,
+}
+
+impl Labels {
+    /// Writes `text` in `color` centred 9 px above `at`, unless it would overlap a label
+    /// placed before.
+    pub fn place_above<DB>(
+        &mut self,
+        area: &Area<DB>,
+        chart: &mut XyChart<'_, DB>,
+        at: (f64, f64),
+        text: String,
+        color: RGBColor,
+    ) -> Result<()>
+    where
+        DB: DrawingBackend,
+        DB::ErrorType: 'static,
+    {
+        let label_style = style(16.0, color, HPos::Center, VPos::Bottom);
+        let (w, h) = area.estimate_text_size(&text, &label_style)?;
+        let (px, py) = chart.backend_coord(&at);
+        let rect = (
+            px - w as i32 / 2,
+            py - 9 - h as i32,
+            px + w as i32 / 2,
+            py - 9,
+        );
+        let overlaps =
+            |o: &(i32, i32, i32, i32)| rect.0 < o.2 && o.0 < rect.2 && rect.1 < o.3 && o.1 < rect.3;
+        if !self.placed.iter().any(overlaps) {
+            self.placed.push(rect);
+            chart.draw_series(std::iter::once(
+                EmptyElement::at(at) + Text::new(text, (0, -9), label_style),
+            ))?;
+        }
+        Ok(())
+    }
 }

@@ -3,13 +3,12 @@
 
 use anyhow::Result;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, VPos};
 
 use super::{Cx, LEADER, uav_color};
 use crate::plot::MAX_POINTS;
-use crate::plot::data::q;
+use crate::plot::data::{RunData, q};
 use crate::plot::draw::{
-    Area, Stroke, Swatch, fmt_num, header, legend, ramp, snapshot_rows, style, time_polyline,
+    Area, Labels, Stroke, Swatch, fmt_num, header, legend, ramp, snapshot_rows, time_polyline,
     xy_chart,
 };
 
@@ -54,97 +53,110 @@ where
 
     let (mw, _) = main.dim_in_pixel();
     let (left, right) = main.split_horizontally(mw * 48 / 100);
-    let [nx, ny, _] = &data.leader;
-    let pos = |i: usize, r: usize| (data.uav(i, q::X)[r], data.uav(i, q::Y)[r]);
-    let finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
-    // A snapshot's polygon through the finite points, closed.
-    let polygon = |f: &dyn Fn(usize) -> (f64, f64)| -> Vec<(f64, f64)> {
-        let mut v: Vec<(f64, f64)> = (1..=data.uavs).map(f).filter(finite).collect();
-        if v.len() > 2 {
-            v.push(v[0]);
-        }
-        v
-    };
-    let markers = |f: &dyn Fn(usize) -> (f64, f64)| -> Vec<Circle<(f64, f64), i32>> {
-        (1..=data.uavs)
-            .map(|i| (i, f(i)))
-            .filter(|(_, p)| finite(p))
-            .map(|(i, p)| Circle::new(p, 5, uav_color(i).filled()))
-            .collect()
-    };
+    positions(cx, &left, &rows)?;
+    relative(cx, &right, &rows)
+}
 
-    // Left: absolute positions, on the leader's path.
+/// Where UAV `i` is in the x-y plane at row `r`.
+fn pos(data: &RunData, i: usize, r: usize) -> (f64, f64) {
+    (data.uav(i, q::X)[r], data.uav(i, q::Y)[r])
+}
+
+fn finite(p: &(f64, f64)) -> bool {
+    p.0.is_finite() && p.1.is_finite()
+}
+
+/// A snapshot's polygon through the finite points `f(i)` of the UAVs, closed.
+fn polygon(data: &RunData, f: &dyn Fn(usize) -> (f64, f64)) -> Vec<(f64, f64)> {
+    let mut v: Vec<(f64, f64)> = (1..=data.uavs).map(f).filter(finite).collect();
+    if v.len() > 2 {
+        v.push(v[0]);
+    }
+    v
+}
+
+/// A dot in its colour at each UAV's finite point `f(i)`.
+fn markers(data: &RunData, f: &dyn Fn(usize) -> (f64, f64)) -> Vec<Circle<(f64, f64), i32>> {
+    (1..=data.uavs)
+        .map(|i| (i, f(i)))
+        .filter(|(_, p)| finite(p))
+        .map(|(i, p)| Circle::new(p, 5, uav_color(i).filled()))
+        .collect()
+}
+
+/// Left: the snapshots' absolute positions, on the leader's path, each labelled with its time.
+fn positions<DB>(cx: &Cx, area: &Area<DB>, rows: &[usize]) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let data = cx.data;
+    let n = rows.len();
+    let [nx, ny, _] = &data.leader;
     let leader_line = time_polyline(nx, ny, false, MAX_POINTS);
     let pts: Vec<(f64, f64)> = rows
         .iter()
         .flat_map(|&r| {
             (1..=data.uavs)
-                .map(move |i| pos(i, r))
+                .map(move |i| pos(data, i, r))
                 .chain(std::iter::once((nx[r], ny[r])))
         })
         .chain(leader_line.points())
         .filter(finite)
         .collect();
-    let mut chart = xy_chart(&left, "positions in the x-y plane", &pts, 0.5, false)?;
+    let mut chart = xy_chart(area, "positions in the x-y plane", &pts, 0.5, false)?;
     chart.draw_series(
         leader_line
             .segments
             .iter()
             .map(|seg| Stroke::new(cx.png, seg.clone(), PATH_GREY, 2)),
     )?;
-    let mut placed: Vec<(i32, i32, i32, i32)> = Vec::new();
+    let mut labels = Labels::default();
     for (k, &r) in rows.iter().enumerate() {
         let c = ramp(k, n);
-        let poly = polygon(&|i| pos(i, r));
+        let poly = polygon(data, &|i| pos(data, i, r));
         chart.draw_series(std::iter::once(Stroke::new(cx.png, poly.clone(), c, 2)))?;
-        chart.draw_series(markers(&|i| pos(i, r)))?;
+        chart.draw_series(markers(data, &|i| pos(data, i, r)))?;
         let lp = (nx[r], ny[r]);
         if finite(&lp) {
             chart.draw_series(std::iter::once(Cross::new(lp, 7, LEADER.stroke_width(2))))?;
         }
-        // The time, above the snapshot's highest UAV, unless it would overlap another label.
-        let top = (1..=data.uavs).map(|i| pos(i, r)).filter(finite).fold(
-            None,
-            |best: Option<(f64, f64)>, p| match best {
+        // The time, above the snapshot's highest UAV.
+        let top = (1..=data.uavs)
+            .map(|i| pos(data, i, r))
+            .filter(finite)
+            .fold(None, |best: Option<(f64, f64)>, p| match best {
                 Some(b) if b.1 >= p.1 => Some(b),
                 _ => Some(p),
-            },
-        );
+            });
         if let Some(top) = top {
             let text = format!("{} s", fmt_num(data.t[r]));
-            let label_style = style(16.0, c, HPos::Center, VPos::Bottom);
-            let (w, h) = left.estimate_text_size(&text, &label_style)?;
-            let (px, py) = chart.backend_coord(&top);
-            let rect = (
-                px - w as i32 / 2,
-                py - 9 - h as i32,
-                px + w as i32 / 2,
-                py - 9,
-            );
-            let overlaps = |o: &(i32, i32, i32, i32)| {
-                rect.0 < o.2 && o.0 < rect.2 && rect.1 < o.3 && o.1 < rect.3
-            };
-            if !placed.iter().any(overlaps) {
-                placed.push(rect);
-                chart.draw_series(std::iter::once(
-                    EmptyElement::at(top) + Text::new(text, (0, -9), label_style),
-                ))?;
-            }
+            labels.place_above(area, &mut chart, top, text, c)?;
         }
     }
+    Ok(())
+}
 
-    // Right: each snapshot relative to the leader, against the desired formation.
+/// Right: each snapshot relative to the leader, against the desired formation.
+fn relative<DB>(cx: &Cx, area: &Area<DB>, rows: &[usize]) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let data = cx.data;
+    let n = rows.len();
+    let [nx, ny, _] = &data.leader;
     let grid_rows = n.div_ceil(3).max(1);
-    let cells = right.split_evenly((grid_rows, 3));
+    let cells = area.split_evenly((grid_rows, 3));
     for (k, (&r, cell)) in rows.iter().zip(&cells).enumerate() {
         let c = ramp(k, n);
-        let rel = |i: usize| (pos(i, r).0 - nx[r], pos(i, r).1 - ny[r]);
+        let rel = |i: usize| (pos(data, i, r).0 - nx[r], pos(data, i, r).1 - ny[r]);
         let want = |i: usize| {
             let (x, y) = rel(i);
             (x - data.uav(i, q::EX)[r], y - data.uav(i, q::EY)[r])
         };
-        let actual = polygon(&rel);
-        let desired = polygon(&want);
+        let actual = polygon(data, &rel);
+        let desired = polygon(data, &want);
         let pts: Vec<(f64, f64)> = actual
             .iter()
             .chain(&desired)
@@ -162,7 +174,7 @@ where
             ))?;
         }
         chart.draw_series(std::iter::once(Stroke::new(cx.png, actual, c, 2)))?;
-        chart.draw_series(markers(&rel))?;
+        chart.draw_series(markers(data, &rel))?;
         chart.draw_series(std::iter::once(Cross::new(
             (0.0, 0.0),
             7,
