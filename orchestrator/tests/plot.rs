@@ -5,6 +5,10 @@ use std::path::{Path, PathBuf};
 
 use quadswarm_orchestrator::plot::{FIGURES, plot_run};
 
+/// The per-UAV columns of `timeseries.csv`, written out here rather than taken from
+/// `quadswarm_orchestrator::columns`: the synthetic runs are then files in the documented format,
+/// so a renamed, dropped or reordered column in the table (which old run folders and outside
+/// scripts would no longer match) fails these tests instead of passing on both sides.
 const PER_UAV: [&str; 24] = [
     "x",
     "y",
@@ -219,6 +223,16 @@ fn the_scenario_name_falls_back_to_the_folder() {
     let written = plot_run(&tmp.0).expect("plot_run without summary.json");
     let folder = tmp.0.file_name().unwrap().to_string_lossy().into_owned();
     check_figures(&tmp.0, &written, &folder);
+}
+
+/// The column table is the format this file writes: a change to it is a change of the file
+/// format, to be made here (and in the README) on purpose.
+#[test]
+fn the_column_table_is_the_documented_format() {
+    assert_eq!(
+        quadswarm_orchestrator::columns::header(2).join(","),
+        header(2)
+    );
 }
 
 fn error_of(dir: &Path) -> String {
