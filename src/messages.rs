@@ -61,8 +61,10 @@ pub struct PlantState {
     pub body_rates: [f64; 3],
     /// Rotor speeds `W_1..W_4` (rad/s) applied over the step that ended at this tick.
     pub rotor_speeds: [f64; 4],
+    /// CLOCK_MONOTONIC time (ns) the runtime sent it at, for `quadswarm bench`'s hop
+    /// latencies; 0 until sent. Nothing of the law or the outputs reads it.
+    pub sent_ns: u64,
 }
-
 impl PlantState {
     /// `O = W1 - W2 + W3 - W4` of (28), from the rotor speeds of the previous step.
     pub fn rotor_imbalance(&self) -> f64 {
@@ -81,8 +83,10 @@ pub struct Reference {
     pub n_ddot: [f64; 3],
     pub psi0: f64,
     pub psi0_dot: f64,
+    /// CLOCK_MONOTONIC time (ns) the runtime sent it at, for `quadswarm bench`'s hop
+    /// latencies; 0 until sent. Nothing of the law or the outputs reads it.
+    pub sent_ns: u64,
 }
-
 /// What agent `i` shares with its neighbours at tick `k` (MODEL.md §3, §5, §9.1):
 /// `h_i, v_i, F_i(t_k), F_i'(t_k)`, its yaw estimate `psi_i0`, and its estimates of the
 /// leader's velocity and position (zero unless their remedies are on).
@@ -104,8 +108,10 @@ pub struct SharedData {
     /// Estimate of `w_h` from the ramp observer (zero unless that remedy is on), so that a
     /// neighbour's `h_j'` is known as `v_j + w_h_hat_j` in `d alpha/dt`.
     pub position_disturbance_estimate: [f64; 3],
+    /// CLOCK_MONOTONIC time (ns) the runtime sent it at, for `quadswarm bench`'s hop
+    /// latencies; 0 until sent. Nothing of the law or the outputs reads it.
+    pub sent_ns: u64,
 }
-
 /// Agent `i`'s command to its own vehicle for tick `k`: `(U_s, U_p, U_q, U_r)`.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[repr(C)]
@@ -117,8 +123,10 @@ pub struct Command {
     pub thrust: f64,
     /// Angular accelerations `[U_p, U_q, U_r]` (rad/s^2).
     pub torque: [f64; 3],
+    /// CLOCK_MONOTONIC time (ns) the runtime sent it at, for `quadswarm bench`'s hop
+    /// latencies; 0 until sent. Nothing of the law or the outputs reads it.
+    pub sent_ns: u64,
 }
-
 impl Command {
     pub fn values(&self) -> [f64; 4] {
         [self.thrust, self.torque[0], self.torque[1], self.torque[2]]
@@ -151,8 +159,10 @@ pub struct ControllerTelemetry {
     pub mu_n: [f64; 3],
     /// `Phihat_1` (3), `Phihat_2` (3), `Phihat_3` (2).
     pub phi_hat: [f64; 8],
+    /// CLOCK_MONOTONIC time (ns) the runtime sent it at, for `quadswarm bench`'s hop
+    /// latencies; 0 until sent. Nothing of the law or the outputs reads it.
+    pub sent_ns: u64,
 }
-
 /// The orchestrator's grant: processes may publish ticks `< tick_limit`; `stop != 0` ends the
 /// run early.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -180,6 +190,28 @@ macro_rules! ticked {
     ($($t:ty),*) => { $( impl Ticked for $t { fn tick(&self) -> u64 { self.tick } } )* };
 }
 ticked!(
+    PlantState,
+    Reference,
+    SharedData,
+    Command,
+    ControllerTelemetry
+);
+
+/// The messages of a tick, stamped with their send time by the runtime.
+pub trait Stamped: Ticked {
+    fn sent_ns(&self) -> u64;
+    fn set_sent_ns(&mut self, ns: u64);
+}
+
+macro_rules! stamped {
+    ($($t:ty),*) => { $(
+        impl Stamped for $t {
+            fn sent_ns(&self) -> u64 { self.sent_ns }
+            fn set_sent_ns(&mut self, ns: u64) { self.sent_ns = ns; }
+        }
+    )* };
+}
+stamped!(
     PlantState,
     Reference,
     SharedData,

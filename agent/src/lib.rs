@@ -163,6 +163,7 @@ impl Agent {
                 .position
                 .leader_position_estimate(std::array::from_fn(|l| own.position[l] - fp.f[l])),
             position_disturbance_estimate: self.position.position_disturbance_estimate(),
+            sent_ns: 0,
         }
     }
 
@@ -266,6 +267,7 @@ impl Agent {
             _pad: 0,
             thrust,
             torque: att.torque,
+            sent_ns: 0,
         };
         let p = &self.position;
         let a = &self.attitude;
@@ -289,6 +291,7 @@ impl Agent {
             mu_m: a.mu_m.map(|e| e.value),
             mu_n: a.mu_n.map(|e| e.value),
             phi_hat,
+            sent_ns: 0,
         };
         self.tick += 1;
         Ok(AgentOutput { command, telemetry })

@@ -9,10 +9,10 @@ use anyhow::Result;
 use quadswarm::lockstep;
 use quadswarm::messages::{
     Command, ControllerTelemetry, Message, PlantState, Ready, Reference, RunControl, SharedData,
-    Ticked,
+    Stamped,
 };
 use quadswarm::wiring::{Port, ProcessId, Topic};
-use quadswarm_runtime::lockstep::{LockstepError, Outbox, TickInlet, wait};
+use quadswarm_runtime::lockstep::{LockstepError, TickInlet, wait};
 use quadswarm_runtime::transport::{Endpoint, Publish, Subscribe, WaitStrategy};
 
 use crate::runtime::FrameBuffers;
@@ -26,7 +26,7 @@ pub struct Conductor<E: Endpoint> {
     commands: Vec<TickInlet<E, Command>>,
     telemetry: Vec<TickInlet<E, ControllerTelemetry>>,
     reference: TickInlet<E, Reference>,
-    control: Outbox<E, RunControl>,
+    control: E::Publisher<RunControl>,
     /// Per role, in [`ProcessId::all`] order.
     ready: Vec<E::Subscriber<Ready>>,
     endpoint: E,
@@ -57,7 +57,7 @@ impl Gathered {
 }
 
 /// The orchestrator's subscribers of one per-UAV topic, UAVs `1..=n` in order.
-fn per_uav<E: Endpoint, T: Message + Ticked>(
+fn per_uav<E: Endpoint, T: Message + Stamped>(
     endpoint: &E,
     n: usize,
     port: fn(usize) -> Port<T>,
@@ -68,7 +68,7 @@ fn per_uav<E: Endpoint, T: Message + Ticked>(
 }
 
 /// Fills `slots` from `inlets` with tick `k`; true when all are there.
-fn fill<E: Endpoint, T: Message + Ticked>(
+fn fill<E: Endpoint, T: Message + Stamped>(
     inlets: &mut [TickInlet<E, T>],
     slots: &mut [Option<T>],
     k: u64,

@@ -41,6 +41,10 @@ pub struct RoleArgs {
     /// A fault to carry out (tests only): KIND@TICK, KIND one of kill, stop, hang, fail, nan.
     #[arg(long, hide = true)]
     pub inject: Option<Fault>,
+    /// Record the latency of every hop into this process and write it to this file at the end
+    /// (`quadswarm bench`).
+    #[arg(long, hide = true)]
+    pub latency_out: Option<PathBuf>,
 }
 
 impl RoleArgs {
@@ -49,6 +53,7 @@ impl RoleArgs {
             wait: self.wait,
             watchdog: (self.watchdog > 0.0).then(|| Duration::from_secs_f64(self.watchdog)),
             inject: self.inject,
+            latency_out: self.latency_out.clone(),
         }
     }
 }

@@ -70,6 +70,7 @@ impl ThreadSwarm {
                 // The orchestrator supervises, as it does the processes.
                 watchdog: None,
                 inject: inject.iter().find(|(p, _)| *p == id).map(|&(_, f)| f),
+                latency_out: None,
             };
             let scenario = Arc::clone(&scenario);
             let handle = std::thread::Builder::new()

@@ -69,6 +69,7 @@ impl QuadrotorPlant {
             attitude: self.state.attitude,
             body_rates: self.state.body_rates,
             rotor_speeds: self.rotor_speeds,
+            sent_ns: 0,
         }
     }
 

@@ -194,6 +194,10 @@ impl transport::Endpoint for LocalEndpoint {
         &self.name
     }
 
+    fn node(&self) -> Node {
+        self.node
+    }
+
     fn publisher<T: Message>(&self, port: Port<T>) -> Result<LocalPublisher<T>> {
         let topic = port.topic();
         let channel = self.channel::<T>(topic)?;

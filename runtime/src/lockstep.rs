@@ -2,12 +2,14 @@
 //! grants (the bound of `quadswarm::lockstep`), the watchdog, injected faults, and the one
 //! role loop the agent, plant and leader plug their step into ([`run_role`]).
 
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use quadswarm::fault::{Fault, FaultKind};
-use quadswarm::messages::{Message, Ready, RunControl, Ticked};
+use quadswarm::messages::{Message, Ready, RunControl, Stamped};
 use quadswarm::wiring::{Port, ProcessId, Topic};
 
+use crate::latency::{self, Hop};
 use crate::transport::{Endpoint, Publish, Subscribe, TransportError, WaitStrategy};
 
 #[derive(Debug, thiserror::Error)]
@@ -31,24 +33,45 @@ pub enum LockstepError {
     },
 }
 
-/// The publisher of messages `T` on backend endpoint `E`.
-pub type Outbox<E, T> = <E as Endpoint>::Publisher<T>;
+/// One tick output: stamps each message with its send time (for the hop latencies) and
+/// publishes it.
+pub struct Outbox<E: Endpoint, T: Message + Stamped> {
+    publisher: E::Publisher<T>,
+}
 
-/// One tick-checked input: keeps one message of lookahead, refuses stale ticks.
-pub struct TickInlet<E: Endpoint, T: Message + Ticked> {
+impl<E: Endpoint, T: Message + Stamped> Outbox<E, T> {
+    /// A publisher of `endpoint` on `port`.
+    pub fn open(endpoint: &E, port: Port<T>) -> Result<Self, TransportError> {
+        Ok(Self {
+            publisher: endpoint.publisher(port)?,
+        })
+    }
+
+    /// Sends `value`, stamped now; the number of subscribers reached.
+    pub fn send(&self, mut value: T) -> Result<usize, TransportError> {
+        value.set_sent_ns(latency::now_ns());
+        self.publisher.send(value)
+    }
+}
+
+/// One tick-checked input: keeps one message of lookahead, refuses stale ticks, and records
+/// its hop's latency when the thread records.
+pub struct TickInlet<E: Endpoint, T: Message + Stamped> {
     inlet: E::Subscriber<T>,
     slot: Option<T>,
     topic: Topic,
+    hop: Option<Hop>,
     process: String,
 }
 
-impl<E: Endpoint, T: Message + Ticked> TickInlet<E, T> {
+impl<E: Endpoint, T: Message + Stamped> TickInlet<E, T> {
     /// Subscribes `endpoint` to `port`.
     pub fn open(endpoint: &E, port: Port<T>) -> Result<Self, TransportError> {
         Ok(Self {
             inlet: endpoint.subscriber(port)?,
             slot: None,
             topic: port.topic(),
+            hop: Hop::of(port.topic(), endpoint.node()),
             process: endpoint.name().to_string(),
         })
     }
@@ -58,6 +81,9 @@ impl<E: Endpoint, T: Message + Ticked> TickInlet<E, T> {
     pub fn take(&mut self, k: u64) -> Result<Option<T>, LockstepError> {
         if self.slot.is_none() {
             self.slot = self.inlet.try_recv()?;
+            if let Some(m) = &self.slot {
+                latency::record(self.hop, m.sent_ns());
+            }
         }
         match self.slot {
             Some(m) if m.tick() == k => Ok(self.slot.take()),
@@ -76,14 +102,17 @@ impl<E: Endpoint, T: Message + Ticked> TickInlet<E, T> {
     }
 }
 
-/// How a role process waits, and what it is told to do wrong (tests).
-#[derive(Debug, Clone, Copy, Default)]
+/// How a role process waits, what it is told to do wrong (tests) and what it measures.
+#[derive(Debug, Clone, Default)]
 pub struct RoleOptions {
     pub wait: WaitStrategy,
     /// Give up after waiting this long for one input; `None` waits for ever.
     pub watchdog: Option<Duration>,
     /// A fault to carry out (tests). Kill and stop act on the whole OS process.
     pub inject: Option<Fault>,
+    /// Record the latency of every hop into this role and write it here when the role ends
+    /// (`quadswarm bench`).
+    pub latency_out: Option<PathBuf>,
 }
 
 /// A role's connection to the run: its endpoint, the orchestrator's grants, and the wait loop.
@@ -258,6 +287,24 @@ pub trait RoleStep<E: Endpoint> {
 /// The one role loop: announce readiness, then for every tick wait for the orchestrator's
 /// grant (the lockstep bound) and carry out any injected fault, then the role's step.
 pub fn run_role<E: Endpoint, R: RoleStep<E>>(
+    link: RoleLink<E>,
+    ticks: u64,
+    role: R,
+) -> Result<(), R::Error> {
+    let latency_out = link.opts.latency_out.clone();
+    if latency_out.is_some() {
+        latency::enable();
+    }
+    let result = role_loop(link, ticks, role);
+    if let (Some(path), Some(hops)) = (latency_out, latency::take())
+        && let Err(e) = hops.write(&path)
+    {
+        tracing::warn!("cannot write the hop latencies to {}: {e}", path.display());
+    }
+    result
+}
+
+fn role_loop<E: Endpoint, R: RoleStep<E>>(
     mut link: RoleLink<E>,
     ticks: u64,
     mut role: R,

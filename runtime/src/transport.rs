@@ -55,6 +55,9 @@ pub trait Endpoint {
     /// The node's name (process names such as `agent-3`, or `orchestrator`).
     fn name(&self) -> &str;
 
+    /// The node this endpoint belongs to.
+    fn node(&self) -> Node;
+
     /// A publisher on `port`'s topic, waking its readers as the run's wiring says.
     fn publisher<T: Message>(&self, port: Port<T>) -> Result<Self::Publisher<T>>;
 

@@ -26,6 +26,7 @@ impl DesiredTrajectory {
             n_ddot,
             psi0: self.yaw.initial + self.yaw.rate * t,
             psi0_dot: self.yaw.rate,
+            sent_ns: 0,
         }
     }
 

@@ -6,7 +6,7 @@ use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, S
 use quadswarm::wiring::{ProcessId, Topic, Wiring};
 use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
 use quadswarm_runtime::lockstep::{Flow, Outbox, RoleLink, RoleStep, TickInlet};
-use quadswarm_runtime::transport::{Endpoint, Publish};
+use quadswarm_runtime::transport::Endpoint;
 
 /// The command line of quadswarm's controller process for one UAV: `--id` and the common role arguments.
 pub type ProcessArgs = super::UavRoleArgs;
@@ -49,9 +49,9 @@ impl<E: Endpoint> AgentRole<E> {
             got: vec![None; ids.len()],
             neighbours,
             neighbour_ids: ids.into_iter().map(ProcessId::Agent).collect(),
-            shared: endpoint.publisher(Topic::shared(i))?,
-            command: endpoint.publisher(Topic::command(i))?,
-            telemetry: endpoint.publisher(Topic::telemetry(i))?,
+            shared: Outbox::open(endpoint, Topic::shared(i))?,
+            command: Outbox::open(endpoint, Topic::command(i))?,
+            telemetry: Outbox::open(endpoint, Topic::telemetry(i))?,
         })
     }
 

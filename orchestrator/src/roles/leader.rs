@@ -6,7 +6,7 @@ use quadswarm::messages::Reference;
 use quadswarm::wiring::Topic;
 use quadswarm_leader::VirtualLeader;
 use quadswarm_runtime::lockstep::{Flow, Outbox, RoleLink, RoleStep};
-use quadswarm_runtime::transport::{Endpoint, Publish};
+use quadswarm_runtime::transport::Endpoint;
 
 /// quadswarm's virtual leader process (started by `quadswarm run`, or by hand from the
 /// command line it prints).
@@ -25,7 +25,7 @@ impl<E: Endpoint> LeaderRole<E> {
     pub fn wire(endpoint: &E, scenario: &Scenario) -> Result<Self> {
         Ok(Self {
             leader: VirtualLeader::new(scenario),
-            reference: endpoint.publisher(Topic::reference())?,
+            reference: Outbox::open(endpoint, Topic::reference())?,
         })
     }
 }

@@ -6,7 +6,7 @@ use quadswarm::messages::{Command, PlantState};
 use quadswarm::wiring::{ProcessId, Topic};
 use quadswarm_plant::QuadrotorPlant;
 use quadswarm_runtime::lockstep::{Flow, Outbox, RoleLink, RoleStep, TickInlet};
-use quadswarm_runtime::transport::{Endpoint, Publish};
+use quadswarm_runtime::transport::Endpoint;
 
 /// The command line of quadswarm's vehicle process for one UAV: `--id` and the common role arguments.
 pub type ProcessArgs = super::UavRoleArgs;
@@ -25,7 +25,7 @@ impl<'s, E: Endpoint> PlantRole<'s, E> {
             scenario,
             plant: QuadrotorPlant::from_scenario(scenario, i - 1),
             agent: ProcessId::Agent(i),
-            state: endpoint.publisher(Topic::state(i))?,
+            state: Outbox::open(endpoint, Topic::state(i))?,
             command: TickInlet::open(endpoint, Topic::command(i))?,
         })
     }

@@ -76,6 +76,7 @@ impl transport::Transport for IceoryxTransport {
         )?;
         Ok(IceoryxEndpoint {
             raw,
+            node,
             wakes: Arc::clone(&self.wakes),
         })
     }
@@ -85,6 +86,7 @@ impl transport::Transport for IceoryxTransport {
 #[derive(Debug)]
 pub struct IceoryxEndpoint {
     raw: Endpoint,
+    node: Node,
     wakes: Arc<HashMap<Topic, Vec<String>>>,
 }
 
@@ -94,6 +96,10 @@ impl transport::Endpoint for IceoryxEndpoint {
 
     fn name(&self) -> &str {
         self.raw.name()
+    }
+
+    fn node(&self) -> Node {
+        self.node
     }
 
     fn publisher<T: Message>(&self, port: Port<T>) -> Result<Outlet<T>> {
