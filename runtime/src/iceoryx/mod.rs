@@ -10,11 +10,14 @@
 //! * [`ServiceSizing`] / [`RunLimits`]: iceoryx2 fixes a service's limits when the first
 //!   process creates it, so every process opens every service with the same limits, computed
 //!   from the run's wiring ([`run_limits`]).
+//! * [`pingpong`]: the round trip between two processes over these same ports, the transport
+//!   floor a tick is compared with.
 //! * [`IceoryxTransport`] / [`IceoryxEndpoint`]: the seam on top: service names are the
 //!   topics' names, and whom a send wakes comes from the wiring, never from the caller.
 
 mod endpoint;
 mod namespace;
+pub mod pingpong;
 mod sizing;
 
 use std::collections::HashMap;
