@@ -94,6 +94,11 @@ impl CommGraph {
         &self.neighbours[i]
     }
 
+    /// Number of undirected edges.
+    pub fn edge_count(&self) -> usize {
+        self.neighbours.iter().map(Vec::len).sum::<usize>() / 2
+    }
+
     /// `d_i` (0-based `i`).
     pub fn leader_gain(&self, i: usize) -> f64 {
         self.leader[i]

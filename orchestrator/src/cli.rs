@@ -77,6 +77,20 @@ pub enum Command {
     /// Run many seeded, generated scenarios in process (issue 8's battery) and write a table
     /// per class of how they end: converged, not converged, diverged, window max.
     Battery(BatteryArgs),
+    /// Measure what a tick costs over processes and where the time goes: ticks/s, the
+    /// per-tick histogram, the latency of each hop, each process's CPU and context switches,
+    /// against the in-process and the transport floors (`--sweep` over swarm sizes).
+    Bench(BenchArgs),
+    /// The echo side of the bench's transport floor (started by `bench`).
+    #[command(hide = true)]
+    BenchPong {
+        #[arg(long)]
+        run_id: String,
+        #[arg(long)]
+        rounds: u64,
+        #[arg(long, default_value = "block")]
+        wait: WaitStrategy,
+    },
     /// Run one agent process (spawned by `run`; start it by hand to debug it).
     Agent(crate::roles::agent::ProcessArgs),
     /// Run one plant process (spawned by `run`; start it by hand to debug it).
@@ -222,6 +236,16 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Run(args) => run(&args),
         Command::New(args) => new_scenario(&args),
         Command::Battery(args) => battery(&args),
+        Command::Bench(args) => bench(&args),
+        Command::BenchPong {
+            run_id,
+            rounds,
+            wait,
+        } => {
+            let ns = RunNamespace::new(run_id)?;
+            quadswarm_runtime::iceoryx::pingpong::pong(&ns, rounds, wait)?;
+            Ok(ExitCode::SUCCESS)
+        }
         Command::Plot { out } => {
             for f in crate::plot::plot_run(&out)? {
                 say(format_args!("{}", f.display()));
@@ -248,13 +272,17 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
     }
 }
 
-fn run(args: &RunArgs) -> Result<ExitCode> {
+fn init_orchestrator_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_ORCHESTRATOR_LOG));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .try_init();
+}
+
+fn run(args: &RunArgs) -> Result<ExitCode> {
+    init_orchestrator_logging();
     if args.inproc && (!args.external.is_empty() || !args.wrap.is_empty()) {
         anyhow::bail!("--external and --wrap need the process runtime: drop --inproc");
     }
@@ -303,6 +331,8 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             external: args.external.clone(),
             wrap: args.wrap.clone(),
             inject: args.inject.clone(),
+            latency_dir: None,
+            grant_cap: None,
         };
         let config_abs = std::fs::canonicalize(&config_copy).unwrap_or(config_copy);
         crate::processes::ProcessSwarm::start(
@@ -639,6 +669,101 @@ impl BatteryArgs {
             controller,
         })
     }
+}
+
+#[derive(Debug, Clone, clap::Args)]
+pub struct BenchArgs {
+    /// Scenario file (TOML); the built-in default scenario if omitted.
+    pub config: Option<PathBuf>,
+    /// Ticks to run (at most the scenario's).
+    #[arg(long, default_value_t = 10_000)]
+    pub ticks: u64,
+    /// How the processes wait for messages: block, spin, or spin:<duration>.
+    #[arg(long, default_value = "block")]
+    pub wait: WaitStrategy,
+    /// Run every process on these CPUs, e.g. 0 or 0-1 (default: wherever the scheduler puts
+    /// them).
+    #[arg(long, value_name = "CPUS", value_parser = crate::bench::parse_cpus)]
+    pub pin: Option<Vec<usize>>,
+    /// Print the report as one JSON object (ticks per second under `ticks_per_s`).
+    #[arg(long)]
+    pub json: bool,
+    /// Bench generated ring and random swarms of these sizes instead, e.g. 5,10,20,40,64.
+    #[arg(long, value_name = "N,N,...", value_delimiter = ',')]
+    pub sweep: Vec<usize>,
+    /// Round trips of the transport floor per wait strategy (0: skip it).
+    #[arg(long, default_value_t = 20_000)]
+    pub rounds: u64,
+    /// Do not measure the hop latencies (each costs a clock read per message).
+    #[arg(long)]
+    pub no_hops: bool,
+    /// Output folder (logs, bench.json, the sweep's table and figure) [default: runs/bench-<unix time>/].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Do not show progress.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+fn bench(args: &BenchArgs) -> Result<ExitCode> {
+    init_orchestrator_logging();
+    if let Some(cpus) = &args.pin {
+        crate::bench::pin_to(cpus)?;
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(crate::bench::default_out_dir);
+    std::fs::create_dir_all(&out)
+        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    let show = !args.quiet && !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let opts = crate::bench::BenchOptions {
+        ticks: args.ticks,
+        wait: args.wait,
+        pingpong_rounds: args.rounds,
+        hops: !args.no_hops,
+    };
+    if !args.sweep.is_empty() {
+        if let Some(n) = args.sweep.iter().find(|&&n| n < 3) {
+            anyhow::bail!("--sweep {n}: a generated swarm has at least 3 UAVs");
+        }
+        let opts = crate::bench::BenchOptions {
+            pingpong_rounds: 0,
+            hops: false,
+            ..opts
+        };
+        let rows = crate::bench::sweep::sweep(&args.sweep, &out, &opts, |r| {
+            if show {
+                eprintln!(
+                    "{} {}: {:.0} ticks/s, p50 {:.1} us",
+                    r.graph, r.uavs, r.ticks_per_s, r.tick_p50_us
+                );
+            }
+        })?;
+        if args.json {
+            say(format_args!("{}", serde_json::to_string_pretty(&rows)?));
+        } else {
+            say(format_args!("{}", crate::bench::sweep::table(&rows)));
+            say(format_args!("table, JSON and figure in {}", out.display()));
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let (scenario, text) = load(args.config.as_ref())?;
+    let config = out.join("scenario.toml");
+    std::fs::write(&config, &text).with_context(|| format!("cannot write {}", config.display()))?;
+    let config = std::fs::canonicalize(&config).unwrap_or(config);
+    let report = crate::bench::bench(&scenario, &config, &out, &opts, show)
+        .with_context(|| format!("bench of {}", scenario.file.display()))?;
+    let json = serde_json::to_string_pretty(&report)?;
+    let file = out.join("bench.json");
+    std::fs::write(&file, &json).with_context(|| format!("cannot write {}", file.display()))?;
+    if args.json {
+        say(format_args!("{json}"));
+    } else {
+        say(format_args!("{report}"));
+        say(format_args!("report in {}", file.display()));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn battery(args: &BatteryArgs) -> Result<ExitCode> {

@@ -30,6 +30,9 @@ pub struct Conductor<E: Endpoint> {
     /// Per role, in [`ProcessId::all`] order.
     ready: Vec<E::Subscriber<Ready>>,
     endpoint: E,
+    /// No grant beyond this tick: the roles then wait, alive, after it (`quadswarm bench`
+    /// reads their CPU time before it stops them).
+    grant_cap: u64,
 }
 
 /// What has arrived of one tick.
@@ -97,7 +100,13 @@ impl<E: Endpoint> Conductor<E> {
             reference: TickInlet::open(&endpoint, Topic::reference())?,
             ready,
             endpoint,
+            grant_cap: u64::MAX,
         })
+    }
+
+    /// Grants no tick at or beyond `ticks`.
+    pub fn cap_grants(&mut self, ticks: u64) {
+        self.grant_cap = ticks;
     }
 
     /// Records the pid of every role whose `ready` message has arrived (slots in
@@ -120,7 +129,7 @@ impl<E: Endpoint> Conductor<E> {
     pub fn grant_after(&self, received: u64) -> Result<()> {
         if let Some(tick_limit) = lockstep::grant_after(received) {
             self.control.send(RunControl {
-                tick_limit,
+                tick_limit: tick_limit.min(self.grant_cap),
                 stop: 0,
                 _pad: 0,
             })?;

@@ -3,6 +3,7 @@
 //! and gives the verdict.
 
 pub mod battery;
+pub mod bench;
 pub mod cli;
 pub mod columns;
 pub mod conductor;

@@ -35,6 +35,10 @@ pub struct ProcessOptions {
     pub wrap: Vec<(ProcessId, Vec<String>)>,
     /// Faults to inject (tests): each process carries out its own.
     pub inject: Vec<(ProcessId, Fault)>,
+    /// Each role records its hop latencies into `<dir>/<process>.hops` (`quadswarm bench`).
+    pub latency_dir: Option<PathBuf>,
+    /// Grant no tick at or beyond this one: the roles wait there, alive (`quadswarm bench`).
+    pub grant_cap: Option<u64>,
 }
 
 impl ProcessOptions {
@@ -176,7 +180,10 @@ impl ProcessSwarm {
             .claim()
             .with_context(|| format!("cannot claim run {}", ns.run_id()))?;
         let transport = IceoryxTransport::new(ns.clone(), &scenario.graph);
-        let conductor = Conductor::open(transport.endpoint(Node::Orchestrator)?, n)?;
+        let mut conductor = Conductor::open(transport.endpoint(Node::Orchestrator)?, n)?;
+        if let Some(cap) = opts.grant_cap {
+            conductor.cap_grants(cap);
+        }
         let ids = ProcessId::all(n);
 
         let logs = out_dir.join("logs");
@@ -244,6 +251,15 @@ impl ProcessSwarm {
         Ok(swarm)
     }
 
+    /// The pid of every role, in spawn order.
+    pub fn pids(&self) -> Vec<(ProcessId, u32)> {
+        self.sup
+            .roles
+            .iter()
+            .filter_map(|r| Some((r.id, self.sup.pid_of(r.id)?)))
+            .collect()
+    }
+
     fn conductor(&mut self) -> Result<&mut Conductor<IceoryxEndpoint>> {
         self.conductor.as_mut().context("the run was shut down")
     }
@@ -274,6 +290,10 @@ impl ProcessSwarm {
             "--watchdog".to_string(),
             "0".to_string(),
         ]);
+        if let Some(dir) = &self.sup.opts.latency_dir {
+            let file = dir.join(format!("{id}.hops"));
+            words.extend(["--latency-out".to_string(), file.display().to_string()]);
+        }
         if let Some((_, f)) = self.sup.opts.inject.iter().find(|(p, _)| *p == id) {
             words.extend(["--inject".to_string(), f.to_string()]);
         }
@@ -440,7 +460,7 @@ impl Supervisor {
 
 /// Spawns one role with its output into `log`. The child gets SIGKILL when the orchestrator
 /// dies (PR_SET_PDEATHSIG), however it dies, so no role outlives its run.
-fn spawn(words: &[String], log: &Path) -> Result<Child> {
+pub(crate) fn spawn(words: &[String], log: &Path) -> Result<Child> {
     let file = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
     let parent = std::process::id() as libc::pid_t;
     let mut cmd = Process::new(&words[0]);

@@ -22,11 +22,10 @@ fn plant_step(c: &mut Criterion) {
     let dt = s.dt();
     // Hover-ish: specific thrust g, a small torque so the mixer's four rotors differ.
     let cmd = Command {
-        tick: 0,
         uav: 1,
-        _pad: 0,
         thrust: s.spec.gravity,
         torque: [0.01, -0.01, 0.005],
+        ..Command::default()
     };
     let t = 0.5;
     c.bench_function("plant_step/paper5", |b| {

@@ -42,9 +42,10 @@ impl Hop {
     pub fn of(topic: Topic, receiver: Node) -> Option<Hop> {
         match (topic, receiver) {
             (Topic::Shared(_), Node::Orchestrator) => None,
-            (Topic::State(_) | Topic::Reference | Topic::Command(_) | Topic::Telemetry(_), Node::Orchestrator) => {
-                Some(Hop::ToOrchestrator)
-            }
+            (
+                Topic::State(_) | Topic::Reference | Topic::Command(_) | Topic::Telemetry(_),
+                Node::Orchestrator,
+            ) => Some(Hop::ToOrchestrator),
             (Topic::State(_), _) => Some(Hop::PlantToAgent),
             (Topic::Reference, _) => Some(Hop::LeaderToAgent),
             (Topic::Shared(_), _) => Some(Hop::AgentToNeighbour),
@@ -216,7 +217,10 @@ mod tests {
     fn the_hop_follows_topic_and_receiver() {
         let agent = Node::Role(ProcessId::Agent(2));
         assert_eq!(Hop::of(Topic::State(2), agent), Some(Hop::PlantToAgent));
-        assert_eq!(Hop::of(Topic::Shared(1), agent), Some(Hop::AgentToNeighbour));
+        assert_eq!(
+            Hop::of(Topic::Shared(1), agent),
+            Some(Hop::AgentToNeighbour)
+        );
         assert_eq!(Hop::of(Topic::Shared(1), Node::Orchestrator), None);
         assert_eq!(
             Hop::of(Topic::Command(2), Node::Role(ProcessId::Plant(2))),
