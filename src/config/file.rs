@@ -1,0 +1,77 @@
+use serde::{Deserialize, Serialize};
+
+use super::{
+    CheckSection, ConfigError, DeltaSection, DisturbanceSection, FormationSection, Gains,
+    GraphSection, InitialSection, OutputSection, Remedies, TrajectorySection, Validator,
+    VehicleSection,
+};
+
+/// The raw file, as written by the user.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Tick length (s).
+    pub dt: f64,
+    /// Simulated time (s).
+    pub duration: f64,
+    #[serde(default = "default_gravity")]
+    pub gravity: f64,
+    pub graph: GraphSection,
+    pub formation: FormationSection,
+    pub trajectory: TrajectorySection,
+    pub gains: Gains,
+    pub delta: DeltaSection,
+    #[serde(default)]
+    pub disturbance: DisturbanceSection,
+    pub vehicle: VehicleSection,
+    pub initial: InitialSection,
+    #[serde(default)]
+    pub remedies: Remedies,
+    pub check: CheckSection,
+    #[serde(default)]
+    pub output: OutputSection,
+}
+
+fn default_gravity() -> f64 {
+    9.8
+}
+
+impl ScenarioFile {
+    /// The top-level values, then each section in the file's order; the sections that depend
+    /// on the swarm size, the tick or the run's length are given it.
+    pub(super) fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
+        v.positive(field!(self.dt))?;
+        v.positive(field!(self.duration))?;
+        if self.duration < self.dt {
+            return Err(v.invalid(field!(self.duration).0, "must be at least one tick (dt)"));
+        }
+        v.positive(field!(self.gravity))?;
+        let (key, graph) = field!(self.graph);
+        graph.validate(&v.at(key))?;
+        let uavs = graph.uavs;
+
+        let (key, formation) = field!(self.formation);
+        formation.validate(&v.at(key), uavs)?;
+        let (key, disturbance) = field!(self.disturbance);
+        disturbance.validate(&v.at(key))?;
+        let (key, trajectory) = field!(self.trajectory);
+        trajectory.validate(&v.at(key))?;
+        let (key, gains) = field!(self.gains);
+        gains.validate(&v.at(key))?;
+        let (key, delta) = field!(self.delta);
+        delta.validate(&v.at(key))?;
+        let (key, vehicle) = field!(self.vehicle);
+        vehicle.validate(&v.at(key), uavs)?;
+        let (key, initial) = field!(self.initial);
+        initial.validate(&v.at(key), uavs)?;
+        let (key, remedies) = field!(self.remedies);
+        remedies.validate(&v.at(key), self.dt)?;
+        let (key, check) = field!(self.check);
+        check.validate(&v.at(key), self.duration)?;
+        let (key, output) = field!(self.output);
+        output.validate(&v.at(key))
+    }
+}

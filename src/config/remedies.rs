@@ -1,0 +1,211 @@
+use serde::{Deserialize, Serialize};
+
+use super::{ConfigError, DeltaSection, Validator};
+
+/// Remedies on top of the paper. Every one is off by default (docs/control.md).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Remedies {
+    /// Clip each component of the commanded acceleration `u_i` to `[-a, a]` (m/s^2).
+    pub accel_limit: Option<f64>,
+    /// Keep `u_i3 + g >= min_thrust_accel` so that Remark 1 never inverts the thrust.
+    pub min_thrust_accel: Option<f64>,
+    /// Limit the tilt of the commanded thrust vector (deg).
+    pub tilt_limit_deg: Option<f64>,
+    /// A separate `delta(t)` for the attitude loop (defaults to the position loop's).
+    pub attitude_delta: Option<DeltaSection>,
+    /// sigma-modification (leakage) rates of the adaptive laws.
+    #[serde(default)]
+    pub leakage: Leakage,
+    /// Projection bounds: each estimate is kept in `[-bound, bound]` (`[0, bound]` for `mu`).
+    #[serde(default)]
+    pub projection: Projection,
+    /// Distributed estimate of the leader's velocity `n'` for the followers' feed-forward.
+    pub leader_velocity_estimator: Option<EstimatorGains>,
+    /// Disturbance observers: bandwidths (rad/s) per channel.
+    #[serde(default)]
+    pub disturbance_observer: DisturbanceObserver,
+    /// Second-order command filter on the desired attitude, giving its rate as feed-forward.
+    pub attitude_command_filter: Option<CommandFilter>,
+    /// Remark 1 with the vehicle's measured yaw instead of the estimate `psi_i0`, so the
+    /// desired thrust direction is realised in the heading the vehicle actually has.
+    #[serde(default)]
+    pub remark1_measured_yaw: bool,
+    /// Divide the formation error `chi_i` (8) by `|N_i| + d_i`, so that the position loop's
+    /// gain on the vehicle's own state no longer grows with its number of neighbours.
+    #[serde(default)]
+    pub normalised_consensus: bool,
+    /// Normalised gradient laws for the parameter estimates: `Thetahat' = lambda v eta /
+    /// (1 + v^2)` (19) and `Phihat' = lambda rho xi / (1 + |xi|^2)` (43), so that a large
+    /// regressor (a fast transient, or the rotor imbalance `O` of saturated rotors) cannot
+    /// turn the adaptation into a high-gain loop.
+    #[serde(default)]
+    pub normalised_adaptation: bool,
+    /// A distributed observer of the leader's position `n`, and a term tracking it in `chi_i`.
+    pub leader_position_observer: Option<LeaderPositionObserver>,
+}
+
+/// The leader-position observer remedy: followers estimate `n` by consensus on their
+/// neighbours' estimates (software only, so it can be much faster than the vehicles), and
+/// `chi_i` gains `tracking (h_i - F_i - n_hat_i)`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeaderPositionObserver {
+    /// Consensus rate `c` (1/s) of `n_hat_i' = nu_i + c (mean_j n_hat_j - n_hat_i)`.
+    pub gain: f64,
+    /// Weight of the absolute term `h_i - F_i - n_hat_i` in `chi_i`.
+    pub tracking: f64,
+}
+
+/// One optional value per adaptive estimate of (13), (19), (36), (43): the leakage rates
+/// ([`Leakage`]) or the projection bounds ([`Projection`]).
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerEstimate {
+    pub mu_h: Option<f64>,
+    pub mu_v: Option<f64>,
+    pub theta: Option<f64>,
+    pub mu_m: Option<f64>,
+    pub mu_n: Option<f64>,
+    pub phi: Option<f64>,
+}
+
+impl PerEstimate {
+    /// Every entry with its key.
+    pub fn entries(&self) -> [(&'static str, Option<f64>); 6] {
+        [
+            field!(self.mu_h),
+            field!(self.mu_v),
+            field!(self.theta),
+            field!(self.mu_m),
+            field!(self.mu_n),
+            field!(self.phi),
+        ]
+        .map(|(key, x)| (key, *x))
+    }
+}
+
+/// sigma-modification rates `x' = .. - sigma x` of the adaptive laws.
+pub type Leakage = PerEstimate;
+/// Projection bounds: each estimate is kept in `[-bound, bound]` (`[0, bound]` for `mu`).
+pub type Projection = PerEstimate;
+
+/// The gains of the leader-velocity estimate `nuhat_i`, built like (31): it converges when
+/// `eps2 > sup |n''|` (docs/control.md).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EstimatorGains {
+    pub eps1: f64,
+    pub eps2: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceObserver {
+    /// On `h' = v + w_h` (estimates `w_h`).
+    pub position: Option<f64>,
+    /// On `h' = v + w_h` with `w_h` modelled as a ramp (an extended state observer): estimates
+    /// `w_h` and its rate, which then enters `d alpha/dt`. Instead of `position`.
+    pub position_ramp: Option<f64>,
+    /// On `v' = u + Theta v + w_v` (estimates everything the command does not explain).
+    pub velocity: Option<f64>,
+    /// On the Euler kinematics `m' = n + f + w_m` (estimates `w_m`).
+    pub attitude: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommandFilter {
+    /// Natural frequency (rad/s).
+    pub omega: f64,
+    /// Damping ratio.
+    pub zeta: f64,
+}
+
+impl Remedies {
+    /// Every value a remedy sets is checked, the unset ones are off; `dt` is the tick (s),
+    /// which bounds the leader-position observer's rate.
+    pub(super) fn validate(&self, v: &Validator, dt: f64) -> Result<(), ConfigError> {
+        v.positive_if_set(field!(self.accel_limit))?;
+        v.positive_if_set(field!(self.min_thrust_accel))?;
+        let tilt = field!(self.tilt_limit_deg);
+        v.positive_if_set(tilt)?;
+        if tilt.1.is_some_and(|t| t >= 90.0) {
+            return Err(v.invalid(tilt.0, "must be below 90"));
+        }
+        if let (key, Some(d)) = field!(self.attitude_delta) {
+            d.validate(&v.at(key))?;
+        }
+        for (key, values) in [field!(self.leakage), field!(self.projection)] {
+            values.validate(&v.at(key))?;
+        }
+        if let (key, Some(e)) = field!(self.leader_velocity_estimator) {
+            e.validate(&v.at(key))?;
+        }
+        let (key, o) = field!(self.disturbance_observer);
+        o.validate(&v.at(key))?;
+        if let (key, Some(c)) = field!(self.attitude_command_filter) {
+            c.validate(&v.at(key))?;
+        }
+        if let (key, Some(o)) = field!(self.leader_position_observer) {
+            o.validate(&v.at(key), dt)?;
+        }
+        Ok(())
+    }
+}
+
+impl PerEstimate {
+    /// A rate or a bound, where set, is `> 0` (unset is off).
+    fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
+        self.entries()
+            .iter()
+            .try_for_each(|(key, x)| v.positive_if_set((key, x)))
+    }
+}
+
+impl EstimatorGains {
+    fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
+        v.positive(field!(self.eps1))?;
+        v.non_negative(field!(self.eps2))
+    }
+}
+
+impl DisturbanceObserver {
+    /// Each bandwidth, where set, is `> 0`; `position_ramp` replaces `position`.
+    fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
+        let (position, ramp) = (field!(self.position), field!(self.position_ramp));
+        v.positive_if_set(position)?;
+        v.positive_if_set(ramp)?;
+        if position.1.is_some() && ramp.1.is_some() {
+            return Err(v.invalid(
+                ramp.0,
+                format!("replaces `{}`: set one of the two", position.0),
+            ));
+        }
+        v.positive_if_set(field!(self.velocity))?;
+        v.positive_if_set(field!(self.attitude))
+    }
+}
+
+impl CommandFilter {
+    fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
+        v.positive(field!(self.omega))?;
+        v.positive(field!(self.zeta))
+    }
+}
+
+impl LeaderPositionObserver {
+    fn validate(&self, v: &Validator, dt: f64) -> Result<(), ConfigError> {
+        let gain = field!(self.gain);
+        v.positive(gain)?;
+        v.non_negative(field!(self.tracking))?;
+        // Explicit Euler of the consensus is a convex combination only for c dt <= 1.
+        if self.gain * dt > 1.0 {
+            return Err(v.invalid(
+                gain.0,
+                format!("must be at most 1 / dt = {} (explicit Euler)", 1.0 / dt),
+            ));
+        }
+        Ok(())
+    }
+}
