@@ -49,29 +49,17 @@ impl ScenarioFile {
             return Err(v.invalid(field!(self.duration).0, "must be at least one tick (dt)"));
         }
         v.positive(field!(self.gravity))?;
-        let (key, graph) = field!(self.graph);
-        graph.validate(&v.at(key))?;
-        let uavs = graph.uavs;
-
-        let (key, formation) = field!(self.formation);
-        formation.validate(&v.at(key), uavs)?;
-        let (key, disturbance) = field!(self.disturbance);
-        disturbance.validate(&v.at(key))?;
-        let (key, trajectory) = field!(self.trajectory);
-        trajectory.validate(&v.at(key))?;
-        let (key, gains) = field!(self.gains);
-        gains.validate(&v.at(key))?;
-        let (key, delta) = field!(self.delta);
-        delta.validate(&v.at(key))?;
-        let (key, vehicle) = field!(self.vehicle);
-        vehicle.validate(&v.at(key), uavs)?;
-        let (key, initial) = field!(self.initial);
-        initial.validate(&v.at(key), uavs)?;
-        let (key, remedies) = field!(self.remedies);
-        remedies.validate(&v.at(key), self.dt)?;
-        let (key, check) = field!(self.check);
-        check.validate(&v.at(key), self.duration)?;
-        let (key, output) = field!(self.output);
-        output.validate(&v.at(key))
+        section!(v, self.graph)?;
+        let uavs = self.graph.uavs;
+        section!(v, self.formation, uavs)?;
+        section!(v, self.disturbance)?;
+        section!(v, self.trajectory)?;
+        section!(v, self.gains)?;
+        section!(v, self.delta)?;
+        section!(v, self.vehicle, uavs)?;
+        section!(v, self.initial, uavs)?;
+        section!(v, self.remedies, self.dt)?;
+        section!(v, self.check, self.duration)?;
+        section!(v, self.output)
     }
 }

@@ -6,8 +6,8 @@
 //!
 //! One file per section of the scenario file, each holding the section's fields and the checks
 //! on them (`validate`), so that a field and its check are read and changed together. The key
-//! an error names is built from the field's own identifier ([`field!`]) and the section's place
-//! in the file ([`Validator::at`]), never typed by hand: it cannot drift from the serde name.
+//! an error names is built from the field's own identifier (`field!`, `section!`) and the
+//! section's place in the file, never typed by hand: it cannot drift from the serde name.
 
 use std::fmt::Display;
 use std::path::Path;
@@ -21,6 +21,20 @@ macro_rules! field {
     };
     ($f:ident) => {
         (stringify!($f), $f)
+    };
+}
+
+/// `section!(v, s.f, args..)`: `s.f.validate(v', args..)` with `v'` the validator `v` scoped
+/// to the key of field `f`; `section!(v, optional s.f, args..)` the same for an `Option` field,
+/// where unset is valid.
+macro_rules! section {
+    ($v:expr, optional $s:ident . $f:ident $(, $arg:expr)*) => {
+        $s.$f
+            .as_ref()
+            .map_or(Ok(()), |x| x.validate(&$v.at(stringify!($f)) $(, $arg)*))
+    };
+    ($v:expr, $s:ident . $f:ident $(, $arg:expr)*) => {
+        $s.$f.validate(&$v.at(stringify!($f)) $(, $arg)*)
     };
 }
 

@@ -133,24 +133,13 @@ impl Remedies {
         if tilt.1.is_some_and(|t| t >= 90.0) {
             return Err(v.invalid(tilt.0, "must be below 90"));
         }
-        if let (key, Some(d)) = field!(self.attitude_delta) {
-            d.validate(&v.at(key))?;
-        }
-        for (key, values) in [field!(self.leakage), field!(self.projection)] {
-            values.validate(&v.at(key))?;
-        }
-        if let (key, Some(e)) = field!(self.leader_velocity_estimator) {
-            e.validate(&v.at(key))?;
-        }
-        let (key, o) = field!(self.disturbance_observer);
-        o.validate(&v.at(key))?;
-        if let (key, Some(c)) = field!(self.attitude_command_filter) {
-            c.validate(&v.at(key))?;
-        }
-        if let (key, Some(o)) = field!(self.leader_position_observer) {
-            o.validate(&v.at(key), dt)?;
-        }
-        Ok(())
+        section!(v, optional self.attitude_delta)?;
+        section!(v, self.leakage)?;
+        section!(v, self.projection)?;
+        section!(v, optional self.leader_velocity_estimator)?;
+        section!(v, self.disturbance_observer)?;
+        section!(v, optional self.attitude_command_filter)?;
+        section!(v, optional self.leader_position_observer, dt)
     }
 }
 

@@ -54,8 +54,7 @@ impl TrajectorySection {
     /// The path's keys sit in the section itself (it is flattened), the yaw's under `yaw`.
     pub(super) fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
         self.path.validate(v)?;
-        let (key, yaw) = field!(self.yaw);
-        yaw.validate(&v.at(key))
+        section!(v, self.yaw)
     }
 }
 

@@ -72,8 +72,7 @@ impl VehicleSection {
     /// The default vehicle and the override ids. The overridden values are checked on the
     /// vehicles they make ([`VehicleSection::resolve`]).
     pub(super) fn validate(&self, v: &Validator, uavs: usize) -> Result<(), ConfigError> {
-        let (key, default) = field!(self.default);
-        default.validate(&v.at(key))?;
+        section!(v, self.default)?;
         let (key, overrides) = field!(self.overrides);
         for (k, o) in overrides.iter().enumerate() {
             if o.uav == 0 || o.uav > uavs {
