@@ -49,6 +49,8 @@ mod initial;
 mod output;
 mod remedies;
 mod scenario;
+#[cfg(test)]
+mod tests;
 mod trajectory;
 mod vehicle;
 
