@@ -290,16 +290,16 @@ impl<'g> Wiring<'g> {
                 .map(Node::Role)
                 .collect(),
             Topic::Ready(_) => vec![Node::Orchestrator],
-            Topic::Reference => self
-                .leader_linked()
-                .map(agent)
-                .chain([Node::Orchestrator])
-                .collect(),
-            Topic::State(i) => vec![agent(i), Node::Orchestrator],
-            // The orchestrator reads shared data only to name a stall, so it is not woken.
+            // The orchestrator is woken by the commands alone: agent i sends its command of
+            // tick k after it had state k of plant i, the reference k (if d_i > 0), and sent
+            // its shared data and telemetry k, so once every command of k is in, so is the
+            // rest of the tick (some agent sees the leader). A wake-up is a context switch
+            // (notes §9): waking it for every state and the reference too cost N + 1 more a
+            // tick.
+            Topic::Reference => self.leader_linked().map(agent).collect(),
+            Topic::State(i) => vec![agent(i)],
             Topic::Shared(i) => self.neighbours(i).map(agent).collect(),
             Topic::Command(i) => vec![Node::Role(ProcessId::Plant(i)), Node::Orchestrator],
-            // Sent just before the command, which wakes the orchestrator for both.
             Topic::Telemetry(_) => Vec::new(),
         }
     }

@@ -219,6 +219,18 @@ pub fn pin_to(cpus: &[usize]) -> Result<()> {
     Ok(())
 }
 
+/// The CPUs of `--pin`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CpuList(pub Vec<usize>);
+
+impl std::str::FromStr for CpuList {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        parse_cpus(s).map(CpuList)
+    }
+}
+
 /// `0`, `0,1` or `0-3`: the CPUs of `--pin`.
 pub fn parse_cpus(s: &str) -> Result<Vec<usize>, String> {
     let mut cpus = Vec::new();

@@ -683,8 +683,8 @@ pub struct BenchArgs {
     pub wait: WaitStrategy,
     /// Run every process on these CPUs, e.g. 0 or 0-1 (default: wherever the scheduler puts
     /// them).
-    #[arg(long, value_name = "CPUS", value_parser = crate::bench::parse_cpus)]
-    pub pin: Option<Vec<usize>>,
+    #[arg(long, value_name = "CPUS")]
+    pub pin: Option<crate::bench::CpuList>,
     /// Print the report as one JSON object (ticks per second under `ticks_per_s`).
     #[arg(long)]
     pub json: bool,
@@ -708,7 +708,7 @@ pub struct BenchArgs {
 fn bench(args: &BenchArgs) -> Result<ExitCode> {
     init_orchestrator_logging();
     if let Some(cpus) = &args.pin {
-        crate::bench::pin_to(cpus)?;
+        crate::bench::pin_to(&cpus.0)?;
     }
     let out = args
         .out

@@ -388,6 +388,10 @@ fn open_event(
         .map_or(s.max_nodes, |n| n + s.max_listeners);
     node.service_builder(&name)
         .event()
+        // Notifications carry no id here (`notify()` uses 0); with the default range of 256
+        // ids every wake-up drains 256 counters, about 1.3 us each time (notes §9.2). Every
+        // process sets it: the creator's value wins, and a different one fails to open.
+        .event_id_max_value(0)
         .max_listeners(s.max_listeners)
         .max_notifiers(notifiers)
         .max_nodes(nodes)
