@@ -53,6 +53,16 @@ pub const QUEUE_DEPTH: usize = {
     (if data > grants { data } else { grants }) as usize
 };
 
+/// Whether an agent's telemetry of tick `k` wakes the orchestrator: only on the last tick of
+/// each grant stride, the one whose completion makes the next grant due. The orchestrator
+/// then wakes once per stride and drains every input of its ticks, so its cost per tick stays
+/// linear in the swarm (woken by every command, it polled its `4N` inputs up to `N` times a
+/// tick). The telemetry is an agent's last send of a tick, after its command: once all of a
+/// tick's telemetry is in, so is the rest of the tick.
+pub fn wakes_orchestrator(k: u64) -> bool {
+    (k + 1).is_multiple_of(GRANT_STRIDE)
+}
+
 /// The grant sent after the orchestrator has received `received` ticks completely, if one
 /// is due (module docs).
 pub fn grant_after(received: u64) -> Option<u64> {

@@ -290,17 +290,19 @@ impl<'g> Wiring<'g> {
                 .map(Node::Role)
                 .collect(),
             Topic::Ready(_) => vec![Node::Orchestrator],
-            // The orchestrator is woken by the commands alone: agent i sends its command of
-            // tick k after it had state k of plant i, the reference k (if d_i > 0), and sent
-            // its shared data and telemetry k, so once every command of k is in, so is the
-            // rest of the tick (some agent sees the leader). A wake-up is a context switch
-            // (notes §9): waking it for every state and the reference too cost N + 1 more a
-            // tick.
+            // The orchestrator is woken by the agents' telemetry alone, and only on the last
+            // tick of each grant stride (`lockstep::wakes_orchestrator`): agent i sends its
+            // telemetry of tick k last, after state k of plant i, the reference k (if
+            // d_i > 0), its shared data and its command k reached it, so once every
+            // telemetry of k is in, so is the rest of the tick (some agent sees the leader).
+            // A wake-up is a context switch (notes §9): waking it for every state, the
+            // reference and every command cost 2N + 1 a tick, and as many polls of its 4N
+            // inputs.
             Topic::Reference => self.leader_linked().map(agent).collect(),
             Topic::State(i) => vec![agent(i)],
             Topic::Shared(i) => self.neighbours(i).map(agent).collect(),
-            Topic::Command(i) => vec![Node::Role(ProcessId::Plant(i)), Node::Orchestrator],
-            Topic::Telemetry(_) => Vec::new(),
+            Topic::Command(i) => vec![Node::Role(ProcessId::Plant(i))],
+            Topic::Telemetry(_) => vec![Node::Orchestrator],
         }
     }
 

@@ -141,9 +141,15 @@ fn process_run(
     let mut last = start;
     for k in 0..opts.ticks {
         swarm.tick(k, &mut buf)?;
-        let now = Instant::now();
-        tick_ns.saturating_record(((now - last).as_nanos() as u64).max(1));
-        last = now;
+        // The orchestrator is woken once per grant stride and then takes the stride's ticks at
+        // once: a tick's wall time is its stride's, shared out.
+        if quadswarm::lockstep::wakes_orchestrator(k) || k + 1 == opts.ticks {
+            let now = Instant::now();
+            let ticks = k % quadswarm::lockstep::GRANT_STRIDE + 1;
+            let per_tick = ((now - last).as_nanos() as u64 / ticks).max(1);
+            tick_ns.saturating_record_n(per_tick, ticks);
+            last = now;
+        }
         digest.frame(&buf);
         if k % 1000 == 0 {
             bar.set_position(k);

@@ -116,8 +116,10 @@ pub struct RunArgs {
     /// Do not show the progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// How the processes wait for messages: block, spin, or spin:<duration> (e.g. spin:20us).
-    #[arg(long, default_value = "block")]
+    /// How the processes wait for messages: block (sleep in the kernel), spin (poll and yield
+    /// the CPU, never sleep) or spin:<duration> (poll and yield that long, then sleep). The
+    /// default is the fastest measured here (BENCHMARKS.md).
+    #[arg(long, default_value = DEFAULT_WAIT)]
     pub wait: WaitStrategy,
     /// Stop the run when no tick completed for this long (s), naming the process the swarm
     /// waits for. A tick takes well under a millisecond; 5 s allows for a loaded machine.
@@ -136,6 +138,12 @@ pub struct RunArgs {
     #[arg(long, hide = true, value_parser = quadswarm::wiring::parse_targeted_fault)]
     pub inject: Vec<(ProcessId, Fault)>,
 }
+
+/// How the processes of a run wait by default: poll and yield the CPU for up to 1 ms, then
+/// sleep. On 2 vCPUs it gave paper5 2.3x the ticks/s of sleeping at once, and more on every
+/// swarm of the sweep up to 40 UAVs (BENCHMARKS.md); after 1 ms without input (a stalled or
+/// debugged swarm) everyone sleeps.
+pub const DEFAULT_WAIT: &str = "spin:1ms";
 
 /// Seconds without a completed tick before a run is stopped.
 pub const DEFAULT_WATCHDOG: f64 = 5.0;
@@ -159,7 +167,7 @@ impl Default for RunArgs {
             threads: false,
             out: None,
             quiet: false,
-            wait: WaitStrategy::Block,
+            wait: DEFAULT_WAIT.parse().unwrap_or_default(),
             watchdog: DEFAULT_WATCHDOG,
             external: Vec::new(),
             wrap: Vec::new(),
@@ -678,8 +686,8 @@ pub struct BenchArgs {
     /// Ticks to run (at most the scenario's).
     #[arg(long, default_value_t = 10_000)]
     pub ticks: u64,
-    /// How the processes wait for messages: block, spin, or spin:<duration>.
-    #[arg(long, default_value = "block")]
+    /// How the processes wait for messages: block, spin, or spin:<duration> (see `run`).
+    #[arg(long, default_value = DEFAULT_WAIT)]
     pub wait: WaitStrategy,
     /// Run every process on these CPUs, e.g. 0 or 0-1 (default: wherever the scheduler puts
     /// them).

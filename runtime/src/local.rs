@@ -235,7 +235,9 @@ impl transport::Endpoint for LocalEndpoint {
                     if start.elapsed() >= spin.min(timeout) {
                         break self.collect(deadline(timeout.saturating_sub(start.elapsed())));
                     }
-                    std::hint::spin_loop();
+                    // Yield, not spin: on a CPU shared with the sender, spinning keeps it from
+                    // running; a yield hands it the CPU and costs no wake-up.
+                    std::thread::yield_now();
                 }
             }
         })
@@ -260,6 +262,15 @@ impl<T: Message> Publish<T> for LocalPublisher<T> {
     /// Fails with [`TransportError::BufferFull`] if a queue held [`QUEUE_DEPTH`] samples (the
     /// others got it, and every reader was still woken).
     fn send(&self, value: T) -> Result<usize> {
+        let delivered = self.deliver(value);
+        for inbox in &self.wake {
+            *lock(&inbox.pending) += 1;
+            inbox.signal.notify_one();
+        }
+        delivered
+    }
+
+    fn deliver(&self, value: T) -> Result<usize> {
         let mut delivered = 0;
         let mut full = false;
         for queue in lock(&self.channel.queues).iter() {
@@ -270,10 +281,6 @@ impl<T: Message> Publish<T> for LocalPublisher<T> {
                 q.push_back(value);
                 delivered += 1;
             }
-        }
-        for inbox in &self.wake {
-            *lock(&inbox.pending) += 1;
-            inbox.signal.notify_one();
         }
         if full {
             return Err(TransportError::BufferFull {

@@ -52,6 +52,16 @@ impl<E: Endpoint, T: Message + Stamped> Outbox<E, T> {
         value.set_sent_ns(latency::now_ns());
         self.publisher.send(value)
     }
+
+    /// Sends `value`, stamped now, waking its readers only if `wake`.
+    pub fn send_waking(&self, mut value: T, wake: bool) -> Result<usize, TransportError> {
+        value.set_sent_ns(latency::now_ns());
+        if wake {
+            self.publisher.send(value)
+        } else {
+            self.publisher.deliver(value)
+        }
+    }
 }
 
 /// One tick-checked input: keeps one message of lookahead, refuses stale ticks, and records
@@ -182,7 +192,13 @@ impl<E: Endpoint> RoleLink<E> {
                     seconds: start.elapsed().as_secs_f64(),
                 });
             }
-            wait(&self.endpoint, self.opts.wait, Duration::from_millis(500))?;
+            // With a watchdog, look at the clock twice a second; without one (the roles the
+            // orchestrator supervises), block: a finite wait costs a timer on some backends.
+            let slice = match self.opts.watchdog {
+                Some(_) => Duration::from_millis(500),
+                None => Duration::MAX,
+            };
+            wait(&self.endpoint, self.opts.wait, slice)?;
         }
     }
 

@@ -76,6 +76,10 @@ pub trait Publish<T: Message> {
     /// names. Returns the number of subscribers reached.
     fn send(&self, value: T) -> Result<usize>;
 
+    /// Delivers like [`send`](Self::send) but wakes nobody: for readers that a later send of
+    /// the same sender wakes (the wiring says which).
+    fn deliver(&self, value: T) -> Result<usize>;
+
     /// Subscribers attached to the topic now (in any process).
     fn subscriber_count(&self) -> usize;
 }

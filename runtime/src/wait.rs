@@ -16,8 +16,8 @@ pub enum WaitStrategy {
     /// Do not look at the inbox at all: return at once after a spin-loop hint and a
     /// `yield_now`; the caller polls its inlets. Costs a full core per process.
     Spin,
-    /// Poll the inbox (without blocking) for up to `spin`, then block for the rest of the
-    /// timeout.
+    /// Poll the inbox for up to `spin`, yielding the CPU between polls (a sender on the same
+    /// CPU runs, and its send needs no wake-up), then block for the rest of the timeout.
     SpinThenBlock { spin: Duration },
 }
 

@@ -74,7 +74,7 @@ pub struct BenchReport {
     pub wall_s: f64,
     pub ticks_per_s: f64,
     pub real_time_factor: f64,
-    /// Wall time between consecutive ticks completed at the orchestrator.
+    /// Wall time per tick at the orchestrator, each grant stride's shared out over its ticks.
     pub tick: Quantiles,
     /// Send to receive, per kind of hop (empty with `--no-hops`).
     pub hops: BTreeMap<String, Quantiles>,

@@ -2,6 +2,7 @@
 
 use anyhow::Result;
 use quadswarm::Scenario;
+use quadswarm::lockstep;
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
 use quadswarm::wiring::{ProcessId, Topic, Wiring};
 use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
@@ -13,6 +14,8 @@ pub type ProcessArgs = super::UavRoleArgs;
 
 pub struct AgentRole<E: Endpoint> {
     agent: Agent,
+    /// The run's ticks: the last one wakes the orchestrator too.
+    ticks: u64,
     plant: ProcessId,
     state: TickInlet<E, PlantState>,
     /// Only if `d_i > 0`.
@@ -43,6 +46,7 @@ impl<E: Endpoint> AgentRole<E> {
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Self {
             agent: Agent::new(AgentConfig::from_scenario(scenario, i - 1)),
+            ticks: scenario.ticks,
             plant: ProcessId::Plant(i),
             state: TickInlet::open(endpoint, Topic::state(i))?,
             reference,
@@ -91,8 +95,7 @@ impl<E: Endpoint> RoleStep<E> for AgentRole<E> {
     type Error = anyhow::Error;
 
     /// Own state (and the reference iff `d_i > 0`), then the shared data out and the
-    /// neighbours' in, then the step; telemetry goes before the command, which wakes the
-    /// orchestrator for both.
+    /// neighbours' in, then the step; the command out, then the telemetry.
     fn tick(&mut self, link: &mut RoleLink<E>, k: u64) -> Result<Flow> {
         if link.nan_at(k) {
             self.agent.inject_nan();
@@ -119,8 +122,11 @@ impl<E: Endpoint> RoleStep<E> for AgentRole<E> {
             neighbours: &all,
             leader: leader.as_ref(),
         })?;
-        self.telemetry.send(out.telemetry)?;
+        // The command first: the telemetry is the tick's last send, and the only one that
+        // may wake the orchestrator (wiring.rs).
         self.command.send(out.command)?;
+        let wake = lockstep::wakes_orchestrator(k) || k + 1 == self.ticks;
+        self.telemetry.send_waking(out.telemetry, wake)?;
         Ok(Flow::Continue)
     }
 }

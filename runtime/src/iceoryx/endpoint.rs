@@ -14,7 +14,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::{BackpressureAction, SendError};
 use iceoryx2::prelude::{
     BackpressureStrategy, Node, NodeBuilder, NodeName, PortFactory as _, ServiceName,
-    SignalHandlingMode, ZeroCopySend, ipc,
+    SignalHandlingMode, ZeroCopySend,
 };
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 use quadswarm::messages::Message;
@@ -24,8 +24,8 @@ use super::sizing::{PortLimits, RunLimits, ServiceSizing};
 use crate::error::{Result, TransportError, service_error};
 use crate::wait::{WaitOutcome, WaitStrategy};
 
-/// iceoryx2 service variant: inter-process, single-threaded ports.
-type Svc = ipc::Service;
+use super::Svc;
+use super::timer::{TIMER_EVENT, Timer};
 
 /// A message as iceoryx2 places it in shared memory. The core's messages know no transport,
 /// so the shared-memory promise is made here, from theirs.
@@ -72,6 +72,9 @@ pub struct Endpoint {
     notifiers: RefCell<HashMap<String, Rc<Wake>>>,
     _inbox: event::PortFactory<Svc>,
     node: Node<Svc>,
+    /// Started by the first finite wait (timer.rs).
+    timer: std::cell::OnceCell<Timer>,
+    ns: RunNamespace,
     name: String,
     inbox: String,
     run_id: String,
@@ -150,6 +153,8 @@ impl Endpoint {
             notifiers: RefCell::new(HashMap::new()),
             _inbox: inbox_service,
             node,
+            timer: std::cell::OnceCell::new(),
+            ns: ns.clone(),
             name: process_name.to_owned(),
             inbox,
             run_id: ns.run_id().to_owned(),
@@ -228,8 +233,8 @@ impl Endpoint {
     /// * [`WaitStrategy::Block`]: sleeps in the kernel;
     /// * [`WaitStrategy::Spin`]: does not look at the inbox, returns
     ///   [`WaitOutcome::Polled`] at once (after a spin hint and `yield_now`);
-    /// * [`WaitStrategy::SpinThenBlock`]: polls the inbox without blocking for up to `spin`
-    ///   (each poll is a system call), then sleeps for the rest of `timeout`.
+    /// * [`WaitStrategy::SpinThenBlock`]: polls the inbox, yielding the CPU between polls, for
+    ///   up to `spin`, then sleeps for the rest of `timeout`.
     ///
     /// Fails with [`TransportError::Interrupted`] if a signal with an installed handler
     /// interrupted the wait.
@@ -245,43 +250,90 @@ impl Endpoint {
                 let start = Instant::now();
                 let spin = spin.min(timeout);
                 loop {
-                    let events = self.listener_result(self.listener.try_wait(|_| {}))?;
+                    let events = self.poll()?;
                     if events > 0 {
                         return Ok(WaitOutcome::Woken { events });
                     }
                     if start.elapsed() >= spin {
                         break;
                     }
-                    std::hint::spin_loop();
+                    // Yield, not spin: on a CPU shared with the sender, spinning keeps it from
+                    // running; a yield hands it the CPU and costs no wake-up.
+                    std::thread::yield_now();
                 }
                 self.block(timeout.saturating_sub(start.elapsed()))
             }
         }
     }
 
+    /// The data notifications collected without blocking (a stale timer event is dropped).
+    fn poll(&self) -> Result<u64> {
+        let mut data = 0;
+        self.listener_result(self.listener.try_wait(|a| {
+            if a.id != TIMER_EVENT {
+                data += a.count;
+            }
+        }))?;
+        Ok(data)
+    }
+
     fn block(&self, timeout: Duration) -> Result<WaitOutcome> {
         if timeout.is_zero() {
-            let events = self.listener_result(self.listener.try_wait(|_| {}))?;
+            let events = self.poll()?;
             return Ok(if events > 0 {
                 WaitOutcome::Woken { events }
             } else {
                 WaitOutcome::TimedOut
             });
         }
-        if timeout >= FOREVER {
-            let events = self.listener_result(self.listener.blocking_wait(|_| {}))?;
-            return Ok(WaitOutcome::Woken { events });
-        }
         let start = Instant::now();
-        let events =
-            self.listener_result(self.listener.timed_wait(|_| {}, timeout.max(MIN_TIMEOUT)))?;
-        Ok(if events > 0 || start.elapsed() < timeout {
-            // An early return without events is a wake-up whose events an earlier wait
-            // already collected; harmless, the caller drains its inlets and waits again.
-            WaitOutcome::Woken { events }
-        } else {
-            WaitOutcome::TimedOut
-        })
+        loop {
+            let left = timeout.saturating_sub(start.elapsed());
+            if timeout < FOREVER {
+                if left.is_zero() {
+                    return Ok(WaitOutcome::TimedOut);
+                }
+                self.timer()?.arm(left.max(MIN_TIMEOUT));
+            }
+            let (mut data, mut timer) = (0, false);
+            self.listener_result(self.listener.blocking_wait(|a| {
+                if a.id == TIMER_EVENT {
+                    timer = true;
+                } else {
+                    data += a.count;
+                }
+            }))?;
+            if data > 0 || (!timer && timeout >= FOREVER) {
+                // Without data: a wake-up whose events an earlier wait collected; harmless,
+                // the caller drains its inlets and waits again.
+                return Ok(WaitOutcome::Woken { events: data });
+            }
+            // A timer event: this wait's deadline, or a stale one of an earlier wait.
+        }
+    }
+
+    /// The timer of finite waits, started on first use.
+    fn timer(&self) -> Result<&Timer> {
+        if let Some(t) = self.timer.get() {
+            return Ok(t);
+        }
+        let (process, inbox) = (self.name.clone(), self.inbox.clone());
+        let (sizing, limits) = (self.sizing, self.limits.clone());
+        let timer = Timer::start(
+            self.name.clone(),
+            move |node| {
+                let service =
+                    open_event(node, &process, &inbox, &sizing, &limits, &process).ok()?;
+                let notifier = service.notifier_builder().create().ok()?;
+                Some(move || {
+                    let _service = &service;
+                    let _ = notifier.notify_with_custom_event_id(TIMER_EVENT);
+                })
+            },
+            self.ns.iceoryx_config(),
+        )
+        .map_err(|e| service_error(&self.name, &self.inbox, "start the wait timer", e))?;
+        Ok(self.timer.get_or_init(|| timer))
     }
 
     fn listener_result(&self, r: std::result::Result<u64, ListenerWaitError>) -> Result<u64> {
@@ -388,10 +440,10 @@ fn open_event(
         .map_or(s.max_nodes, |n| n + s.max_listeners);
     node.service_builder(&name)
         .event()
-        // Notifications carry no id here (`notify()` uses 0); with the default range of 256
-        // ids every wake-up drains 256 counters, about 1.3 us each time (notes §9.2). Every
+        // Two event ids: data (0, `notify()`) and the wait timer's (1). With the default range
+        // of 256 every wake-up drains 256 counters, about 1.3 us each time (notes §9.2). Every
         // process sets it: the creator's value wins, and a different one fails to open.
-        .event_id_max_value(0)
+        .event_id_max_value(TIMER_EVENT.as_value())
         .max_listeners(s.max_listeners)
         .max_notifiers(notifiers)
         .max_nodes(nodes)
@@ -428,19 +480,24 @@ impl<T: Message> Outlet<T> {
     /// Fails with [`TransportError::BufferFull`] if a subscriber's buffer was full (the others
     /// got the sample and every inbox was still notified).
     pub fn send(&self, value: T) -> Result<usize> {
-        let sent = self.publisher.send_copy(Wire(value)).map_err(|e| match e {
-            SendError::UnableToDeliver => TransportError::BufferFull {
-                process: self.process.clone(),
-                service: self.service.clone(),
-            },
-            e => service_error(&self.process, &self.service, "send", e),
-        });
+        let sent = self.deliver(value);
         for w in &self.wake {
             w.notifier
                 .notify()
                 .map_err(|e| service_error(&self.process, &w.inbox, "notify", e))?;
         }
         sent
+    }
+
+    /// [`send`](Self::send) without waking anyone: for readers a later send wakes.
+    pub fn deliver(&self, value: T) -> Result<usize> {
+        self.publisher.send_copy(Wire(value)).map_err(|e| match e {
+            SendError::UnableToDeliver => TransportError::BufferFull {
+                process: self.process.clone(),
+                service: self.service.clone(),
+            },
+            e => service_error(&self.process, &self.service, "send", e),
+        })
     }
 
     /// Subscribers currently attached to the service (in any process).

@@ -18,7 +18,9 @@
 mod endpoint;
 mod namespace;
 pub mod pingpong;
+mod service;
 mod sizing;
+mod timer;
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -30,6 +32,10 @@ use quadswarm::messages::Message;
 use quadswarm::wiring::{Node, Port, ProcessId, Topic, Wiring};
 
 pub use endpoint::{Endpoint, Inlet, Outlet};
+pub use service::SemaphoreIpc;
+
+/// The iceoryx2 service variant of every process of a run (service.rs).
+pub(crate) type Svc = SemaphoreIpc;
 pub use namespace::{CleanupReport, MAX_RUN_ID_LEN, ROOT_BASE, RunNamespace, RunOwner};
 pub use sizing::{PortLimits, RunLimits, ServiceSizing};
 
@@ -127,6 +133,10 @@ impl transport::Endpoint for IceoryxEndpoint {
 impl<T: Message> Publish<T> for Outlet<T> {
     fn send(&self, value: T) -> Result<usize> {
         Outlet::send(self, value)
+    }
+
+    fn deliver(&self, value: T) -> Result<usize> {
+        Outlet::deliver(self, value)
     }
 
     fn subscriber_count(&self) -> usize {

@@ -20,7 +20,7 @@ use std::path::{Path as StdPath, PathBuf};
 use std::time::Duration;
 
 use iceoryx2::config::Config;
-use iceoryx2::prelude::{CallbackProgression, FileName, Node, NodeState, ipc};
+use iceoryx2::prelude::{CallbackProgression, FileName, Node, NodeState};
 use iceoryx2::prelude::{Path as IoxPath, SemanticString};
 
 use crate::error::{Result, TransportError};
@@ -180,7 +180,7 @@ impl RunNamespace {
             return Ok(false);
         }
         let mut alive = false;
-        Node::<ipc::Service>::list(&self.iceoryx_config(), |state| {
+        Node::<super::Svc>::list(&self.iceoryx_config(), |state| {
             if matches!(state, NodeState::Alive(_)) {
                 alive = true;
                 CallbackProgression::Stop
