@@ -75,7 +75,7 @@ pub fn bench(
     let run = process_run(scenario, config, out, opts, show_progress)?;
     let (inproc_wall, inproc_digest) = inproc_run(scenario, opts.ticks)?;
     let floor = if opts.pingpong_rounds > 0 {
-        floor::measure(out, opts.pingpong_rounds)?
+        floor::measure(out, opts.pingpong_rounds, opts.wait)?
     } else {
         Vec::new()
     };

@@ -25,23 +25,25 @@ pub struct FloorRow {
     pub hop_us: f64,
 }
 
-/// The strategies the floor is measured with: the default and the spinning one.
-fn strategies() -> [WaitStrategy; 2] {
-    [
-        WaitStrategy::Block,
-        WaitStrategy::SpinThenBlock {
-            spin: std::time::Duration::from_micros(20),
+/// The strategies the floor is measured with: sleeping, and the bench's own (or spinning, if
+/// the bench sleeps).
+fn strategies(bench: WaitStrategy) -> Vec<WaitStrategy> {
+    let other = match bench {
+        WaitStrategy::Block => WaitStrategy::SpinThenBlock {
+            spin: std::time::Duration::from_millis(1),
         },
-    ]
+        w => w,
+    };
+    vec![WaitStrategy::Block, other]
 }
 
 /// Measures `rounds` round trips per strategy; the echo side's log goes under `out/logs`.
-pub fn measure(out: &Path, rounds: u64) -> Result<Vec<FloorRow>> {
+pub fn measure(out: &Path, rounds: u64, bench: WaitStrategy) -> Result<Vec<FloorRow>> {
     let exe = std::env::current_exe().context("cannot locate the running executable")?;
     let logs = out.join("logs");
     std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
     let mut rows = Vec::new();
-    for (i, wait) in strategies().into_iter().enumerate() {
+    for (i, wait) in strategies(bench).into_iter().enumerate() {
         let ns = RunNamespace::new(format!("{}-pp{i}", std::process::id()))?;
         let owner = ns
             .claim()
