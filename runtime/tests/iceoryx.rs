@@ -4,6 +4,10 @@
 //! concurrent simulation run, never share a namespace, and every test cleans up through a
 //! guard, even when it fails.
 
+mod common;
+
+use common::NsGuard;
+
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Command as Process, Stdio};
 use std::time::{Duration, Instant};
@@ -15,33 +19,6 @@ use quadswarm_runtime::transport::{TransportError, WaitOutcome, WaitStrategy};
 /// Longest a healthy test ever waits for one message; a lost wake-up shows up as a panic
 /// instead of a hang.
 const STALL: Duration = Duration::from_secs(10);
-
-/// Cleans the namespace up when created (leftovers of an earlier process with the same pid)
-/// and when dropped, also while unwinding from a failed assertion.
-struct NsGuard(RunNamespace);
-
-impl NsGuard {
-    fn new(tag: &str) -> Self {
-        let ns = RunNamespace::new(format!("{}-{tag}", std::process::id())).expect("run id");
-        ns.cleanup().expect("initial cleanup");
-        NsGuard(ns)
-    }
-}
-
-impl std::ops::Deref for NsGuard {
-    type Target = RunNamespace;
-    fn deref(&self) -> &RunNamespace {
-        &self.0
-    }
-}
-
-impl Drop for NsGuard {
-    fn drop(&mut self) {
-        if let Err(e) = self.0.cleanup() {
-            eprintln!("cleanup of {} failed: {e}", self.0.run_id());
-        }
-    }
-}
 
 fn sizing() -> ServiceSizing {
     ServiceSizing::for_swarm(1, 2)

@@ -7,6 +7,10 @@
 //! `QUADSWARM_PINGPONG_ROUNDS=<n>` changes the number of measured rounds, e.g. to measure
 //! pinned and unpinned (the child inherits the CPU affinity of `taskset -c 0 cargo test …`).
 
+mod common;
+
+use common::NsGuard;
+
 use std::process::{Command as Process, Stdio};
 use std::time::Duration;
 
@@ -22,26 +26,6 @@ const PINGS_ENV: &str = "QUADSWARM_PINGPONG_CHILD_PINGS";
 const ROUNDS_ENV: &str = "QUADSWARM_PINGPONG_ROUNDS";
 const ROUNDS: u64 = 2_000;
 const WARMUP: u64 = 200;
-
-/// Cleans the namespace up when created (leftovers of an earlier process with the same pid)
-/// and when dropped, also while unwinding from a failed assertion.
-struct NsGuard(RunNamespace);
-
-impl NsGuard {
-    fn new(tag: &str) -> Self {
-        let ns = RunNamespace::new(format!("{}-{tag}", std::process::id())).expect("run id");
-        ns.cleanup().expect("initial cleanup");
-        NsGuard(ns)
-    }
-}
-
-impl Drop for NsGuard {
-    fn drop(&mut self) {
-        if let Err(e) = self.0.cleanup() {
-            eprintln!("cleanup of {} failed: {e}", self.0.run_id());
-        }
-    }
-}
 
 /// Not a test: the `pong` process that [`round_trips`] starts.
 #[test]
