@@ -44,6 +44,8 @@ pub struct BenchOptions {
     pub pingpong_rounds: u64,
     /// Hop latencies (costs a clock read per message received).
     pub hops: bool,
+    /// Set by Ctrl-C: the run stops at its next look at the children, cleaning up.
+    pub interrupted: Arc<AtomicBool>,
 }
 
 /// A process run of the bench.
@@ -126,8 +128,7 @@ fn process_run(
         // The roles stop, alive, after the bench's ticks: their CPU time is read then.
         grant_cap: Some(opts.ticks),
     };
-    let interrupted = Arc::new(AtomicBool::new(false));
-    let mut swarm = ProcessSwarm::start(scenario, config, out, popts, interrupted)?;
+    let mut swarm = ProcessSwarm::start(scenario, config, out, popts, opts.interrupted.clone())?;
     if opts.hops {
         latency::enable();
     }

@@ -725,11 +725,16 @@ fn bench(args: &BenchArgs) -> Result<ExitCode> {
     std::fs::create_dir_all(&out)
         .with_context(|| format!("cannot create the output folder {}", out.display()))?;
     let show = !args.quiet && !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    // Ctrl-C: the swarm stops at once and its shared memory is removed (exit 130).
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     let opts = crate::bench::BenchOptions {
         ticks: args.ticks,
         wait: args.wait,
         pingpong_rounds: args.rounds,
         hops: !args.no_hops,
+        interrupted,
     };
     if !args.sweep.is_empty() {
         if let Some(n) = args.sweep.iter().find(|&&n| n < 3) {
