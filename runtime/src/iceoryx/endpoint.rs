@@ -59,8 +59,9 @@ fn inbox_name(process: &str) -> String {
 ///
 /// Senders write into shared memory ([`Outlet::send`]) and then notify the inbox of every
 /// receiver; a receiver sleeps in [`Endpoint::wait`] on its inbox and, after every wake-up,
-/// drains all its [`Inlet`]s. One inbox per process, waited on with the listener's own
-/// blocking/timed wait: iceoryx2 0.10's WaitSet can lose wake-ups and is not used.
+/// drains all its [`Inlet`]s. One inbox per process (a semaphore event, service.rs), waited
+/// on with the listener's own blocking wait, a finite wait ended by the endpoint's timer
+/// (timer.rs): iceoryx2 0.10's WaitSet can lose wake-ups and is not used.
 ///
 /// An `Endpoint` and its ports belong to one thread (iceoryx2's `ipc` ports are not `Sync`).
 /// No signal handler is installed, so SIGTERM and SIGINT keep their default action and kill
