@@ -83,4 +83,17 @@ mod tests {
         assert_eq!(grant_after(GRANT_STRIDE), Some(GRANT_STRIDE + WINDOW));
         assert_eq!(grant_after(GRANT_STRIDE + 1), None);
     }
+
+    /// The orchestrator sleeps between the telemetry wake-ups, so every grant that falls due
+    /// must come with one: the tick whose completion makes a grant due wakes it, and no other.
+    #[test]
+    fn the_orchestrator_is_woken_exactly_when_a_grant_falls_due() {
+        for k in 0..10 * GRANT_STRIDE {
+            assert_eq!(
+                wakes_orchestrator(k),
+                grant_after(k + 1).is_some(),
+                "tick {k}"
+            );
+        }
+    }
 }

@@ -118,22 +118,41 @@ pub struct ProcState {
     pub cpu_seconds: f64,
 }
 
-impl ProcState {
-    /// Reads `/proc/<pid>/stat`; `None` if the process is gone.
-    pub fn read(pid: u32) -> Option<Self> {
+/// The fields of `/proc/<pid>/stat` the orchestrator reads (`pid` may be `self`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Stat {
+    pub state: char,
+    pub user_s: f64,
+    pub system_s: f64,
+}
+
+impl Stat {
+    /// `None` if the process is gone.
+    pub(crate) fn read(pid: &str) -> Option<Self> {
         let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
         // The command name (field 2) is in parentheses and may contain spaces.
         let rest = &stat[stat.rfind(')')? + 2..];
         let fields: Vec<&str> = rest.split_whitespace().collect();
         let state = fields.first()?.chars().next()?;
-        // Fields 14 and 15 (utime, stime), counted from field 3 = index 0.
-        let ticks: f64 =
-            fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?;
+        // Fields 14 and 15 (utime, stime), counted from field 3 = index 0, in clock ticks.
+        let ticks = |i: usize| fields.get(i)?.parse::<f64>().ok();
         // SAFETY: sysconf has no preconditions.
-        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
         Some(Self {
             state,
-            cpu_seconds: ticks / (hz.max(1) as f64),
+            user_s: ticks(11)? / hz,
+            system_s: ticks(12)? / hz,
+        })
+    }
+}
+
+impl ProcState {
+    /// Reads `/proc/<pid>/stat`; `None` if the process is gone.
+    pub fn read(pid: u32) -> Option<Self> {
+        let s = Stat::read(&pid.to_string())?;
+        Some(Self {
+            state: s.state,
+            cpu_seconds: s.user_s + s.system_s,
         })
     }
 }

@@ -48,9 +48,8 @@ impl<E: Endpoint, T: Message + Stamped> Outbox<E, T> {
     }
 
     /// Sends `value`, stamped now; the number of subscribers reached.
-    pub fn send(&self, mut value: T) -> Result<usize, TransportError> {
-        value.set_sent_ns(latency::now_ns());
-        self.publisher.send(value)
+    pub fn send(&self, value: T) -> Result<usize, TransportError> {
+        self.send_waking(value, true)
     }
 
     /// Sends `value`, stamped now, waking its readers only if `wake`.
@@ -106,10 +105,6 @@ impl<E: Endpoint, T: Message + Stamped> TickInlet<E, T> {
             _ => Ok(None),
         }
     }
-
-    pub fn topic(&self) -> Topic {
-        self.topic
-    }
 }
 
 /// How a role process waits, what it is told to do wrong (tests) and what it measures.
@@ -127,7 +122,7 @@ pub struct RoleOptions {
 
 /// A role's connection to the run: its endpoint, the orchestrator's grants, and the wait loop.
 pub struct RoleLink<E: Endpoint> {
-    pub endpoint: E,
+    endpoint: E,
     control: E::Subscriber<RunControl>,
     ready: E::Publisher<Ready>,
     opts: RoleOptions,
@@ -278,12 +273,6 @@ pub enum Flow {
     Continue,
     /// The orchestrator stopped the run while the role waited for an input.
     Stopped,
-}
-
-impl From<Option<()>> for Flow {
-    fn from(got: Option<()>) -> Self {
-        got.map_or(Flow::Stopped, |()| Flow::Continue)
-    }
 }
 
 /// One role's part of each tick, on any backend `E`.

@@ -203,6 +203,7 @@ impl fmt::Display for BenchReport {
             self.inproc.ticks_per_s, self.inproc.us_per_tick, self.inproc.ratio
         )?;
         for r in &self.transport_floor {
+            let floor_us = r.hop_us * self.processes as f64 + self.inproc.us_per_tick;
             writeln!(
                 f,
                 "  transport floor, --wait {}: round trip p50 {:.2} us, p99 {:.2} us; one hop {:.2} us; \
@@ -212,9 +213,8 @@ impl fmt::Display for BenchReport {
                 r.rtt_p99_us,
                 r.hop_us,
                 self.processes,
-                r.hop_us * self.processes as f64 + self.inproc.us_per_tick,
-                self.tick.p50_us
-                    / (r.hop_us * self.processes as f64 + self.inproc.us_per_tick).max(1e-9)
+                floor_us,
+                self.tick.p50_us / floor_us.max(1e-9)
             )?;
         }
         Ok(())

@@ -16,13 +16,7 @@ pub struct ProcUsage {
 impl ProcUsage {
     /// Of process `pid` (`self` for this one); `None` if it is gone.
     pub fn read(pid: &str) -> Option<Self> {
-        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-        // The command name (field 2) is in parentheses and may contain spaces.
-        let fields: Vec<&str> = stat[stat.rfind(')')? + 2..].split_whitespace().collect();
-        // utime and stime are fields 14 and 15, counted from field 3 at index 0.
-        let ticks = |i: usize| fields.get(i)?.parse::<f64>().ok();
-        // SAFETY: sysconf has no preconditions.
-        let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) }.max(1) as f64;
+        let stat = crate::stall::Stat::read(pid)?;
         let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
         let count = |key: &str| {
             status
@@ -31,8 +25,8 @@ impl ProcUsage {
                 .and_then(|v| v.trim().parse::<u64>().ok())
         };
         Some(Self {
-            user_s: ticks(11)? / hz,
-            system_s: ticks(12)? / hz,
+            user_s: stat.user_s,
+            system_s: stat.system_s,
             voluntary_switches: count("voluntary_ctxt_switches:")?,
             involuntary_switches: count("nonvoluntary_ctxt_switches:")?,
         })
