@@ -33,6 +33,9 @@ pub struct Conductor<E: Endpoint> {
     /// No grant beyond this tick: the roles then wait, alive, after it (`quadswarm bench`
     /// reads their CPU time before it stops them).
     grant_cap: u64,
+    /// What has arrived of the tick being gathered; empty between ticks (kept, not
+    /// reallocated, since `gather` runs every tick).
+    got: Gathered,
 }
 
 /// What has arrived of one tick.
@@ -45,6 +48,16 @@ struct Gathered {
 }
 
 impl Gathered {
+    fn new(n: usize) -> Self {
+        Self {
+            states: vec![None; n],
+            shared: vec![None; n],
+            commands: vec![None; n],
+            telemetry: vec![None; n],
+            reference: None,
+        }
+    }
+
     fn progress(&self) -> TickProgress {
         fn has<T>(v: &[Option<T>]) -> Vec<bool> {
             v.iter().map(Option::is_some).collect()
@@ -101,6 +114,7 @@ impl<E: Endpoint> Conductor<E> {
             ready,
             endpoint,
             grant_cap: u64::MAX,
+            got: Gathered::new(uavs),
         })
     }
 
@@ -158,14 +172,7 @@ impl<E: Endpoint> Conductor<E> {
         out: &mut FrameBuffers,
         mut supervise: impl FnMut(&dyn Fn() -> TickProgress) -> Result<()>,
     ) -> Result<()> {
-        let n = self.states.len();
-        let mut got = Gathered {
-            states: vec![None; n],
-            shared: vec![None; n],
-            commands: vec![None; n],
-            telemetry: vec![None; n],
-            reference: None,
-        };
+        let got = &mut self.got;
         loop {
             let a = fill(&mut self.states, &mut got.states, k)?;
             let b = fill(&mut self.shared, &mut got.shared, k)?;
@@ -181,13 +188,19 @@ impl<E: Endpoint> Conductor<E> {
             wait(&self.endpoint, strategy, slice)?;
         }
         self.grant_after(k + 1)?;
+        // Taking empties the slots for the next tick.
+        let got = &mut self.got;
         out.states.clear();
-        out.states.extend(got.states.into_iter().flatten());
+        out.states
+            .extend(got.states.iter_mut().filter_map(Option::take));
+        got.shared.iter_mut().for_each(|s| *s = None);
         out.commands.clear();
-        out.commands.extend(got.commands.into_iter().flatten());
+        out.commands
+            .extend(got.commands.iter_mut().filter_map(Option::take));
         out.telemetry.clear();
-        out.telemetry.extend(got.telemetry.into_iter().flatten());
-        out.reference = got.reference.unwrap_or_default();
+        out.telemetry
+            .extend(got.telemetry.iter_mut().filter_map(Option::take));
+        out.reference = got.reference.take().unwrap_or_default();
         Ok(())
     }
 }

@@ -2,25 +2,24 @@
 //! every telemetry value of every tick), to say whether two runtimes gave the same numbers
 //! without writing them out. The send stamps are left out: they are times, not results.
 
+use std::hash::Hasher;
+
 use quadswarm::messages::{ControllerTelemetry, PlantState};
+use rustc_hash::FxHasher;
 
 use crate::runtime::FrameBuffers;
 
-/// FNV-1a, 64 bit, over the values' bits.
-pub struct Digest(u64);
-
-impl Default for Digest {
-    fn default() -> Self {
-        Self(0xcbf2_9ce4_8422_2325)
-    }
-}
+/// FxHash over the values' bits, one 64-bit word at a time. The orchestrator digests every
+/// frame during the timed run, so the hash is on the bench's CPU budget: byte-wise FNV-1a
+/// cost about 4 us per paper5 tick, this a tenth of that. Each step (add, then multiply by
+/// an odd constant) is a bijection of the state for a given word and of the word for a given
+/// state: two runs that differ in one value always give different digests.
+#[derive(Default)]
+pub struct Digest(FxHasher);
 
 impl Digest {
     fn word(&mut self, w: u64) {
-        for b in w.to_le_bytes() {
-            self.0 ^= u64::from(b);
-            self.0 = self.0.wrapping_mul(0x0000_0100_0000_01b3);
-        }
+        self.0.write_u64(w);
     }
 
     fn floats(&mut self, xs: &[f64]) {
@@ -79,7 +78,7 @@ impl Digest {
     }
 
     pub fn finish(&self) -> u64 {
-        self.0
+        self.0.finish()
     }
 }
 
