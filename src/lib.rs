@@ -4,6 +4,7 @@
 //! of the paper. No IPC and no command line: the role crates build on this alone.
 
 pub mod config;
+pub mod deploy;
 pub mod fault;
 pub mod generate;
 pub mod graph;

@@ -127,6 +127,7 @@ fn process_run(
         latency_dir: opts.hops.then(|| latency_dir.clone()),
         // The roles stop, alive, after the bench's ticks: their CPU time is read then.
         grant_cap: Some(opts.ticks),
+        deploy: None,
     };
     let mut swarm = ProcessSwarm::start(scenario, config, out, popts, opts.interrupted.clone())?;
     if opts.hops {

@@ -97,6 +97,10 @@ pub enum Command {
     Plant(crate::roles::plant::ProcessArgs),
     /// Run the leader process (spawned by `run`; start it by hand to debug it).
     Leader(crate::roles::leader::ProcessArgs),
+    /// Serve as one host of a run across hosts (`run --deploy`): take the orchestrator's job,
+    /// start the roles placed here, bridge their topics to the other hosts over Zenoh,
+    /// supervise them and clean up.
+    Host(crate::host::HostArgs),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -110,6 +114,10 @@ pub struct RunArgs {
     /// over the in-process transport instead of shared memory.
     #[arg(long)]
     pub threads: bool,
+    /// Run across hosts as this deployment file says (which host runs which roles; README,
+    /// "Across hosts"). Each other host runs `quadswarm host --listen <its endpoint>`.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["inproc", "threads"])]
+    pub deploy: Option<PathBuf>,
     /// Output folder (default: a new folder under runs/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -165,6 +173,7 @@ impl Default for RunArgs {
             config: None,
             inproc: false,
             threads: false,
+            deploy: None,
             out: None,
             quiet: false,
             wait: DEFAULT_WAIT.parse().unwrap_or_default(),
@@ -233,7 +242,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
     let role = |run: Result<()>| run.map(|()| ExitCode::SUCCESS);
     if matches!(
         cli.command,
-        Some(Command::Agent(_) | Command::Plant(_) | Command::Leader(_))
+        Some(Command::Agent(_) | Command::Plant(_) | Command::Leader(_) | Command::Host(_))
     ) {
         init_role_logging();
     }
@@ -241,6 +250,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         Command::Agent(a) => role(crate::roles::agent::run(a)),
         Command::Plant(a) => role(crate::roles::plant::run(a)),
         Command::Leader(a) => role(crate::roles::leader::run(a)),
+        Command::Host(a) => role(crate::host::run(a)),
         Command::Run(args) => run(&args),
         Command::New(args) => new_scenario(&args),
         Command::Battery(args) => battery(&args),
@@ -332,6 +342,19 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             crate::runtime::drive_until(&scenario, &mut swarm, &out, show, &interrupted)
         })
     } else {
+        let deploy = match &args.deploy {
+            Some(file) => {
+                let d = quadswarm::deploy::Deployment::load(file, scenario.uavs())?;
+                let placement = d
+                    .placement(scenario.uavs())
+                    .map_err(|(k, r)| anyhow::anyhow!("{}: key `{k}`: {r}", file.display()))?;
+                Some(crate::processes::DeployOptions {
+                    file: std::fs::canonicalize(file).unwrap_or_else(|_| file.clone()),
+                    placement,
+                })
+            }
+            None => None,
+        };
         let opts = crate::processes::ProcessOptions {
             wait: args.wait,
             watchdog: Duration::from_secs_f64(args.watchdog.max(0.1)),
@@ -341,6 +364,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             inject: args.inject.clone(),
             latency_dir: None,
             grant_cap: None,
+            deploy,
         };
         let config_abs = std::fs::canonicalize(&config_copy).unwrap_or(config_copy);
         crate::processes::ProcessSwarm::start(

@@ -8,6 +8,8 @@ pub mod cli;
 pub mod columns;
 pub mod conductor;
 pub mod frame;
+pub mod host;
+pub mod hosts;
 pub mod inproc;
 pub mod monitor;
 pub mod output;

@@ -10,6 +10,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use quadswarm::deploy::Placement;
 use quadswarm::fault::Fault;
 use quadswarm::wiring::{Node, ProcessId};
 use quadswarm::{CommGraph, Scenario};
@@ -17,6 +18,7 @@ use quadswarm_runtime::iceoryx::{IceoryxEndpoint, IceoryxTransport, RunNamespace
 use quadswarm_runtime::transport::{Transport, WaitStrategy};
 
 use crate::conductor::Conductor;
+use crate::hosts::Remote;
 use crate::runtime::{FrameBuffers, Interrupted, SwarmRuntime};
 use crate::stall::{self, ProcState, TickProgress};
 
@@ -39,6 +41,15 @@ pub struct ProcessOptions {
     pub latency_dir: Option<PathBuf>,
     /// Grant no tick at or beyond this one: the roles wait there, alive (`quadswarm bench`).
     pub grant_cap: Option<u64>,
+    /// Run across the hosts of this deployment (`run --deploy`).
+    pub deploy: Option<DeployOptions>,
+}
+
+/// A run across hosts: the deployment file (sent to every host) and where each role runs.
+#[derive(Debug, Clone)]
+pub struct DeployOptions {
+    pub file: PathBuf,
+    pub placement: Placement,
 }
 
 impl ProcessOptions {
@@ -119,6 +130,8 @@ struct Role {
     /// From its `ready` message (also for a process started by hand).
     pid: Option<u32>,
     log: PathBuf,
+    /// The host it runs on, if not this one (its pid is not ours to look at).
+    host: Option<String>,
 }
 
 /// The running swarm. Dropping it stops every child and removes the run's shared memory.
@@ -140,6 +153,8 @@ struct Supervisor {
     last_tick_reached: Option<u64>,
     /// When the children and the stall were last checked.
     last_supervision: Instant,
+    /// The other hosts of a run across hosts.
+    remote: Option<Remote>,
 }
 
 static RUN_COUNTER: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
@@ -179,7 +194,11 @@ impl ProcessSwarm {
         let owner = ns
             .claim()
             .with_context(|| format!("cannot claim run {}", ns.run_id()))?;
-        let transport = IceoryxTransport::new(ns.clone(), &scenario.graph);
+        let placement = match &opts.deploy {
+            Some(d) => d.placement.clone(),
+            None => Placement::single(n),
+        };
+        let transport = IceoryxTransport::on_host(ns.clone(), &scenario.graph, &placement, 0);
         let mut conductor = Conductor::open(transport.endpoint(Node::Orchestrator)?, n)?;
         if let Some(cap) = opts.grant_cap {
             conductor.cap_grants(cap);
@@ -200,8 +219,23 @@ impl ProcessSwarm {
                 interrupted,
                 last_tick_reached: None,
                 last_supervision: Instant::now(),
+                remote: None,
             },
         };
+        if let Some(d) = &swarm.sup.opts.deploy {
+            let text = |p: &Path| {
+                std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))
+            };
+            let mut remote = Remote::connect(&d.placement, swarm.ns.run_id())?;
+            remote.start(
+                &swarm.ns,
+                &scenario.graph,
+                &text(config)?,
+                &text(&d.file)?,
+                &swarm.sup.opts.wait.to_string(),
+            )?;
+            swarm.sup.remote = Some(remote);
+        }
         let exe = match &swarm.sup.opts.executable {
             Some(p) => p.clone(),
             None => std::env::current_exe().context("cannot locate the running executable")?,
@@ -225,6 +259,17 @@ impl ProcessSwarm {
             commands.push_str(&line);
             commands.push('\n');
             let log = logs.join(format!("{id}.log"));
+            let host = placement.host_of(Node::Role(id));
+            if host != 0 {
+                swarm.sup.roles.push(Role {
+                    id,
+                    child: None,
+                    pid: None,
+                    log,
+                    host: Some(placement.hosts()[host].clone()),
+                });
+                continue;
+            }
             let child = if swarm.sup.opts.external.contains(&id) {
                 crate::cli::say(format_args!(
                     "external process {id}: start it yourself (the swarm waits for it):\n  {line}"
@@ -242,6 +287,7 @@ impl ProcessSwarm {
                 child,
                 pid: None,
                 log,
+                host: None,
             });
         }
         // Every command line, complete: any process can be started by hand from it.
@@ -290,6 +336,14 @@ impl ProcessSwarm {
             "--watchdog".to_string(),
             "0".to_string(),
         ]);
+        if let Some(d) = &self.sup.opts.deploy {
+            words.extend([
+                "--deploy".to_string(),
+                d.file.display().to_string(),
+                "--host".to_string(),
+                d.placement.hosts()[0].clone(),
+            ]);
+        }
         if let Some(dir) = &self.sup.opts.latency_dir {
             let file = dir.join(format!("{id}.hops"));
             words.extend(["--latency-out".to_string(), file.display().to_string()]);
@@ -338,6 +392,9 @@ impl ProcessSwarm {
         };
         conductor.stop();
         drop(conductor);
+        if let Some(mut remote) = self.sup.remote.take() {
+            remote.finish();
+        }
         self.sup.stop_children();
         match self.ns.cleanup() {
             Ok(r) => tracing::debug!(files = r.files(), "removed the run's shared memory"),
@@ -354,6 +411,9 @@ impl Supervisor {
             return Err(Interrupted.into());
         }
         let tick = self.last_tick_reached.map_or(0, |t| t + 1);
+        if let Some(remote) = self.remote.as_mut() {
+            remote.check(tick)?;
+        }
         for role in &mut self.roles {
             if let Some(child) = role.child.as_mut()
                 && let Some(status) = child.try_wait()?
@@ -407,7 +467,9 @@ impl Supervisor {
 
     /// A process name, marked if the user runs it by hand.
     fn describe(&self, id: ProcessId) -> String {
-        if self.opts.external.contains(&id) {
+        if let Some(host) = self.roles.iter().find(|r| r.id == id).and_then(|r| r.host.as_ref()) {
+            format!("{id} (on host `{host}`)")
+        } else if self.opts.external.contains(&id) {
             format!("{id} (external)")
         } else {
             id.to_string()
@@ -427,7 +489,7 @@ impl Supervisor {
     }
 
     fn pid_of(&self, id: ProcessId) -> Option<u32> {
-        let role = self.roles.iter().find(|r| r.id == id)?;
+        let role = self.roles.iter().find(|r| r.id == id && r.host.is_none())?;
         role.child.as_ref().map(Child::id).or(role.pid)
     }
 
@@ -488,7 +550,7 @@ pub(crate) fn spawn(words: &[String], log: &Path) -> Result<Child> {
 }
 
 /// "was killed by SIGKILL", "exited with code 1".
-fn describe_exit(status: ExitStatus) -> String {
+pub(crate) fn describe_exit(status: ExitStatus) -> String {
     match (status.code(), status.signal()) {
         (Some(c), _) => format!("exited with code {c}"),
         (None, Some(sig)) => format!("was killed by signal {sig} ({})", signal_name(sig)),

@@ -16,6 +16,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use quadswarm::Scenario;
+use quadswarm::deploy::Deployment;
 use quadswarm::fault::Fault;
 use quadswarm::wiring::{Node, ProcessId};
 use quadswarm_runtime::iceoryx::{IceoryxTransport, RunNamespace};
@@ -45,6 +46,13 @@ pub struct RoleArgs {
     /// (`quadswarm bench`).
     #[arg(long, hide = true)]
     pub latency_out: Option<PathBuf>,
+    /// The run's deployment file (`run --deploy`): this process runs on host `--host` of it,
+    /// and its sends read on other hosts go through that host's bridge.
+    #[arg(long, requires = "host")]
+    pub deploy: Option<PathBuf>,
+    /// This process's host in `--deploy`.
+    #[arg(long, requires = "deploy")]
+    pub host: Option<String>,
 }
 
 impl RoleArgs {
@@ -91,7 +99,18 @@ fn load(args: &RoleArgs, uav: Option<usize>) -> Result<Scenario, RoleSetupError>
 pub fn run_process(args: &RoleArgs, id: ProcessId) -> Result<()> {
     let scenario = load(args, id.uav())?;
     let ns = RunNamespace::new(args.run_id.clone())?;
-    let transport = IceoryxTransport::new(ns, &scenario.graph);
+    let transport = match (&args.deploy, &args.host) {
+        (Some(file), Some(host)) => {
+            let placement = Deployment::load(file, scenario.uavs())?
+                .placement(scenario.uavs())
+                .map_err(|(key, reason)| anyhow::anyhow!("{}: key `{key}`: {reason}", file.display()))?;
+            let h = placement
+                .host_named(host)
+                .with_context(|| format!("--host {host}: not a host of {}", file.display()))?;
+            IceoryxTransport::on_host(ns, &scenario.graph, &placement, h)
+        }
+        _ => IceoryxTransport::new(ns, &scenario.graph),
+    };
     let endpoint = transport
         .endpoint(Node::Role(id))
         .with_context(|| format!("{id}: connecting to the run"))?;

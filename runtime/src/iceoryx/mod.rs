@@ -27,6 +27,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use quadswarm::CommGraph;
+use quadswarm::deploy::Placement;
 use quadswarm::lockstep::QUEUE_DEPTH;
 use quadswarm::messages::Message;
 use quadswarm::wiring::{Node, Port, ProcessId, Topic, Wiring};
@@ -54,11 +55,17 @@ pub struct IceoryxTransport {
 impl IceoryxTransport {
     /// The run `ns` over `graph`. Every process of the run builds the same one.
     pub fn new(ns: RunNamespace, graph: &CommGraph) -> Self {
+        Self::on_host(ns, graph, &Placement::single(graph.len()), 0)
+    }
+
+    /// The part of the run `ns` over `graph` on host `host` of `placement`: a send wakes the
+    /// readers on this host, and the host's bridge if a reader is elsewhere.
+    pub fn on_host(ns: RunNamespace, graph: &CommGraph, placement: &Placement, host: usize) -> Self {
         let wiring = Wiring::new(graph);
         let wakes = wiring
             .topics()
             .into_iter()
-            .map(|t| (t, wiring.wakes(t).iter().map(ToString::to_string).collect()))
+            .map(|t| (t, placement.wakes_on(&wiring, t, host)))
             .collect();
         Self {
             ns,

@@ -1,0 +1,21 @@
+//! Across hosts: Zenoh 1.10 between the hosts of a deployment (`quadswarm::deploy`).
+//!
+//! Roles on one host talk over iceoryx2 as on a single machine; each host runs one
+//! [`Bridge`] that forwards, over one Zenoh session per host, exactly the topics read on
+//! another host. Why a bridge per host rather than Zenoh in every role: a Zenoh session is 7-8
+//! threads and a TCP connection per peer, and one round trip costs 170-200 us against
+//! 1.5-3 us for iceoryx2 on this kind of machine (`BENCHMARKS.md`); with the bridge a
+//! cross-host sample takes one Zenoh hop plus two shared-memory hops, the roles stay
+//! unchanged, and a host has one connection per other host.
+//!
+//! * [`session`]: the one way a session is configured here (explicit endpoints, no
+//!   scouting, blocking congestion control, a short lease so that a cut link is seen).
+//! * [`bridge`]: the forwarder (postcard on the wire).
+//! * [`control`]: how the orchestrator hands a host its part of a run, and how hosts say
+//!   they are alive and what went wrong.
+
+pub mod bridge;
+pub mod control;
+pub mod session;
+
+pub use bridge::{Bridge, BridgeError};

@@ -1,0 +1,59 @@
+//! Zenoh sessions as quadswarm opens them.
+
+use std::time::Duration;
+
+use zenoh::Wait;
+
+/// How long a silent link is trusted: a host whose link is cut is declared gone after this
+/// (Zenoh's default is 10 s).
+pub const LEASE: Duration = Duration::from_millis(2000);
+
+/// Opens a session in `mode` ("peer" or "router"), listening on `listen` and connecting to
+/// `connect`, with multicast scouting and gossip off (nothing but the named endpoints).
+pub fn open(mode: &str, listen: &[String], connect: &[String]) -> zenoh::Result<zenoh::Session> {
+    let mut c = zenoh::Config::default();
+    let json = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
+    c.insert_json5("mode", &format!("{mode:?}"))?;
+    c.insert_json5("scouting/multicast/enabled", "false")?;
+    c.insert_json5("scouting/gossip/enabled", "false")?;
+    c.insert_json5("listen/endpoints", &json(listen))?;
+    c.insert_json5("connect/endpoints", &json(connect))?;
+    // A host that starts after the orchestrator is reached within 20 ms, not 1-4 s.
+    c.insert_json5(
+        "connect/retry",
+        "{period_init_ms: 20, period_max_ms: 200, period_increase_factor: 1.5}",
+    )?;
+    c.insert_json5("transport/link/tx/lease", &LEASE.as_millis().to_string())?;
+    c.insert_json5("transport/link/tx/keep_alive", "4")?;
+    zenoh::open(c).wait()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_queryable_declared_after_the_connection_is_reached() {
+        let a = open("peer", &["tcp/127.0.0.1:17447".into()], &[]).unwrap();
+        let b = open("peer", &[], &["tcp/127.0.0.1:17447".into()]).unwrap();
+        std::thread::sleep(Duration::from_millis(300));
+        let _q = a
+            .declare_queryable("t/q")
+            .callback(|q| {
+                let _ = q.reply(q.key_expr().clone(), "ok").wait();
+            })
+            .wait()
+            .unwrap();
+        let mut got = false;
+        for i in 0..50 {
+            let r = b.get("t/q").timeout(Duration::from_millis(200)).wait().unwrap();
+            if r.recv().is_ok_and(|r| r.result().is_ok()) {
+                eprintln!("answered at try {i}");
+                got = true;
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(got);
+    }
+}
