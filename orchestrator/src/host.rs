@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use quadswarm::Scenario;
 use quadswarm::deploy::Deployment;
 use quadswarm::wiring::ProcessId;
@@ -78,10 +78,26 @@ pub fn run(args: HostArgs) -> Result<()> {
         .wait()
         .map_err(|e| anyhow!("{e}"))?;
     crate::cli::say(format_args!("host `{name}`: listening on {}", args.listen));
+    // Ctrl-C or SIGTERM: stop the run's roles, clean up, then exit.
+    let interrupted = Arc::new(AtomicBool::new(false));
+    let flag = interrupted.clone();
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
     loop {
-        let job = jobs.recv().context("the job queue closed")?;
+        // A host killed by SIGKILL (or a machine that lost power) cannot clean up: its runs'
+        // shared memory is removed here, by the next host (or `run`, or `clean`) on the machine.
+        remove_stale_runs();
+        let job = loop {
+            if interrupted.load(Ordering::Relaxed) {
+                return Ok(());
+            }
+            match jobs.recv_timeout(Duration::from_millis(100)) {
+                Ok(job) => break job,
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => bail!("the job queue closed"),
+            }
+        };
         let run_id = job.run_id.clone();
-        let result = serve(&session, &job, &dir);
+        let result = serve(&session, &job, &dir, &interrupted);
         if let Err(e) = &result {
             crate::cli::say(format_args!("host `{name}`: run {run_id}: {e:#}"));
             let _ = publish(&session, &run_id, &HostEvent::Failed {
@@ -107,7 +123,12 @@ fn publish(session: &zenoh::Session, run_id: &str, e: &HostEvent) -> Result<()> 
 }
 
 /// One run: bridge, roles, supervision, cleanup (the cleanup whatever happens).
-fn serve(session: &zenoh::Session, job: &Job, dir: &Path) -> Result<()> {
+fn serve(
+    session: &zenoh::Session,
+    job: &Job,
+    dir: &Path,
+    interrupted: &AtomicBool,
+) -> Result<()> {
     let run_dir = dir.join(&job.run_id);
     std::fs::create_dir_all(run_dir.join("logs"))
         .with_context(|| format!("cannot create {}", run_dir.display()))?;
@@ -133,6 +154,9 @@ fn serve(session: &zenoh::Session, job: &Job, dir: &Path) -> Result<()> {
     let _orchestrator = session
         .liveliness()
         .declare_subscriber(alive_key(&job.run_id, "orchestrator"))
+        // History: the token was declared before this subscriber; without it a vanished
+        // orchestrator would never be reported here.
+        .history(true)
         .callback(move |s| {
             if s.kind() == SampleKind::Delete {
                 l.store(true, Ordering::Relaxed);
@@ -180,7 +204,7 @@ fn serve(session: &zenoh::Session, job: &Job, dir: &Path) -> Result<()> {
         publish(session, &job.run_id, &HostEvent::Started {
             host: job.host.clone(),
         })?;
-        supervise(session, job, &mut roles, bridge, &lost, &ended)
+        supervise(session, job, &mut roles, bridge, &lost, &ended, interrupted)
     })();
     // Whatever happened: the roles go, then the bridge, then the shared memory.
     stop(&mut roles, &ended);
@@ -202,11 +226,15 @@ fn supervise(
     bridge: &Bridge,
     lost: &AtomicBool,
     ended: &AtomicBool,
+    interrupted: &AtomicBool,
 ) -> Result<()> {
     let mut done = vec![false; roles.len()];
     loop {
         if ended.load(Ordering::Relaxed) {
             return Ok(());
+        }
+        if interrupted.load(Ordering::Relaxed) {
+            bail!("interrupted (Ctrl-C or SIGTERM)");
         }
         if lost.load(Ordering::Relaxed) {
             return Err(anyhow!(
@@ -261,6 +289,18 @@ fn stop(roles: &mut Vec<(ProcessId, Child)>, ended: &AtomicBool) {
                     break;
                 }
             }
+        }
+    }
+}
+
+fn remove_stale_runs() {
+    if let Ok(stale) = RunNamespace::cleanup_stale() {
+        for (ns, report) in stale {
+            crate::cli::say(format_args!(
+                "removed the shared memory of run {} ({} files): its host or orchestrator died",
+                ns.run_id(),
+                report.files()
+            ));
         }
     }
 }

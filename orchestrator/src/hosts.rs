@@ -38,7 +38,7 @@ impl Remote {
         let endpoints: Vec<String> = (1..placement.hosts().len())
             .filter_map(|h| placement.endpoint(h).map(str::to_owned))
             .collect();
-        let session = session::open("peer", &[], &endpoints)
+        let session = session::open("router", &[], &endpoints)
             .map_err(|e| anyhow!("cannot open the Zenoh session to {endpoints:?}: {e}"))?;
         let token = session
             .liveliness()
@@ -60,6 +60,7 @@ impl Remote {
         let alive = session
             .liveliness()
             .declare_subscriber(alive_key(run_id, "*"))
+            .history(true)
             .callback(move |s| {
                 if s.kind() == SampleKind::Delete
                     && let Some(name) = s.key_expr().as_str().rsplit('/').next()

@@ -9,13 +9,17 @@ use zenoh::Wait;
 pub const LEASE: Duration = Duration::from_millis(2000);
 
 /// Opens a session in `mode` ("peer" or "router"), listening on `listen` and connecting to
-/// `connect`, with multicast scouting and gossip off (nothing but the named endpoints).
+/// `connect`, with multicast scouting off (nothing but the named endpoints is contacted).
+/// Gossip stays on: through it the hosts of a run, which connect only to the orchestrator,
+/// learn of each other. With gossip off (zenoh 1.10) a queryable or subscriber of one host
+/// was never seen by another host, even through the orchestrator's router (measured: three
+/// network namespaces, 20 s).
 pub fn open(mode: &str, listen: &[String], connect: &[String]) -> zenoh::Result<zenoh::Session> {
     let mut c = zenoh::Config::default();
     let json = |v: &[String]| serde_json::to_string(v).unwrap_or_else(|_| "[]".into());
     c.insert_json5("mode", &format!("{mode:?}"))?;
     c.insert_json5("scouting/multicast/enabled", "false")?;
-    c.insert_json5("scouting/gossip/enabled", "false")?;
+    c.insert_json5("scouting/gossip/enabled", "true")?;
     c.insert_json5("listen/endpoints", &json(listen))?;
     c.insert_json5("connect/endpoints", &json(connect))?;
     // A host that starts after the orchestrator is reached within 20 ms, not 1-4 s.
