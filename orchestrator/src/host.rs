@@ -88,6 +88,7 @@ pub fn run(args: HostArgs) -> Result<()> {
         remove_stale_runs();
         let job = loop {
             if interrupted.load(Ordering::Relaxed) {
+                session::close_in_background(&session);
                 return Ok(());
             }
             match jobs.recv_timeout(Duration::from_millis(100)) {
@@ -108,6 +109,7 @@ pub fn run(args: HostArgs) -> Result<()> {
             crate::cli::say(format_args!("host `{name}`: run {run_id} done"));
         }
         if args.once {
+            session::close_in_background(&session);
             return result;
         }
     }
@@ -118,6 +120,7 @@ fn publish(session: &zenoh::Session, run_id: &str, e: &HostEvent) -> Result<()> 
     session
         .put(event_key(run_id), bytes)
         .congestion_control(zenoh::qos::CongestionControl::Block)
+        .express(true)
         .wait()
         .map_err(|e| anyhow!("{e}"))
 }
@@ -207,8 +210,11 @@ fn serve(
         supervise(session, job, &mut roles, bridge, &lost, &ended, interrupted)
     })();
     // Whatever happened: the roles go, then the bridge, then the shared memory.
+    tracing::info!(run = %job.run_id, ok = outcome.is_ok(), "stopping the roles");
     stop(&mut roles, &ended);
+    tracing::info!("roles stopped");
     drop(bridge);
+    tracing::info!("bridge stopped");
     let files = ns.cleanup().map(|r| r.files()).unwrap_or(0);
     drop(owner);
     let _ = publish(session, &job.run_id, &HostEvent::CleanedUp {

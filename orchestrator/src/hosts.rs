@@ -15,8 +15,10 @@ use zenoh::sample::SampleKind;
 
 /// How long a host may take to answer its job.
 const JOB_TIMEOUT: Duration = Duration::from_secs(20);
-/// How long the hosts may take to clean up after the run.
-const CLEANUP_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long the hosts may take to confirm their cleanup after the run. A host that does not
+/// (its link was slow to drain after another host was lost: up to 10 s, measured) still
+/// cleans up once the orchestrator's session, and with it its liveliness token, is gone.
+const CLEANUP_TIMEOUT: Duration = Duration::from_secs(3);
 
 pub struct Remote {
     session: zenoh::Session,
@@ -191,7 +193,13 @@ impl Remote {
 
     /// Tells the hosts that the run is over and waits (a while) until each has cleaned up.
     pub fn finish(&mut self) {
-        let _ = self.session.put(end_key(&self.run_id), "end").wait();
+        // Express and blocking: a batched put sat in the queue for 10 s once a host had gone.
+        let _ = self
+            .session
+            .put(end_key(&self.run_id), "end")
+            .congestion_control(zenoh::qos::CongestionControl::Block)
+            .express(true)
+            .wait();
         let start = Instant::now();
         let hosts = self.placement.hosts().len();
         while start.elapsed() < CLEANUP_TIMEOUT {
@@ -208,5 +216,12 @@ impl Remote {
             }
         }
         self.bridge = None;
+    }
+}
+
+impl Drop for Remote {
+    fn drop(&mut self) {
+        self.bridge = None;
+        session::close_in_background(&self.session);
     }
 }

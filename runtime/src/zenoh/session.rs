@@ -29,7 +29,25 @@ pub fn open(mode: &str, listen: &[String], connect: &[String]) -> zenoh::Result<
     )?;
     c.insert_json5("transport/link/tx/lease", &LEASE.as_millis().to_string())?;
     c.insert_json5("transport/link/tx/keep_alive", "4")?;
+    // A blocking put towards a host that is gone (its queue full, the link cut) gives up, and
+    // closes that link, after a lease too, instead of Zenoh's 5 s: every host then sees the
+    // loss within about one lease.
+    c.insert_json5(
+        "transport/link/tx/queue/congestion_control/block/wait_before_close",
+        &(LEASE.as_micros()).to_string(),
+    )?;
     zenoh::open(c).wait()
+}
+
+/// Closes `session` on a thread of its own and returns at once: closing waits for every link
+/// to drain, 10 s for a link to a host that is gone (and its timeout is not public API).
+pub fn close_in_background(session: &zenoh::Session) {
+    let s = session.clone();
+    let _ = std::thread::Builder::new()
+        .name("zenoh-close".into())
+        .spawn(move || {
+            let _ = s.close().wait();
+        });
 }
 
 #[cfg(test)]
