@@ -80,11 +80,12 @@ impl Deployment {
             file: file.to_owned(),
             message: e.message().to_owned(),
         })?;
-        d.placement(uavs).map_err(|(key, reason)| DeployError::Invalid {
-            file: file.to_owned(),
-            key,
-            reason,
-        })?;
+        d.placement(uavs)
+            .map_err(|(key, reason)| DeployError::Invalid {
+                file: file.to_owned(),
+                key,
+                reason,
+            })?;
         Ok(d)
     }
 
@@ -105,7 +106,10 @@ impl Deployment {
                     .chars()
                     .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
             if !ok_name {
-                return Err((key("name"), format!("`{}`: use letters, digits, - and _", spec.name)));
+                return Err((
+                    key("name"),
+                    format!("`{}`: use letters, digits, - and _", spec.name),
+                ));
             }
             if names.contains(&spec.name) {
                 return Err((key("name"), format!("`{}` names two hosts", spec.name)));
@@ -126,7 +130,10 @@ impl Deployment {
                     ));
                 }
                 (_, Some(e)) if !e.starts_with("tcp/") || !e[4..].contains(':') => {
-                    return Err((key("endpoint"), format!("`{e}`: expected tcp/<address>:<port>")));
+                    return Err((
+                        key("endpoint"),
+                        format!("`{e}`: expected tcp/<address>:<port>"),
+                    ));
                 }
                 _ => {}
             }
@@ -134,7 +141,10 @@ impl Deployment {
                 let key = format!("host[{h}].roles[{r}]");
                 let id: ProcessId = role.parse().map_err(|e: String| (key.clone(), e))?;
                 if !id.exists_in(uavs) {
-                    return Err((key, format!("there is no `{id}` in this scenario ({uavs} UAVs)")));
+                    return Err((
+                        key,
+                        format!("there is no `{id}` in this scenario ({uavs} UAVs)"),
+                    ));
                 }
                 let slot = index_of(id, uavs);
                 if let Some(other) = named[slot] {
@@ -314,9 +324,18 @@ roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
         // UAV 2 and its readers (agents 1 and 3, the orchestrator) are all on ground.
         assert!(!c.iter().any(|x| x.topic == Topic::State(2)));
         // The bridge is woken by local sends read elsewhere, never on the reading side.
-        assert!(p.wakes_on(&w, Topic::Shared(4), 1).contains(&BRIDGE.to_string()));
-        assert!(!p.wakes_on(&w, Topic::Shared(4), 0).contains(&BRIDGE.to_string()));
-        assert_eq!(p.wakes_on(&w, Topic::Shared(4), 0), vec!["agent-3".to_string()]);
+        assert!(
+            p.wakes_on(&w, Topic::Shared(4), 1)
+                .contains(&BRIDGE.to_string())
+        );
+        assert!(
+            !p.wakes_on(&w, Topic::Shared(4), 0)
+                .contains(&BRIDGE.to_string())
+        );
+        assert_eq!(
+            p.wakes_on(&w, Topic::Shared(4), 0),
+            vec!["agent-3".to_string()]
+        );
     }
 
     #[test]
@@ -327,8 +346,14 @@ roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
             assert!(s.contains(&format!("key `{key}`")), "{s}");
             assert!(s.starts_with("d.toml"), "{s}");
         };
-        bad("[[host]]\nname = \"a\"\nendpoint = \"tcp/x:1\"\n", "host[0].endpoint");
-        bad("[[host]]\nname = \"a\"\n[[host]]\nname = \"b\"\n", "host[1].endpoint");
+        bad(
+            "[[host]]\nname = \"a\"\nendpoint = \"tcp/x:1\"\n",
+            "host[0].endpoint",
+        );
+        bad(
+            "[[host]]\nname = \"a\"\n[[host]]\nname = \"b\"\n",
+            "host[1].endpoint",
+        );
         bad(
             "[[host]]\nname = \"a\"\n[[host]]\nname = \"a\"\nendpoint = \"tcp/x:1\"\n",
             "host[1].name",

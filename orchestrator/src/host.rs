@@ -101,10 +101,14 @@ pub fn run(args: HostArgs) -> Result<()> {
         let result = serve(&session, &job, &dir, &interrupted);
         if let Err(e) = &result {
             crate::cli::say(format_args!("host `{name}`: run {run_id}: {e:#}"));
-            let _ = publish(&session, &run_id, &HostEvent::Failed {
-                host: name.clone(),
-                message: format!("{e:#}"),
-            });
+            let _ = publish(
+                &session,
+                &run_id,
+                &HostEvent::Failed {
+                    host: name.clone(),
+                    message: format!("{e:#}"),
+                },
+            );
         } else {
             crate::cli::say(format_args!("host `{name}`: run {run_id} done"));
         }
@@ -126,12 +130,7 @@ fn publish(session: &zenoh::Session, run_id: &str, e: &HostEvent) -> Result<()> 
 }
 
 /// One run: bridge, roles, supervision, cleanup (the cleanup whatever happens).
-fn serve(
-    session: &zenoh::Session,
-    job: &Job,
-    dir: &Path,
-    interrupted: &AtomicBool,
-) -> Result<()> {
+fn serve(session: &zenoh::Session, job: &Job, dir: &Path, interrupted: &AtomicBool) -> Result<()> {
     let run_dir = dir.join(&job.run_id);
     std::fs::create_dir_all(run_dir.join("logs"))
         .with_context(|| format!("cannot create {}", run_dir.display()))?;
@@ -179,7 +178,14 @@ fn serve(
     // Kept until the roles are gone: the orchestrator's stop reaches them through it.
     let mut bridge: Option<Bridge> = None;
     let outcome = (|| -> Result<()> {
-        let bridge = bridge.insert(Bridge::start(session, &job.run_id, &ns, &scenario.graph, &placement, h)?);
+        let bridge = bridge.insert(Bridge::start(
+            session,
+            &job.run_id,
+            &ns,
+            &scenario.graph,
+            &placement,
+            h,
+        )?);
         bridge.wait_matched()?;
         let exe = std::env::current_exe()?;
         for id in placement.roles_on(h) {
@@ -202,11 +208,18 @@ fn serve(
                 job.host.clone(),
             ]);
             let log = run_dir.join("logs").join(format!("{id}.log"));
-            roles.push((id, spawn(&words, &log).with_context(|| format!("cannot start {id}"))?));
+            roles.push((
+                id,
+                spawn(&words, &log).with_context(|| format!("cannot start {id}"))?,
+            ));
         }
-        publish(session, &job.run_id, &HostEvent::Started {
-            host: job.host.clone(),
-        })?;
+        publish(
+            session,
+            &job.run_id,
+            &HostEvent::Started {
+                host: job.host.clone(),
+            },
+        )?;
         supervise(session, job, &mut roles, bridge, &lost, &ended, interrupted)
     })();
     // Whatever happened: the roles go, then the bridge, then the shared memory.
@@ -217,10 +230,14 @@ fn serve(
     tracing::info!("bridge stopped");
     let files = ns.cleanup().map(|r| r.files()).unwrap_or(0);
     drop(owner);
-    let _ = publish(session, &job.run_id, &HostEvent::CleanedUp {
-        host: job.host.clone(),
-        files,
-    });
+    let _ = publish(
+        session,
+        &job.run_id,
+        &HostEvent::CleanedUp {
+            host: job.host.clone(),
+            files,
+        },
+    );
     outcome
 }
 
@@ -259,11 +276,15 @@ fn supervise(
                 *done = true;
                 if !status.success() {
                     let status = describe_exit(status);
-                    publish(session, &job.run_id, &HostEvent::RoleExited {
-                        host: job.host.clone(),
-                        role: id.to_string(),
-                        status: status.clone(),
-                    })?;
+                    publish(
+                        session,
+                        &job.run_id,
+                        &HostEvent::RoleExited {
+                            host: job.host.clone(),
+                            role: id.to_string(),
+                            status: status.clone(),
+                        },
+                    )?;
                     return Err(anyhow!("{id} {status}"));
                 }
             }

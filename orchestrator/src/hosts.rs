@@ -96,7 +96,14 @@ impl Remote {
         deployment: &str,
         wait: &str,
     ) -> Result<()> {
-        self.bridge = Some(Bridge::start(&self.session, &self.run_id, ns, graph, &self.placement, 0)?);
+        self.bridge = Some(Bridge::start(
+            &self.session,
+            &self.run_id,
+            ns,
+            graph,
+            &self.placement,
+            0,
+        )?);
         for h in 1..self.placement.hosts().len() {
             let job = Job {
                 run_id: self.run_id.clone(),
@@ -176,7 +183,13 @@ impl Remote {
             let roles: Vec<String> = self
                 .placement
                 .host_named(host)
-                .map(|h| self.placement.roles_on(h).iter().map(ToString::to_string).collect())
+                .map(|h| {
+                    self.placement
+                        .roles_on(h)
+                        .iter()
+                        .map(ToString::to_string)
+                        .collect()
+                })
                 .unwrap_or_default();
             bail!(
                 "host `{host}` is gone at tick {tick} (its `quadswarm host` died or the link to \

@@ -467,7 +467,12 @@ impl Supervisor {
 
     /// A process name, marked if the user runs it by hand.
     fn describe(&self, id: ProcessId) -> String {
-        if let Some(host) = self.roles.iter().find(|r| r.id == id).and_then(|r| r.host.as_ref()) {
+        if let Some(host) = self
+            .roles
+            .iter()
+            .find(|r| r.id == id)
+            .and_then(|r| r.host.as_ref())
+        {
             format!("{id} (on host `{host}`)")
         } else if self.opts.external.contains(&id) {
             format!("{id} (external)")

@@ -103,7 +103,9 @@ pub fn run_process(args: &RoleArgs, id: ProcessId) -> Result<()> {
         (Some(file), Some(host)) => {
             let placement = Deployment::load(file, scenario.uavs())?
                 .placement(scenario.uavs())
-                .map_err(|(key, reason)| anyhow::anyhow!("{}: key `{key}`: {reason}", file.display()))?;
+                .map_err(|(key, reason)| {
+                    anyhow::anyhow!("{}: key `{key}`: {reason}", file.display())
+                })?;
             let h = placement
                 .host_named(host)
                 .with_context(|| format!("--host {host}: not a host of {}", file.display()))?;

@@ -17,5 +17,5 @@ pub mod latency;
 pub mod local;
 pub mod lockstep;
 pub mod transport;
-pub mod zenoh;
 mod wait;
+pub mod zenoh;

@@ -60,7 +60,12 @@ impl IceoryxTransport {
 
     /// The part of the run `ns` over `graph` on host `host` of `placement`: a send wakes the
     /// readers on this host, and the host's bridge if a reader is elsewhere.
-    pub fn on_host(ns: RunNamespace, graph: &CommGraph, placement: &Placement, host: usize) -> Self {
+    pub fn on_host(
+        ns: RunNamespace,
+        graph: &CommGraph,
+        placement: &Placement,
+        host: usize,
+    ) -> Self {
         let wiring = Wiring::new(graph);
         let wakes = wiring
             .topics()

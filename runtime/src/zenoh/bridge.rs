@@ -146,8 +146,8 @@ impl Bridge {
                         host: name_in.clone(),
                         source,
                     };
-                    let ep = Endpoint::with_limits(&ns_in, "bridge-in", sizing, limits_in)
-                        .map_err(t)?;
+                    let ep =
+                        Endpoint::with_limits(&ns_in, "bridge-in", sizing, limits_in).map_err(t)?;
                     let sinks = incoming
                         .iter()
                         .zip(&wakes)
@@ -219,8 +219,7 @@ impl Bridge {
                         host: name_out.clone(),
                         source,
                     };
-                    let ep =
-                        Endpoint::with_limits(&ns_out, BRIDGE, sizing, limits).map_err(t)?;
+                    let ep = Endpoint::with_limits(&ns_out, BRIDGE, sizing, limits).map_err(t)?;
                     let mut pumps = outgoing
                         .iter()
                         .map(|(topic, _)| pump(&ep, *topic).map_err(t))

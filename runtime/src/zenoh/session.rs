@@ -68,7 +68,11 @@ mod tests {
             .unwrap();
         let mut got = false;
         for i in 0..50 {
-            let r = b.get("t/q").timeout(Duration::from_millis(200)).wait().unwrap();
+            let r = b
+                .get("t/q")
+                .timeout(Duration::from_millis(200))
+                .wait()
+                .unwrap();
             if r.recv().is_ok_and(|r| r.result().is_ok()) {
                 eprintln!("answered at try {i}");
                 got = true;

@@ -1,0 +1,369 @@
+//! A run across hosts (`run --deploy`, `quadswarm host`): roles on each host over iceoryx2, the
+//! topics between hosts over Zenoh through one bridge per host.
+//!
+//! * On loopback (always): two hosts on 127.0.0.1, byte-identical to the in-process run.
+//! * Across network namespaces (`.ci/netns.sh up` made them; CI runs as root): paper5 with
+//!   its agents on three hosts converges and equals the in-process run byte for byte; a host
+//!   killed and a link cut are detected, named and cleaned up on every host. Without the
+//!   namespaces these tests say why and pass, unless `QS_NETNS=1` (as `.ci/run` sets) makes
+//!   their absence a failure.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use common::{
+    BIN, assert_cleaned_up, leftovers, out_dir, quadswarm, repo, run_id, shortened, text,
+};
+
+/// The namespaced tests share the namespaces and their ports: one at a time.
+static NETNS: Mutex<()> = Mutex::new(());
+
+const HOSTS: [(&str, &str); 3] = [
+    ("ground", "10.77.0.1"),
+    ("air1", "10.77.0.2"),
+    ("air2", "10.77.0.3"),
+];
+
+/// The deployment of the namespaced tests: UAVs 2-3 on air1, 4-5 on air2.
+const NETNS_DEPLOY: &str = r#"
+[[host]]
+name = "ground"
+
+[[host]]
+name = "air1"
+endpoint = "tcp/10.77.0.2:7447"
+roles = ["agent:2", "plant:2", "agent:3", "plant:3"]
+
+[[host]]
+name = "air2"
+endpoint = "tcp/10.77.0.3:7447"
+roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
+"#;
+
+/// True if the namespaces are there; otherwise says why the test does nothing (or fails, with
+/// `QS_NETNS=1`).
+fn have_netns() -> bool {
+    let list = Command::new("ip").args(["netns", "list"]).output();
+    let names = list.map(|o| text(&o.stdout)).unwrap_or_default();
+    let ok = HOSTS
+        .iter()
+        .all(|(h, _)| names.contains(&format!("qs-{h}")));
+    if !ok {
+        let why = "network namespaces qs-ground, qs-air1, qs-air2 are missing: run `sudo bash \
+                   .ci/netns.sh up` first (as .ci/run does)";
+        assert!(std::env::var("QS_NETNS").as_deref() != Ok("1"), "{why}");
+        eprintln!("skipped: {why}");
+    }
+    ok
+}
+
+/// Runs `args` inside namespace `qs-<host>` (or here for `None`).
+fn command(ns: Option<&str>, args: &[&str]) -> Command {
+    let mut c = match ns {
+        Some(h) => {
+            let mut c = Command::new("ip");
+            c.args(["netns", "exec", &format!("qs-{h}"), BIN]);
+            c
+        }
+        None => Command::new(BIN),
+    };
+    c.args(args).current_dir(repo());
+    c
+}
+
+/// A `quadswarm host --once` serving one run, its log in `dir`.
+fn spawn_host(ns: Option<&str>, name: &str, listen: &str, dir: &Path) -> Child {
+    std::fs::create_dir_all(dir).expect("mkdir");
+    let log = std::fs::File::create(dir.join(format!("host-{name}.log"))).expect("log");
+    let d = dir.join(format!("host-{name}"));
+    command(
+        ns,
+        &[
+            "host",
+            "--listen",
+            listen,
+            "--name",
+            name,
+            "--once",
+            "--dir",
+            &d.display().to_string(),
+        ],
+    )
+    .stdout(log.try_clone().expect("log"))
+    .stderr(log)
+    .spawn()
+    .expect("quadswarm host starts")
+}
+
+fn write_deploy(dir: &Path, text: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).expect("mkdir");
+    let p = dir.join("deploy.toml");
+    std::fs::write(&p, text).expect("write");
+    p
+}
+
+fn run_deployed(ns: Option<&str>, config: &Path, deploy: &Path, out: &Path) -> Output {
+    command(
+        ns,
+        &[
+            "run",
+            &config.display().to_string(),
+            "--deploy",
+            &deploy.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+            "--quiet",
+        ],
+    )
+    .output()
+    .expect("run")
+}
+
+/// Waits for a host to exit (at most `limit`); its exit status success.
+fn wait_host(child: &mut Child, limit: Duration) -> Option<bool> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if let Ok(Some(s)) = child.try_wait() {
+            return Some(s.success());
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    None
+}
+
+fn in_process(config: &Path, out: &Path) -> Vec<u8> {
+    let r = quadswarm(&[
+        "run",
+        &config.display().to_string(),
+        "--inproc",
+        "--out",
+        &out.display().to_string(),
+        "--quiet",
+    ]);
+    assert!(r.status.code().is_some(), "{}", text(&r.stderr));
+    std::fs::read(out.join("timeseries.csv")).expect("timeseries.csv")
+}
+
+/// Nothing of run `id` is left on any host: its shared memory, root folders, processes.
+fn assert_nothing_left(id: &str) {
+    for h in 0..HOSTS.len() {
+        let hid = if h == 0 {
+            id.to_string()
+        } else {
+            format!("{id}-h{h}")
+        };
+        let left = leftovers(&hid);
+        assert!(left.is_empty(), "leftovers of {hid}: {left:?}");
+        let pg = Command::new("pgrep")
+            .args(["-f", "--", &format!("--run-id {hid} ")])
+            .output()
+            .expect("pgrep");
+        assert!(
+            pg.stdout.is_empty(),
+            "live processes of {hid}: {}",
+            text(&pg.stdout)
+        );
+    }
+}
+
+#[test]
+fn two_hosts_on_loopback_give_the_in_process_bytes() {
+    let dir = out_dir("hosts-loopback");
+    let config = shortened("configs/paper5.toml", 3.0, &dir);
+    let port = 17_000 + (std::process::id() % 1000) as u16;
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let deploy = write_deploy(
+        &dir,
+        &format!(
+            "[[host]]\nname = \"ground\"\n\n[[host]]\nname = \"air\"\nendpoint = \"{endpoint}\"\n\
+             roles = [\"leader\", \"agent:1\", \"plant:1\", \"agent:4\", \"plant:4\"]\n"
+        ),
+    );
+    let mut host = spawn_host(None, "air", &endpoint, &dir);
+    let out = dir.join("deployed");
+    let r = run_deployed(None, &config, &deploy, &out);
+    let host_ok = wait_host(&mut host, Duration::from_secs(20));
+    assert!(r.status.code().is_some(), "{}", text(&r.stderr));
+    assert_eq!(host_ok, Some(true), "the host's part went well");
+    let a = std::fs::read(out.join("timeseries.csv")).expect("timeseries.csv");
+    let b = in_process(&config, &dir.join("inproc"));
+    assert!(
+        a == b,
+        "the run across two hosts differs from the in-process run"
+    );
+    assert_cleaned_up(&out);
+    assert_nothing_left(&run_id(&out));
+}
+
+#[test]
+fn a_deployment_that_does_not_fit_is_refused_naming_file_and_key() {
+    let dir = out_dir("hosts-bad");
+    let deploy = write_deploy(
+        &dir,
+        "[[host]]\nname = \"ground\"\n[[host]]\nname = \"air\"\nendpoint = \"tcp/127.0.0.1:1\"\n\
+         roles = [\"agent:9\"]\n",
+    );
+    let r = quadswarm(&[
+        "run",
+        "configs/paper5.toml",
+        "--deploy",
+        &deploy.display().to_string(),
+        "--out",
+        &dir.join("o").display().to_string(),
+        "--quiet",
+    ]);
+    let err = text(&r.stderr);
+    assert_ne!(r.status.code(), Some(0));
+    assert!(
+        err.contains("deploy.toml") && err.contains("host[1].roles[0]"),
+        "{err}"
+    );
+    assert!(err.contains("agent:9") || err.contains("agent-9"), "{err}");
+}
+
+#[test]
+fn a_host_that_is_not_there_is_named_with_its_endpoint() {
+    let dir = out_dir("hosts-absent");
+    let config = shortened("configs/paper5.toml", 1.0, &dir);
+    let deploy = write_deploy(
+        &dir,
+        "[[host]]\nname = \"ground\"\n[[host]]\nname = \"nobody\"\nendpoint = \"tcp/127.0.0.1:9\"\n\
+         roles = [\"agent:2\"]\n",
+    );
+    let out = dir.join("o");
+    let r = run_deployed(None, &config, &deploy, &out);
+    let err = text(&r.stderr);
+    assert_ne!(r.status.code(), Some(0));
+    assert!(
+        err.contains("`nobody`") && err.contains("tcp/127.0.0.1:9"),
+        "{err}"
+    );
+}
+
+#[test]
+fn paper5_across_three_namespaces_converges_and_equals_the_in_process_run() {
+    let _one = NETNS.lock().unwrap_or_else(|e| e.into_inner());
+    if !have_netns() {
+        return;
+    }
+    let dir = out_dir("hosts-netns");
+    let config = repo().join("configs/paper5.toml");
+    let deploy = write_deploy(&dir, NETNS_DEPLOY);
+    let mut hosts: Vec<Child> = HOSTS[1..]
+        .iter()
+        .map(|(h, ip)| spawn_host(Some(h), h, &format!("tcp/{ip}:7447"), &dir))
+        .collect();
+    let out = dir.join("deployed");
+    let r = run_deployed(Some("ground"), &config, &deploy, &out);
+    for h in &mut hosts {
+        assert_eq!(wait_host(h, Duration::from_secs(20)), Some(true));
+    }
+    assert_eq!(r.status.code(), Some(0), "converged: {}", text(&r.stderr));
+    assert!(text(&r.stdout).contains("CONVERGED"), "{}", text(&r.stdout));
+    let a = std::fs::read(out.join("timeseries.csv")).expect("timeseries.csv");
+    let b = in_process(&config, &dir.join("inproc"));
+    assert!(
+        a == b,
+        "the run across namespaces differs from the in-process run"
+    );
+    assert_nothing_left(&run_id(&out));
+}
+
+/// Starts the namespaced swarm on a 30 s paper5, does `fault` 3 s in, and returns the
+/// orchestrator's output and each host's exit.
+fn faulty_run(tag: &str, fault: impl FnOnce(&mut [Child])) -> (Output, String, PathBuf) {
+    let dir = out_dir(tag);
+    let config = shortened("configs/paper5.toml", 30.0, &dir);
+    let deploy = write_deploy(&dir, NETNS_DEPLOY);
+    let mut hosts: Vec<Child> = HOSTS[1..]
+        .iter()
+        .map(|(h, ip)| spawn_host(Some(h), h, &format!("tcp/{ip}:7447"), &dir))
+        .collect();
+    let out = dir.join("deployed");
+    let run = command(
+        Some("ground"),
+        &[
+            "run",
+            &config.display().to_string(),
+            "--deploy",
+            &deploy.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+            "--quiet",
+        ],
+    )
+    .stdout(Stdio::piped())
+    .stderr(Stdio::piped())
+    .spawn()
+    .expect("run");
+    std::thread::sleep(Duration::from_secs(3));
+    fault(&mut hosts);
+    let r = run.wait_with_output().expect("run ends");
+    for h in &mut hosts {
+        // Each host ends by itself: done, or after seeing the orchestrator go.
+        assert!(
+            wait_host(h, Duration::from_secs(30)).is_some(),
+            "a host hangs"
+        );
+    }
+    let id = run_id(&out);
+    (r, id, dir)
+}
+
+#[test]
+fn a_killed_host_is_named_and_every_host_cleans_up() {
+    let _one = NETNS.lock().unwrap_or_else(|e| e.into_inner());
+    if !have_netns() {
+        return;
+    }
+    let (r, id, dir) = faulty_run("hosts-kill", |hosts| {
+        let _ = hosts[0].kill(); // air1's `quadswarm host`, SIGKILL
+    });
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("host `air1` is gone at tick"), "{err}");
+    assert!(
+        err.contains("agent-2") && err.contains("plant-3"),
+        "its roles: {err}"
+    );
+    // A host killed by SIGKILL cannot clean up; its roles died with it, and the next
+    // `quadswarm host` on the machine removes what it left.
+    let mut again = spawn_host(
+        Some("air1"),
+        "air1",
+        "tcp/10.77.0.2:7447",
+        &dir.join("again"),
+    );
+    std::thread::sleep(Duration::from_secs(1));
+    let _ = again.kill();
+    let _ = again.wait();
+    assert_nothing_left(&id);
+}
+
+#[test]
+fn a_cut_link_is_named_and_every_host_cleans_up() {
+    let _one = NETNS.lock().unwrap_or_else(|e| e.into_inner());
+    if !have_netns() {
+        return;
+    }
+    let link = |state: &str| {
+        let s = Command::new("ip")
+            .args(["link", "set", "qsv-air2", state])
+            .status()
+            .expect("ip link");
+        assert!(s.success());
+    };
+    let (r, id, _dir) = faulty_run("hosts-cut", |_| link("down"));
+    link("up");
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("host `air2` is gone at tick"), "{err}");
+    assert!(err.contains("link"), "{err}");
+    assert_nothing_left(&id);
+}
