@@ -46,6 +46,8 @@ pub struct BenchOptions {
     pub hops: bool,
     /// Set by Ctrl-C: the run stops at its next look at the children, cleaning up.
     pub interrupted: Arc<AtomicBool>,
+    /// Across hosts (`bench --deploy`).
+    pub deploy: Option<crate::processes::DeployOptions>,
 }
 
 /// A process run of the bench.
@@ -127,7 +129,7 @@ fn process_run(
         latency_dir: opts.hops.then(|| latency_dir.clone()),
         // The roles stop, alive, after the bench's ticks: their CPU time is read then.
         grant_cap: Some(opts.ticks),
-        deploy: None,
+        deploy: opts.deploy.clone(),
     };
     let mut swarm = ProcessSwarm::start(scenario, config, out, popts, opts.interrupted.clone())?;
     if opts.hops {

@@ -1,6 +1,6 @@
 //! The `quadswarm` command line.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result};
@@ -343,16 +343,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         })
     } else {
         let deploy = match &args.deploy {
-            Some(file) => {
-                let d = quadswarm::deploy::Deployment::load(file, scenario.uavs())?;
-                let placement = d
-                    .placement(scenario.uavs())
-                    .map_err(|(k, r)| anyhow::anyhow!("{}: key `{k}`: {r}", file.display()))?;
-                Some(crate::processes::DeployOptions {
-                    file: std::fs::canonicalize(file).unwrap_or_else(|_| file.clone()),
-                    placement,
-                })
-            }
+            Some(file) => Some(load_deploy(file, &scenario)?),
             None => None,
         };
         let opts = crate::processes::ProcessOptions {
@@ -735,6 +726,22 @@ pub struct BenchArgs {
     /// Do not show progress.
     #[arg(long)]
     pub quiet: bool,
+    /// Run the swarm across the hosts of this deployment (as `run --deploy`); each other
+    /// host runs `quadswarm host`.
+    #[arg(long, value_name = "FILE", conflicts_with = "sweep")]
+    pub deploy: Option<PathBuf>,
+}
+
+/// The deployment file of `--deploy`, checked against the scenario.
+fn load_deploy(file: &Path, scenario: &Scenario) -> Result<crate::processes::DeployOptions> {
+    let d = quadswarm::deploy::Deployment::load(file, scenario.uavs())?;
+    let placement = d
+        .placement(scenario.uavs())
+        .map_err(|(k, r)| anyhow::anyhow!("{}: key `{k}`: {r}", file.display()))?;
+    Ok(crate::processes::DeployOptions {
+        file: std::fs::canonicalize(file).unwrap_or_else(|_| file.to_owned()),
+        placement,
+    })
 }
 
 fn bench(args: &BenchArgs) -> Result<ExitCode> {
@@ -759,6 +766,7 @@ fn bench(args: &BenchArgs) -> Result<ExitCode> {
         pingpong_rounds: args.rounds,
         hops: !args.no_hops,
         interrupted,
+        deploy: None,
     };
     if !args.sweep.is_empty() {
         if let Some(n) = args.sweep.iter().find(|&&n| n < 3) {
@@ -789,6 +797,13 @@ fn bench(args: &BenchArgs) -> Result<ExitCode> {
     let config = out.join("scenario.toml");
     std::fs::write(&config, &text).with_context(|| format!("cannot write {}", config.display()))?;
     let config = std::fs::canonicalize(&config).unwrap_or(config);
+    let opts = crate::bench::BenchOptions {
+        deploy: match &args.deploy {
+            Some(file) => Some(load_deploy(file, &scenario)?),
+            None => None,
+        },
+        ..opts
+    };
     let report = crate::bench::bench(&scenario, &config, &out, &opts, show)
         .with_context(|| format!("bench of {}", scenario.file.display()))?;
     let json = serde_json::to_string_pretty(&report)?;

@@ -24,9 +24,9 @@
 //!   port.
 //!
 //! Backends: [`crate::iceoryx`] (shared memory between processes, one machine) and
-//! [`crate::local`] (threads of one process). A backend across machines (Zenoh) implements the
-//! same traits: naming from [`Topic`]'s `Display`, its own queues, the wake-up folded into
-//! its subscriber callbacks.
+//! [`crate::local`] (threads of one process). Across machines the roles keep iceoryx2 and each
+//! host's bridge ([`crate::zenoh`]) carries the topics read elsewhere: naming from [`Topic`]'s
+//! `Display`, postcard on the wire.
 //!
 //! [`Wiring`]: quadswarm::wiring::Wiring
 //! [`Topic`]: quadswarm::wiring::Topic

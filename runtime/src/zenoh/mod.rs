@@ -2,11 +2,11 @@
 //!
 //! Roles on one host talk over iceoryx2 as on a single machine; each host runs one
 //! [`Bridge`] that forwards, over one Zenoh session per host, exactly the topics read on
-//! another host. Why a bridge per host rather than Zenoh in every role: a Zenoh session is 7-8
-//! threads and a TCP connection per peer, and one round trip costs 170-200 us against
-//! 1.5-3 us for iceoryx2 on this kind of machine (`BENCHMARKS.md`); with the bridge a
+//! another host. Why a bridge per host rather than Zenoh in every role: a Zenoh session brings
+//! its own thread pools and a TCP connection per peer, and a hop over it costs hundreds of
+//! microseconds against a few for iceoryx2 (BENCHMARKS.md, "Across hosts"); with the bridge a
 //! cross-host sample takes one Zenoh hop plus two shared-memory hops, the roles stay
-//! unchanged, and a host has one connection per other host.
+//! unchanged, and a host has one connection to the orchestrator.
 //!
 //! * [`session`]: the one way a session is configured here (explicit endpoints, no
 //!   scouting, blocking congestion control, a short lease so that a cut link is seen).
