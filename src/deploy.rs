@@ -27,7 +27,7 @@ pub const BRIDGE: &str = "bridge";
 
 #[derive(Debug, thiserror::Error)]
 pub enum DeployError {
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read")]
     Io {
         file: PathBuf,
         #[source]

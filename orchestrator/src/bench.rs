@@ -21,7 +21,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use quadswarm::Scenario;
 use quadswarm::wiring::ProcessId;
 use quadswarm_runtime::latency::{self, HopLatencies};
@@ -99,11 +99,10 @@ fn progress(ticks: u64, show: bool) -> ProgressBar {
     } else {
         ProgressBar::hidden()
     };
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} bench [{bar:30}] tick {pos}/{len} {per_sec}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
+    bar.set_style(crate::progress::style(
+        "{spinner} bench [{bar:30}] tick {pos}/{len} {rate}",
+        "ticks",
+    ));
     bar
 }
 

@@ -15,6 +15,7 @@ use quadswarm::wiring::ProcessId;
 use quadswarm_runtime::iceoryx::RunNamespace;
 use quadswarm_runtime::transport::WaitStrategy;
 
+use crate::exit;
 use crate::monitor::Outcome;
 use crate::runtime::Interrupted;
 
@@ -34,6 +35,26 @@ pub fn say(args: std::fmt::Arguments) {
     }
 }
 
+/// The scenarios shipped in `configs/`, built in (`quadswarm list`).
+pub const BUNDLED: [(&str, &str); 4] = [
+    (
+        "configs/paper5.toml",
+        include_str!("../../configs/paper5.toml"),
+    ),
+    (
+        "configs/paper5-calm.toml",
+        include_str!("../../configs/paper5-calm.toml"),
+    ),
+    (
+        "configs/paper5-printed.toml",
+        include_str!("../../configs/paper5-printed.toml"),
+    ),
+    (
+        "configs/line8.toml",
+        include_str!("../../configs/line8.toml"),
+    ),
+];
+
 /// The built-in default scenario (`configs/paper5.toml`), so that a bare `quadswarm` works from
 /// any directory.
 pub const DEFAULT_SCENARIO: &str = include_str!("../../configs/paper5.toml");
@@ -47,10 +68,12 @@ pub const DEFAULT_SCENARIO_NAME: &str = "configs/paper5.toml (built in)";
     long_about = "Fly a simulated quadrotor swarm in formation (distributed adaptive backstepping, \
                   see docs/control.md) and check that the formation errors converge.\n\n\
                   With no command, runs the built-in default scenario (configs/paper5.toml).",
-    after_help = "Exit codes: 0 converged, 1 error (bad input, failed process), \
-                  2 not converged, 3 diverged, 130 interrupted (Ctrl-C)."
+    after_help = crate::exit::HELP
 )]
 pub struct Cli {
+    /// More log output on stderr: -v info, -vv debug, -vvv trace (RUST_LOG overrides).
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
     #[command(subcommand)]
     pub command: Option<Command>,
 }
@@ -63,9 +86,15 @@ pub enum Command {
     Check {
         /// Scenario file (TOML).
         config: PathBuf,
+        /// Change one value before checking: a dotted key and a TOML value, e.g.
+        /// `--set duration=10 --set check.settle_time=8` (repeatable).
+        #[arg(long, value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Remove the shared memory and files of runs whose orchestrator died (never a live run).
     Clean,
+    /// List the bundled scenarios (configs/) with their UAVs, length and description.
+    List,
     /// Write the figures of a finished run (PNG and SVG) into <OUT>/plots/.
     Plot {
         /// A run's output folder.
@@ -122,7 +151,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Do not show the progress bar.
-    #[arg(long)]
+    #[arg(short, long)]
     pub quiet: bool,
     /// How the processes wait for messages: block (sleep in the kernel), spin (poll and yield
     /// the CPU, never sleep) or spin:<duration> (poll and yield that long, then sleep). The
@@ -141,6 +170,10 @@ pub struct RunArgs {
     /// (repeatable).
     #[arg(long, value_name = "ROLE=PREFIX", value_parser = parse_wrap)]
     pub wrap: Vec<(ProcessId, Vec<String>)>,
+    /// Change one value of the scenario: a dotted key and a TOML value, checked as the file
+    /// is, e.g. `--set duration=10 --set check.settle_time=8` (repeatable).
+    #[arg(long, value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Inject a fault (tests): KIND:ROLE@TICK, e.g. kill:agent:3@500, stop:plant:2@800,
     /// nan:plant:4@300; KIND is kill, stop, hang, fail or nan (repeatable).
     #[arg(long, hide = true, value_parser = quadswarm::wiring::parse_targeted_fault)]
@@ -181,27 +214,43 @@ impl Default for RunArgs {
             external: Vec::new(),
             wrap: Vec::new(),
             inject: Vec::new(),
+            set: Vec::new(),
         }
     }
 }
 
 /// The scenario and its text (written into the output folder for the processes).
-fn load(config: Option<&PathBuf>) -> Result<(Scenario, String)> {
-    Ok(match config {
-        Some(p) => {
-            let s = Scenario::load(p)?;
-            let text = std::fs::read_to_string(p)?;
-            (s, text)
-        }
-        None => (
-            Scenario::from_toml(DEFAULT_SCENARIO, DEFAULT_SCENARIO_NAME.as_ref())?,
-            DEFAULT_SCENARIO.to_string(),
+fn load(config: Option<&PathBuf>, sets: &[String]) -> Result<(Scenario, String)> {
+    let (text, name): (String, &Path) = match config {
+        Some(p) => (
+            std::fs::read_to_string(p).map_err(|source| quadswarm::ConfigError::Io {
+                file: p.clone(),
+                source,
+            })?,
+            p,
         ),
-    })
+        None => (DEFAULT_SCENARIO.to_string(), DEFAULT_SCENARIO_NAME.as_ref()),
+    };
+    // The text with the overrides is what the run records and its processes read.
+    let with_sets = || {
+        let s: Vec<String> = sets.iter().map(|s| format!("--set {s}")).collect();
+        format!("with {}", s.join(" "))
+    };
+    let text = quadswarm::config::overrides::apply(&text, name, sets)?;
+    let mut scenario = if sets.is_empty() {
+        Scenario::from_toml(&text, name)?
+    } else {
+        Scenario::from_toml(&text, name).with_context(with_sets)?
+    };
+    if let Some(p) = config {
+        scenario.file = p.clone();
+    }
+    Ok((scenario, text))
 }
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    VERBOSITY.store(cli.verbose, Ordering::Relaxed);
     match dispatch(cli) {
         Ok(code) => code,
         Err(e) => report_error(&e),
@@ -212,10 +261,10 @@ pub fn main() -> ExitCode {
 fn report_error(e: &anyhow::Error) -> ExitCode {
     if e.downcast_ref::<Interrupted>().is_some() {
         eprintln!("interrupted: the outputs of the ticks run are kept");
-        ExitCode::from(130)
+        exit::code(exit::INTERRUPTED)
     } else {
         eprintln!("error: {e:#}");
-        ExitCode::from(1)
+        exit::code(exit::ERROR)
     }
 }
 
@@ -271,8 +320,9 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Clean => clean(),
-        Command::Check { config } => {
-            let (s, _) = load(Some(&config))?;
+        Command::List => list(),
+        Command::Check { config, set } => {
+            let (s, _) = load(Some(&config), &set)?;
             let ev = s.graph.lemma1_eigenvalues();
             say(format_args!(
                 "{}: scenario `{}`, {} UAVs, {} ticks of {} s",
@@ -291,13 +341,24 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
 }
 
 fn init_orchestrator_logging() {
+    // `RUST_LOG` wins; otherwise -v, -vv, -vvv raise quadswarm's level over the default.
+    let default = match VERBOSITY.load(Ordering::Relaxed) {
+        0 => DEFAULT_ORCHESTRATOR_LOG.to_string(),
+        1 => "info,iceoryx2_bb_loggers=error,zenoh=warn".to_string(),
+        2 => "debug,iceoryx2_bb_loggers=error,zenoh=warn".to_string(),
+        _ => "trace".to_string(),
+    };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_ORCHESTRATOR_LOG));
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
+        .with_ansi(crate::progress::colour_stderr())
         .try_init();
 }
+
+/// `-v` given this many times.
+static VERBOSITY: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(0);
 
 fn run(args: &RunArgs) -> Result<ExitCode> {
     init_orchestrator_logging();
@@ -307,7 +368,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
     if args.threads && (!args.external.is_empty() || !args.wrap.is_empty()) {
         anyhow::bail!("--external and --wrap need the process runtime: drop --threads");
     }
-    let (scenario, text) = load(args.config.as_ref())?;
+    let (scenario, text) = load(args.config.as_ref(), &args.set)?;
     let out = args
         .out
         .clone()
@@ -412,12 +473,26 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             out.join("logs").display()
         ));
     }
-    Ok(ExitCode::from(match result.summary.outcome {
-        Outcome::Converged => 0,
-        Outcome::NotConverged => 2,
-        Outcome::Diverged => 3,
-        Outcome::Incomplete => 1,
+    Ok(exit::code(match result.summary.outcome {
+        Outcome::Converged => exit::OK,
+        Outcome::NotConverged => exit::NOT_CONVERGED,
+        Outcome::Diverged => exit::DIVERGED,
+        Outcome::Incomplete => exit::ERROR,
     }))
+}
+
+/// `quadswarm list`: the bundled scenarios, read from the copies built into the binary.
+fn list() -> Result<ExitCode> {
+    for (file, text) in BUNDLED {
+        let s = Scenario::from_toml(text, file.as_ref())?;
+        say(format_args!(
+            "{file:<28} {:>2} UAVs {:>6.0} s  {}",
+            s.uavs(),
+            s.spec.duration,
+            s.spec.description
+        ));
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// `quadswarm clean`: removes every run whose owner is gone, and says what it removed.
@@ -641,8 +716,8 @@ fn write_new_file(path: &std::path::Path, text: &str, force: bool) -> Result<()>
                         (every case, with the `quadswarm new` line that rebuilds it). The \
                         tables do not depend on --jobs.\n\n\
                         Exit codes: 0 every case meets the targets (no case diverges, every \
-                        calm window max < 0.05 m, every disturbed one < 0.2 m), 2 some case \
-                        misses them, 1 error, 130 interrupted (Ctrl-C; nothing is written)."
+                        calm window max < 0.05 m, every disturbed one < 0.2 m), 3 some case \
+                        misses them, 1 error, 2 usage error, 130 interrupted (Ctrl-C; nothing is written)."
 )]
 pub struct BatteryArgs {
     /// Number of cases (graph, path and disturbance cycle through every combination every
@@ -666,7 +741,7 @@ pub struct BatteryArgs {
     #[arg(long, value_name = "FILE")]
     pub controller: Option<PathBuf>,
     /// Do not show the progress bar.
-    #[arg(long)]
+    #[arg(short, long)]
     pub quiet: bool,
 }
 
@@ -724,7 +799,7 @@ pub struct BenchArgs {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Do not show progress.
-    #[arg(long)]
+    #[arg(short, long)]
     pub quiet: bool,
     /// Run the swarm across the hosts of this deployment (as `run --deploy`); each other
     /// host runs `quadswarm host`.
@@ -793,7 +868,7 @@ fn bench(args: &BenchArgs) -> Result<ExitCode> {
         }
         return Ok(ExitCode::SUCCESS);
     }
-    let (scenario, text) = load(args.config.as_ref())?;
+    let (scenario, text) = load(args.config.as_ref(), &[])?;
     let config = out.join("scenario.toml");
     std::fs::write(&config, &text).with_context(|| format!("cannot write {}", config.display()))?;
     let config = std::fs::canonicalize(&config).unwrap_or(config);
@@ -848,7 +923,7 @@ fn battery(args: &BatteryArgs) -> Result<ExitCode> {
     let results = match results {
         Err(battery::BatteryError::Interrupted) => {
             eprintln!("interrupted: no table written");
-            return Ok(ExitCode::from(130));
+            return Ok(exit::code(exit::INTERRUPTED));
         }
         r => r.context("battery")?,
     };
@@ -872,7 +947,7 @@ fn battery(args: &BatteryArgs) -> Result<ExitCode> {
     Ok(if battery::targets_met(&results) {
         ExitCode::SUCCESS
     } else {
-        ExitCode::from(2)
+        exit::code(exit::NOT_CONVERGED)
     })
 }
 
@@ -883,12 +958,38 @@ fn battery_progress(cases: u64, show: bool) -> indicatif::ProgressBar {
     } else {
         indicatif::ProgressBar::hidden()
     };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{spinner} [{bar:30}] case {pos}/{len}  {msg}  elapsed {elapsed}  eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
+    bar.set_style(crate::progress::style(
+        "{spinner} [{bar:30}] case {pos}/{len}  {msg}  {rate}  elapsed {elapsed}  eta {eta}",
+        "cases",
+    ));
     bar
+}
+
+#[cfg(test)]
+mod cli_tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn the_command_line_has_no_clashing_flags() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn every_scenario_in_configs_is_listed() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs");
+        let mut files: Vec<String> = std::fs::read_dir(&dir)
+            .expect("configs/")
+            .filter_map(|e| e.ok())
+            .map(|e| format!("configs/{}", e.file_name().to_string_lossy()))
+            .filter(|f| f.ends_with(".toml"))
+            .collect();
+        files.sort();
+        let mut listed: Vec<String> = BUNDLED.iter().map(|(f, _)| f.to_string()).collect();
+        listed.sort();
+        assert_eq!(files, listed);
+        for (file, text) in BUNDLED {
+            Scenario::from_toml(text, file.as_ref()).expect("a bundled scenario is valid");
+        }
+    }
 }

@@ -75,6 +75,10 @@ impl InProcessSwarm {
 }
 
 impl SwarmRuntime for InProcessSwarm {
+    fn mode(&self) -> &'static str {
+        "inproc"
+    }
+
     fn tick(&mut self, tick: u64, out: &mut FrameBuffers) -> Result<()> {
         let t = tick as f64 * self.dt;
         for (plant, &f) in self.plants.iter_mut().zip(&self.plant_nan) {

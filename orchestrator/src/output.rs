@@ -10,6 +10,7 @@ use quadswarm::Scenario;
 use crate::columns::{self, UavSample};
 use crate::frame::SwarmFrame;
 use crate::monitor::{Summary, SwarmMonitor};
+use crate::summary_file::SummaryFile;
 
 /// Picks a fresh folder `runs/<scenario>-<n>` when the user gave none.
 pub fn default_out_dir(scenario: &str) -> PathBuf {
@@ -40,7 +41,10 @@ pub struct RunRecorder {
     every: u64,
     uavs: usize,
     row: Vec<String>,
+    run: RunFacts,
 }
+
+pub use crate::summary_file::RunFacts;
 
 impl RunRecorder {
     pub fn create(dir: &Path, scenario: &Scenario) -> Result<Self> {
@@ -58,6 +62,10 @@ impl RunRecorder {
             every: scenario.spec.output.every,
             uavs: scenario.uavs(),
             row: Vec::with_capacity(header.len()),
+            run: RunFacts {
+                mode: "inproc",
+                wall_time_s: 0.0,
+            },
         })
     }
 
@@ -92,12 +100,17 @@ impl RunRecorder {
         Ok(())
     }
 
+    /// What summary.json says of the run itself (mode, wall time).
+    pub fn set_run(&mut self, run: RunFacts) {
+        self.run = run;
+    }
+
     pub fn finish(mut self, summary: &Summary) -> Result<()> {
         self.csv.flush()?;
         let path = self.dir.join("summary.json");
         let mut f =
             File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-        serde_json::to_writer_pretty(&mut f, summary)?;
+        serde_json::to_writer_pretty(&mut f, &SummaryFile::new(summary, self.run))?;
         writeln!(f)?;
         Ok(())
     }

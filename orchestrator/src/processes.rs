@@ -625,6 +625,14 @@ impl Supervisor {
 }
 
 impl SwarmRuntime for ProcessSwarm {
+    fn mode(&self) -> &'static str {
+        if self.sup.opts.deploy.is_some() {
+            "hosts"
+        } else {
+            "processes"
+        }
+    }
+
     fn tick(&mut self, k: u64, out: &mut FrameBuffers) -> Result<()> {
         let sup = &mut self.sup;
         let conductor = self.conductor.as_mut().context("the run was shut down")?;

@@ -26,11 +26,17 @@ pub fn render(summary: &Summary) -> String {
             let e = u.error_at.iter().find(|(rt, _)| rt == t).map(|&(_, e)| e);
             let _ = write!(s, " {:>9}", e.map_or("-".into(), |e| format!("{e:.4}")));
         }
+        // A run that stopped before the window has no window max: "-", as in summary.json's null.
+        let window_max = if summary.simulated_time > summary.window.0 {
+            format!("{:.4}", u.window_max)
+        } else {
+            "-".to_string()
+        };
         let _ = writeln!(
             s,
-            " {:>9.4} {:>10.4} {:>9.2} {:>8.1}° {:>6}  {}",
+            " {:>9.4} {:>10} {:>9.2} {:>8.1}° {:>6}  {}",
             u.final_error,
-            u.window_max,
+            window_max,
             u.peak_thrust,
             u.peak_tilt_deg,
             u.saturated_ticks,

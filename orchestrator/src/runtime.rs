@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::Result;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use quadswarm::Scenario;
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
 
@@ -33,6 +33,9 @@ pub struct Interrupted;
 /// and the commands computed from them, and lets the plants advance to `k + 1`.
 pub trait SwarmRuntime {
     fn tick(&mut self, tick: u64, out: &mut FrameBuffers) -> Result<()>;
+
+    /// How the swarm runs, for summary.json: `inproc`, `threads`, `processes` or `hosts`.
+    fn mode(&self) -> &'static str;
 }
 
 /// How a run ended.
@@ -75,13 +78,10 @@ pub fn drive_until(
     } else {
         ProgressBar::hidden()
     };
-    progress.set_style(
-        ProgressStyle::with_template(
-            "{spinner} [{bar:30}] tick {pos}/{len}  {msg}  {per_sec}  eta {eta}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
+    progress.set_style(crate::progress::style(
+        "{spinner} [{bar:30}] tick {pos}/{len}  {msg}  {rate}  eta {eta}",
+        "ticks",
+    ));
     let start = Instant::now();
     let result = run_ticks(
         scenario,
@@ -105,6 +105,11 @@ pub fn drive_until(
     progress.finish_and_clear();
     let completed = result.is_ok();
     let summary = monitor.finish(completed);
+    let wall = start.elapsed().as_secs_f64();
+    recorder.set_run(crate::output::RunFacts {
+        mode: runtime.mode(),
+        wall_time_s: wall,
+    });
     recorder.finish(&summary)?;
     mcap.finish()?;
     result?;

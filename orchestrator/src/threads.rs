@@ -156,6 +156,10 @@ fn check_threads(
 }
 
 impl SwarmRuntime for ThreadSwarm {
+    fn mode(&self) -> &'static str {
+        "threads"
+    }
+
     fn tick(&mut self, k: u64, out: &mut FrameBuffers) -> Result<()> {
         let conductor = self.conductor.as_mut().context("the run was shut down")?;
         let (roles, interrupted) = (&mut self.roles, &self.interrupted);

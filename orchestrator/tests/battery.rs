@@ -188,7 +188,7 @@ fn small_battery(out: &Path, jobs: &str) -> Output {
         &out_s,
     ]);
     assert!(
-        matches!(r.status.code(), Some(0 | 2)),
+        matches!(r.status.code(), Some(0 | 3)),
         "--jobs {jobs}: {:?}\n{}",
         r.status,
         text(&r.stderr)
@@ -250,7 +250,7 @@ fn a_small_battery_adds_up_and_does_not_depend_on_the_threads() {
         assert_eq!(n, 20, "by {what}");
     }
     let within: usize = row(&md, "all")[4];
-    assert_eq!(r1.status.code(), Some(if within == 20 { 0 } else { 2 }));
+    assert_eq!(r1.status.code(), Some(if within == 20 { 0 } else { 3 }));
 
     let mut reader = csv::Reader::from_reader(csv.as_bytes());
     let header: Vec<String> = reader

@@ -275,7 +275,7 @@ fn a_nan_stops_the_run_naming_uav_tick_and_signal_in_both_runtimes() {
                 extra.push("--inproc");
             }
             let ended = run_with(&config, &out, &extra);
-            assert_eq!(ended.code, Some(3), "{}", ended.stderr);
+            assert_eq!(ended.code, Some(4), "diverged: {}", ended.stderr);
             let line = format!("UAV {uav} diverged at t = 0.300 s (tick 300): {signal} is NaN");
             assert!(ended.stdout.contains(&line), "{}", ended.stdout);
             let s = summary(&out);
@@ -307,7 +307,16 @@ fn ctrl_c_stops_within_a_second_and_keeps_the_outputs() {
         let out = dir.join(format!("out-{inproc}"));
         let extra: &[&str] = if inproc { &["--inproc"] } else { &[] };
         let child = spawn_run(&config, &out, extra);
-        std::thread::sleep(Duration::from_millis(1500));
+        // Interrupt once some rows are written (start-up takes longer on a loaded machine).
+        let rows_now = || {
+            std::fs::read_to_string(out.join("timeseries.csv"))
+                .map(|t| t.lines().count())
+                .unwrap_or(0)
+        };
+        let start = Instant::now();
+        while rows_now() <= 20 && start.elapsed() < Duration::from_secs(60) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
         let sent = SystemTime::now();
         assert!(
             Command::new("kill")
@@ -388,7 +397,7 @@ fn a_killed_orchestrator_takes_its_children_and_clean_removes_its_files() {
     let next = dir.join("next");
     let short = shortened("configs/paper5.toml", 0.2, &dir.join("cfg-short"));
     let ended = run_with(&short, &next, &[]);
-    assert!(matches!(ended.code, Some(0) | Some(2)), "{}", ended.stderr);
+    assert!(matches!(ended.code, Some(0) | Some(3)), "{}", ended.stderr);
     assert!(leftovers(&dead).is_empty(), "{:?}", leftovers(&dead));
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -416,7 +425,7 @@ fn a_closed_stdout_is_quiet() {
         assert!(!stderr.contains("panicked"), "{stderr}");
         assert!(!stderr.contains("Broken pipe"), "{stderr}");
         assert!(
-            matches!(status.code(), Some(0) | Some(2)),
+            matches!(status.code(), Some(0) | Some(3)),
             "{status}: {stderr}"
         );
         assert!(out.join("summary.json").is_file());

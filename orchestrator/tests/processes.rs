@@ -81,7 +81,7 @@ fn calm_swarm_converges_over_processes() {
 #[test]
 fn printed_law_diverges_over_processes() {
     let d = out_dir("printed");
-    let r = run_expecting("configs/paper5-printed.toml", &d, 3);
+    let r = run_expecting("configs/paper5-printed.toml", &d, 4);
     let stdout = String::from_utf8_lossy(&r.stdout);
     assert!(stdout.contains("DIVERGED: UAV"), "{stdout}");
     assert!(d.join("timeseries.csv").is_file());

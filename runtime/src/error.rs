@@ -22,7 +22,7 @@ pub enum TransportError {
     },
 
     /// The per-process node could not be created.
-    #[error("process `{process}` (run `{run_id}`): creating the node failed: {source}")]
+    #[error("process `{process}` (run `{run_id}`): creating the node failed")]
     Node {
         process: String,
         run_id: String,
@@ -31,7 +31,7 @@ pub enum TransportError {
     },
 
     /// Opening/creating a service or one of its ports, sending, receiving or waiting failed.
-    #[error("process `{process}`: {op} on service `{service}` failed: {source}")]
+    #[error("process `{process}`: {op} on service `{service}` failed")]
     Service {
         process: String,
         service: String,
@@ -70,4 +70,17 @@ pub(crate) fn service_error<E: StdError + Send + Sync + 'static>(
         op,
         source: Box::new(source),
     }
+}
+
+/// `e` and its sources, `: `-separated (as anyhow's `{:#}`): the errors here name their cause
+/// as a source and not again in their message, so a message is said once.
+pub fn chain(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cause = c.source();
+    }
+    s
 }

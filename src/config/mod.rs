@@ -47,6 +47,7 @@ mod gains;
 mod graph;
 mod initial;
 mod output;
+pub mod overrides;
 mod remedies;
 mod scenario;
 #[cfg(test)]

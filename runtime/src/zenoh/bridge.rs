@@ -32,7 +32,7 @@ use crate::transport::{TransportError, WaitStrategy};
 
 #[derive(Debug, thiserror::Error)]
 pub enum BridgeError {
-    #[error("bridge of host `{host}`: {source}")]
+    #[error("bridge of host `{host}`")]
     Transport {
         host: String,
         #[source]
@@ -46,6 +46,9 @@ pub enum BridgeError {
         topic: Topic,
         message: String,
     },
+    /// A bridge thread failed (the message says which host and why).
+    #[error("{0}")]
+    Failed(String),
     #[error("bridge of host `{host}`: the bridge of host `{to}` did not answer in {seconds:.1} s")]
     Unmatched {
         host: String,
@@ -273,10 +276,7 @@ impl Bridge {
                     Ok(())
                 };
                 if let Err(e) = run() {
-                    let _ = created_tx.send(Err(BridgeError::Zenoh {
-                        host: name_out.clone(),
-                        message: e.to_string(),
-                    }));
+                    let _ = created_tx.send(Err(BridgeError::Failed(crate::error::chain(&e))));
                     fail(&fail_out, &e, &ready_out);
                 }
             })
@@ -346,14 +346,12 @@ fn fail(
     e: &BridgeError,
     ready: &mpsc::Sender<Result<(), BridgeError>>,
 ) {
-    tracing::error!("{e}");
+    let message = crate::error::chain(e);
+    tracing::error!("{message}");
     if let Ok(mut s) = slot.lock() {
-        s.get_or_insert_with(|| e.to_string());
+        s.get_or_insert_with(|| message.clone());
     }
-    let _ = ready.send(Err(BridgeError::Zenoh {
-        host: String::new(),
-        message: e.to_string(),
-    }));
+    let _ = ready.send(Err(BridgeError::Failed(message)));
 }
 
 enum PumpError {
