@@ -17,7 +17,7 @@ pub fn smooth_sign_ddelta(x: f64, delta: f64) -> f64 {
     -x * delta / (s * s.sqrt())
 }
 
-/// `sgn` with `sgn(0) = 0` (MODEL.md §9.3).
+/// `sgn` with `sgn(0) = 0` (docs/model.md §9.3).
 pub fn sgn(x: f64) -> f64 {
     if x > 0.0 {
         1.0

@@ -43,7 +43,7 @@ message!(
 );
 
 /// What a vehicle reports at tick `k`: its measured state and the rotor speeds it applied over
-/// the previous step (MODEL.md §9.2: `O` in the attitude regressor uses those).
+/// the previous step (docs/model.md §9.2: `O` in the attitude regressor uses those).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[repr(C)]
 pub struct PlantState {
@@ -87,7 +87,7 @@ pub struct Reference {
     /// latencies; 0 until sent. Nothing of the law or the outputs reads it.
     pub sent_ns: u64,
 }
-/// What agent `i` shares with its neighbours at tick `k` (MODEL.md §3, §5, §9.1):
+/// What agent `i` shares with its neighbours at tick `k` (docs/model.md §3, §5, §9.1):
 /// `h_i, v_i, F_i(t_k), F_i'(t_k)`, its yaw estimate `psi_i0`, and its estimates of the
 /// leader's velocity and position (zero unless their remedies are on).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]

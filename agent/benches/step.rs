@@ -48,7 +48,7 @@ fn load(file: &str) -> Scenario {
     Scenario::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
-/// Flies the whole swarm of `s` for `ticks` ticks (MODEL.md §9.1 order: plants report, the
+/// Flies the whole swarm of `s` for `ticks` ticks (docs/model.md §9.1 order: plants report, the
 /// leader publishes, agents share, agents command, plants integrate), then returns every
 /// agent with its inputs of the next tick.
 fn fly(s: &Scenario, ticks: u64) -> Vec<Snapshot> {

@@ -2,7 +2,7 @@
 //! (sigma-modification leakage and projection onto a box).
 
 /// An estimate `x` updated by explicit Euler: `x' = rate * regressor - sigma * x`, then
-/// projected onto `[lower, upper]` (MODEL.md §9.1: one Euler step per tick).
+/// projected onto `[lower, upper]` (docs/model.md §9.1: one Euler step per tick).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AdaptiveEstimate {
     pub value: f64,

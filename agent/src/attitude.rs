@@ -14,7 +14,7 @@ pub struct AttitudeInputs {
     pub m: [f64; 3],
     /// Body rates `n_i`.
     pub n: [f64; 3],
-    /// `O` of the previous step's rotor speeds (MODEL.md §9.2).
+    /// `O` of the previous step's rotor speeds (docs/model.md §9.2).
     pub rotor_imbalance: f64,
     /// `vartheta_i = [phi_i0, theta_i0, psi_i0]`.
     pub reference: [f64; 3],
@@ -133,14 +133,14 @@ impl AttitudeController {
             let rho = inp.n[l] - beta[l];
             mu_m_dot[l] = self.mu_m[l]
                 .derivative(eps[l] * eps[l] / (eps[l] * eps[l] + inp.delta * inp.delta).sqrt());
-            // d(beta)/dt along the known signals, with the full Jacobian row (MODEL.md §6).
+            // d(beta)/dt along the known signals, with the full Jacobian row (docs/model.md §6).
             let mut beta_dot = (0..3).map(|k| p.m[k] * m_dot[k]).sum::<f64>()
                 + p.mu_m * mu_m_dot[l]
                 + p.delta * inp.delta_dot;
             if let (Some(r), Some(a)) = (ref_rate, ref_accel) {
                 beta_dot += p.reference * r[l] + a[l];
             }
-            // Robust weight psi_il = 1 + (d beta_l / d m_l)^2 (MODEL.md §9.6).
+            // Robust weight psi_il = 1 + (d beta_l / d m_l)^2 (docs/model.md §9.6).
             let psi = 1.0 + p.m[l] * p.m[l];
             let rp = rho * psi;
             let len = REGRESSOR_LEN[l];
@@ -157,7 +157,7 @@ impl AttitudeController {
             out.rho[l] = rho;
         }
 
-        // Explicit Euler on every state of this loop (MODEL.md §9.1).
+        // Explicit Euler on every state of this loop (docs/model.md §9.1).
         if let (Some(o), Some(w)) = (self.observer.as_mut(), w_m) {
             let known = std::array::from_fn(|k| inp.n[k] + f[k]);
             o.euler_step(inp.m, known, w, dt);

@@ -145,7 +145,7 @@ impl Agent {
         self.position.theta_hat[0].value = f64::NAN;
     }
 
-    /// What this agent shares with its neighbours at the current tick (MODEL.md §9.1).
+    /// What this agent shares with its neighbours at the current tick (docs/model.md §9.1).
     pub fn shared_data(&self, own: &PlantState) -> SharedData {
         let t = self.tick as f64 * self.cfg.dt;
         let fp = self.cfg.formation.at(self.cfg.index, t);

@@ -206,7 +206,7 @@ impl FormationController {
             let mu_h_dot =
                 self.mu_h[l].derivative(chi * chi / (chi * chi + inp.delta * inp.delta).sqrt());
 
-            // d(alpha)/dt along every known signal (MODEL.md §3).
+            // d(alpha)/dt along every known signal (docs/model.md §3.4).
             let n_dot = inp.leader.map_or(0.0, |r| r.n_dot[l]);
             let mut alpha_dot = p.h_i * inp.v[l]
                 + inp
@@ -242,7 +242,7 @@ impl FormationController {
                     + p.f_i_dot * inp.formation.f_ddot[l];
             }
 
-            // Robust weight varpi (squares, MODEL.md §9.6).
+            // Robust weight varpi (squares, docs/model.md §9.6).
             let varpi = 1.0 + p.h_i * p.h_i + p.h_j * p.h_j * inp.neighbours.len() as f64;
             let ev = eta * varpi;
             let robust = smooth_sign(ev, inp.delta) * varpi;
@@ -266,7 +266,7 @@ impl FormationController {
         self.neighbour_buf = nb;
         out.u = self.limit(u_raw);
 
-        // Explicit Euler on every state of this loop (MODEL.md §9.1).
+        // Explicit Euler on every state of this loop (docs/model.md §9.1).
         if let (Some(o), Some(w)) = (self.position_observer.as_mut(), w_h) {
             o.euler_step(inp.h, inp.v, w, dt);
         }

@@ -1,7 +1,7 @@
 //! Remark 1 (22): from the commanded acceleration `u_i` and a yaw to the desired roll, pitch
 //! and specific thrust.
 
-/// `(phi_0, theta_0, U_s)` of (22). Uses `atan`, not `atan2` (MODEL.md §9.3), so a negative
+/// `(phi_0, theta_0, U_s)` of (22). Uses `atan`, not `atan2` (docs/model.md §9.3), so a negative
 /// `u_3 + g` inverts the thrust exactly as the paper's formula does.
 pub fn desired_attitude_and_thrust(u: [f64; 3], yaw: f64, g: f64) -> (f64, f64, f64) {
     let (s, c) = yaw.sin_cos();
@@ -52,7 +52,7 @@ mod tests {
         let (phi, th, us) = desired_attitude_and_thrust(u, 0.0, g);
         let realised_x = phi.cos() * th.sin() * us;
         let realised_z = phi.cos() * th.cos() * us - g;
-        // FINDINGS.md item 3: the vehicle realises (-u_1, -u_2, -u_3 - 2g).
+        // docs/model.md §10.3: the vehicle realises (-u_1, -u_2, -u_3 - 2g).
         assert!((realised_x + 1.0).abs() < 1e-12);
         assert!((realised_z - (12.0 - 2.0 * g)).abs() < 1e-12);
     }

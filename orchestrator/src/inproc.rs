@@ -1,5 +1,5 @@
 //! The whole swarm in one process, tick by tick, in the order the processes use
-//! (MODEL.md §9.1): plants report, the leader publishes, agents share, agents command,
+//! (docs/model.md §9.1): plants report, the leader publishes, agents share, agents command,
 //! plants integrate. Each agent reads what the run's wiring gives it, as over a transport.
 
 use anyhow::{Result, bail};

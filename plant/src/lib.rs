@@ -21,7 +21,7 @@ pub struct QuadrotorPlant {
     mixer: Mixer,
     disturbance: Disturbance,
     state: RigidBodyState,
-    /// Rotor speeds applied over the last step (zero before the first, MODEL.md §9.2).
+    /// Rotor speeds applied over the last step (zero before the first, docs/model.md §9.2).
     rotor_speeds: [f64; 4],
     saturated_ticks: u32,
     tick: u64,
@@ -74,7 +74,7 @@ impl QuadrotorPlant {
     }
 
     /// Applies `cmd` over `[t, t + dt]` (zero-order hold) with classic RK4, the disturbances
-    /// evaluated at the stage times (MODEL.md §9.1), and advances to the next tick.
+    /// evaluated at the stage times (docs/model.md §9.1), and advances to the next tick.
     /// Returns what the rotors actually produced.
     pub fn step(&mut self, cmd: &Command, t: f64, dt: f64) -> RotorOutput {
         let out = self.mixer.mix(cmd);

@@ -14,7 +14,7 @@ pub struct RotorOutput {
     pub saturated: bool,
 }
 
-/// The vehicle's mixer (MODEL.md §7): solves for the squared rotor speeds with the true
+/// The vehicle's mixer (docs/model.md §7): solves for the squared rotor speeds with the true
 /// parameters and clamps each to `[W_min^2, W_max^2]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Mixer {

@@ -1,4 +1,4 @@
-//! Physics of the vehicle (MODEL.md §2, §4, §7, §9) against closed-form solutions.
+//! Physics of the vehicle (docs/model.md §2, §4, §7, §9) against closed-form solutions.
 //!
 //! Vehicle: the paper-example parameters of `configs/paper5*.toml`. Where an exact solution
 //! exists (free fall, drag decay), RK4 with `dt = 0.01` reproduces it far below the asserted
@@ -211,7 +211,7 @@ fn roll_rate_decays_by_rotational_drag() {
 }
 
 /// Third column of `R = Rz(psi) Ry(theta) Rx(phi)`, by multiplying the three elementary
-/// rotations (not from the closed form of MODEL.md §2).
+/// rotations (not from the closed form of docs/model.md §2).
 fn thrust_axis(phi: f64, theta: f64, psi: f64) -> [f64; 3] {
     type M = [[f64; 3]; 3];
     let mul = |a: M, b: M| -> M {
@@ -310,7 +310,7 @@ fn torque_sign_conventions() {
     }
 }
 
-/// The allocation equations of MODEL.md §7, written out in the test.
+/// The allocation equations of docs/model.md §7, written out in the test.
 fn allocation(w2: &[f64; 4]) -> [f64; 4] {
     let p = params();
     let (b, d, l) = (p.thrust_coefficient, p.drag_coefficient, p.arm_length);
@@ -495,7 +495,7 @@ fn rk4_is_fourth_order() {
 }
 
 /// With time-varying disturbances RK4 stays fourth order only if they are evaluated at the
-/// stage times `t, t + dt/2, t + dt/2, t + dt` (MODEL.md §9.1); evaluating them at `t` only
+/// stage times `t, t + dt/2, t + dt/2, t + dt` (docs/model.md §9.1); evaluating them at `t` only
 /// would make the method first order (ratio ~2).
 #[test]
 fn rk4_is_fourth_order_with_disturbances() {

@@ -2,7 +2,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{ConfigError, Validator};
 
-/// Every gain of MODEL.md §3, §5, §6.
+/// Every gain of docs/model.md §3, §5, §6.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gains {

@@ -34,7 +34,7 @@ pub struct VehicleParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MixerKind {
-    /// Each rotor clamped on its own (MODEL.md §7): yaw can take roll/pitch authority.
+    /// Each rotor clamped on its own (docs/model.md §7): yaw can take roll/pitch authority.
     #[default]
     Clamp,
     /// Desaturation by priority, as flight stacks allocate (PX4's control allocation): roll
