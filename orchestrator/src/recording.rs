@@ -30,7 +30,9 @@
 //! chunk indexes and a summary, so Foxglove can seek in it; a metadata record `quadswarm` holds
 //! the scenario name, `dt`, `every` and the number of UAVs.
 
+pub mod attitude;
 pub mod channels;
+pub mod foxglove;
 
 use std::collections::BTreeMap;
 use std::fs::File;
