@@ -35,6 +35,12 @@ use data::RunData;
 use draw::FONT;
 use figures::{Cx, Figure};
 
+/// The plots' colour of UAV `i` (1-based), so that the 3-D view of `run.mcap` matches them.
+pub(crate) fn palette_rgb(i: usize) -> (u8, u8, u8) {
+    let c = draw::palette(i);
+    (c.0, c.1, c.2)
+}
+
 /// At most about this many points per line.
 pub const MAX_POINTS: usize = 4000;
 

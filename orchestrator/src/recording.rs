@@ -16,35 +16,48 @@
 //!
 //! `i` is the paper's 1-based UAV id, as in `timeseries.csv`. Every message also carries
 //! `tick` and `t` (s), and the per-UAV ones `uav`. Field names are the Rust field names,
-//! vectors are JSON arrays, numbers are written in shortest round-trip form. Log and publish
-//! times are the simulated time in nanoseconds, `round(tick * dt * 1e9)`; the file starts at
-//! time 0 (Foxglove shows it as 1970-01-01). The kept ticks are those of `timeseries.csv`
-//! (every `output.every`-th).
+//! vectors are JSON arrays, numbers are written in shortest round-trip form. The kept ticks
+//! are those of `timeseries.csv` (every `output.every`-th).
+//!
+//! For Foxglove's 3-D panel, [`view`] adds `foxglove.FrameTransform` topics (`/uav<i>/transform`,
+//! `/leader/transform`) and a `foxglove.SceneUpdate` topic (`/scene`) with Foxglove's own schemas
+//! ([`foxglove`]), at the lower rates of [`scene`].
+//!
+//! Log and publish times are wall-clock: `start_ns + round(tick * dt * 1e9)`, where `start_ns`
+//! is the Unix time (ns) at which the recorder was created (the metadata record's `start_ns`),
+//! so Foxglove shows the day of the run rather than 1970-01-01; the simulated time is still
+//! every message's `t`, and `log_time - start_ns` in nanoseconds.
 //!
 //! Not recorded: the agents' shared data (`SharedData`), which the orchestrator does not
 //! subscribe to, the formation error `h_i - F_i - n` (derived by the monitor; it is in
 //! `timeseries.csv`), and controller state that is not in `ControllerTelemetry` (the
 //! leader-velocity estimate and the disturbance observers of the remedies).
 //!
-//! The file is chunked (zstd level 1; about 35 MB for the 120 s paper5 run) with message and
+//! The file is chunked (zstd level 1; 38.7 MB for the 120 s paper5 run, 3.5 MB of it the 3-D
+//! view) with message and
 //! chunk indexes and a summary, so Foxglove can seek in it; a metadata record `quadswarm` holds
-//! the scenario name, `dt`, `every` and the number of UAVs.
+//! the scenario name, `dt`, `every`, the number of UAVs and `start_ns`.
 
 pub mod attitude;
 pub mod channels;
 pub mod foxglove;
+pub mod scene;
+pub mod view;
 
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
+use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
 use mcap::records::{MessageHeader, Metadata};
 use quadswarm::Scenario;
+use serde::Serialize;
 
 use crate::frame::SwarmFrame;
 use channels::{COMMAND, CONTROLLER, Channel, Message, REFERENCE, STATE, Stamp};
+use view::View;
 
 /// The file name inside the output folder.
 pub const FILE_NAME: &str = "run.mcap";
@@ -60,12 +73,16 @@ pub struct McapRecorder {
     writer: mcap::Writer<BufWriter<File>>,
     every: u64,
     dt: f64,
+    /// Unix time (ns) of tick 0.
+    start_ns: u64,
     reference: u16,
     uavs: Vec<UavChannels>,
     /// Serialisation buffer, reused for every message.
     buf: Vec<u8>,
     /// Per-channel sequence number: every channel gets one message per recorded tick.
     sequence: u32,
+    /// The Foxglove 3-D topics.
+    view: View,
 }
 
 /// Channel ids of one UAV.
@@ -76,9 +93,20 @@ struct UavChannels {
 }
 
 impl McapRecorder {
-    /// Creates `<dir>/run.mcap` (and `dir`), with its schemas and channels. Ticks are kept
-    /// every `scenario.spec.output.every` ticks, the same decimation as `timeseries.csv`.
+    /// Creates `<dir>/run.mcap` (and `dir`), with its schemas and channels, tick 0 at the
+    /// current time. Ticks are kept every `scenario.spec.output.every` ticks, the same
+    /// decimation as `timeseries.csv`.
     pub fn create(dir: &Path, scenario: &Scenario) -> Result<Self> {
+        Self::create_at(dir, scenario, SystemTime::now())
+    }
+
+    /// [`McapRecorder::create`] with tick 0 at `start` (a test's fixed clock).
+    pub fn create_at(dir: &Path, scenario: &Scenario, start: SystemTime) -> Result<Self> {
+        let start_ns = start
+            .duration_since(UNIX_EPOCH)
+            .ok()
+            .and_then(|d| u64::try_from(d.as_nanos()).ok())
+            .context("the system clock is not between 1970 and 2554: cannot stamp run.mcap")?;
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
         let path = dir.join(FILE_NAME);
@@ -103,6 +131,7 @@ impl McapRecorder {
                 ("dt".into(), scenario.dt().to_string()),
                 ("every".into(), scenario.spec.output.every.to_string()),
                 ("uavs".into(), scenario.uavs().to_string()),
+                ("start_ns".into(), start_ns.to_string()),
             ]),
         })?;
 
@@ -130,20 +159,25 @@ impl McapRecorder {
                 )?,
             });
         }
+        // After the quadswarm channels, so that these keep the schema and channel ids they
+        // had before the 3-D view.
+        let view = View::create(&mut writer, scenario)?;
         Ok(Self {
             writer,
             every: scenario.spec.output.every,
             dt: scenario.dt(),
+            start_ns,
             reference,
             uavs,
             buf: Vec::with_capacity(4096),
             sequence: 0,
+            view,
         })
     }
 
-    /// Log time of `tick` in nanoseconds of simulated time.
+    /// Log time of `tick`: the Unix time in nanoseconds, `start_ns` plus the simulated time.
     pub fn log_time(&self, tick: u64) -> u64 {
-        (tick as f64 * self.dt * 1e9).round() as u64
+        self.start_ns + (tick as f64 * self.dt * 1e9).round() as u64
     }
 
     /// Records the frame if it is one of the kept ticks.
@@ -170,7 +204,8 @@ impl McapRecorder {
             out.write(ids.controller, &CONTROLLER, &frame.telemetry[i])?;
         }
         self.sequence = self.sequence.wrapping_add(1);
-        Ok(())
+        self.view
+            .record(&mut self.writer, &mut self.buf, frame, time)
     }
 
     /// Writes the last chunk, the indexes and the summary, and flushes the file.
@@ -183,6 +218,29 @@ impl McapRecorder {
             .context("cannot write run.mcap")?;
         Ok(())
     }
+}
+
+/// Writes `msg` as JSON on the channel `channel_id`, logged and published at `time`.
+fn write_json<T: Serialize>(
+    writer: &mut mcap::Writer<BufWriter<File>>,
+    buf: &mut Vec<u8>,
+    channel_id: u16,
+    sequence: u32,
+    time: u64,
+    msg: &T,
+) -> Result<()> {
+    buf.clear();
+    serde_json::to_writer(&mut *buf, msg)?;
+    writer.write_to_known_channel(
+        &MessageHeader {
+            channel_id,
+            sequence,
+            log_time: time,
+            publish_time: time,
+        },
+        buf,
+    )?;
+    Ok(())
 }
 
 /// Adds the schema of `channel`, pretty-printed JSON.
@@ -214,17 +272,13 @@ impl Out<'_> {
             channel,
             source,
         };
-        self.buf.clear();
-        serde_json::to_writer(&mut *self.buf, &msg)?;
-        self.writer.write_to_known_channel(
-            &MessageHeader {
-                channel_id,
-                sequence: self.sequence,
-                log_time: self.time,
-                publish_time: self.time,
-            },
+        write_json(
+            self.writer,
             self.buf,
-        )?;
-        Ok(())
+            channel_id,
+            self.sequence,
+            self.time,
+            &msg,
+        )
     }
 }

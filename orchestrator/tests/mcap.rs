@@ -1,19 +1,31 @@
 //! `run.mcap`: read back with the `mcap` crate and with the independent Python reader
-//! (`pip install mcap`), and checked value by value against `timeseries.csv`.
+//! (`tests/mcap_check.py`, on the `mcap` and `jsonschema` packages), and checked value by value
+//! against `timeseries.csv`; the Foxglove 3-D topics against the states they come from, and
+//! every one of their messages against its schema (in Python).
 //!
 //! Two runs: the library (`InProcessSwarm` driven here, `RunRecorder` and `McapRecorder` fed
-//! the same frames) on a 3 s paper5-calm, and the real binary on the full scenario.
+//! the same frames, with a fixed start time) on a 3 s paper5-calm, and the real binary on the
+//! full scenario.
+//!
+//! Python: `python3` if it has both packages; otherwise a virtual environment this test makes
+//! under `target/tmp/` and installs them into with pip (once; later runs reuse it). Without
+//! `python3`, or without its `venv` module, the Python checks are skipped with the reason
+//! printed, unless `QS_PYTHON=1` (as `.ci/run` sets) makes that a failure.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use quadswarm::Scenario;
+use quadswarm::scenario::Formation;
 use quadswarm_orchestrator::frame::SwarmFrame;
 use quadswarm_orchestrator::inproc::InProcessSwarm;
 use quadswarm_orchestrator::monitor::SwarmMonitor;
 use quadswarm_orchestrator::output::RunRecorder;
 use quadswarm_orchestrator::recording::McapRecorder;
+use quadswarm_orchestrator::recording::attitude::quaternion_zyx;
 use quadswarm_orchestrator::runtime::{FrameBuffers, SwarmRuntime};
 use serde_json::Value;
 
@@ -45,12 +57,17 @@ fn short_scenario() -> Scenario {
     s
 }
 
-/// Runs `scenario` in process, writing `timeseries.csv` and `run.mcap` from the same frames.
+/// The library run's start: 2024-01-02 03:04:05.678901234 UTC.
+const LIBRARY_START_NS: u64 = 1_704_164_645_678_901_234;
+
+/// Runs `scenario` in process, writing `timeseries.csv` and `run.mcap` from the same frames,
+/// tick 0 at [`LIBRARY_START_NS`].
 fn run_library(scenario: &Scenario, out: &Path) {
     let mut swarm = InProcessSwarm::new(scenario);
     let mut monitor = SwarmMonitor::new(scenario);
     let mut csv = RunRecorder::create(out, scenario).expect("timeseries.csv");
-    let mut mcap = McapRecorder::create(out, scenario).expect("run.mcap");
+    let start = UNIX_EPOCH + Duration::from_nanos(LIBRARY_START_NS);
+    let mut mcap = McapRecorder::create_at(out, scenario, start).expect("run.mcap");
     let mut buf = FrameBuffers::default();
     for tick in 0..scenario.ticks {
         swarm.tick(tick, &mut buf).expect("a tick");
@@ -112,6 +129,7 @@ struct Msg {
     publish_time: u64,
 }
 
+/// The quadswarm topics (one message per recorded tick each).
 fn topics(uavs: usize) -> Vec<String> {
     let mut t = vec!["/reference".to_string()];
     for i in 1..=uavs {
@@ -119,6 +137,30 @@ fn topics(uavs: usize) -> Vec<String> {
             t.push(format!("/uav{i}/{kind}"));
         }
     }
+    t
+}
+
+/// The Foxglove transform topics, the UAVs' then the leader's.
+fn transform_topics(uavs: usize) -> Vec<String> {
+    let mut t: Vec<String> = (1..=uavs).map(|i| format!("/uav{i}/transform")).collect();
+    t.push("/leader/transform".into());
+    t
+}
+
+const SCENE: &str = "/scene";
+
+/// Of the recorded rows (100 Hz in paper5-calm: dt 1 ms, `every` 10), every 4th has the
+/// transforms (25 Hz) and every 10th a scene update (10 Hz).
+const TRANSFORM_ROWS: usize = 4;
+const SCENE_ROWS: usize = 10;
+
+/// Every topic of the file, with how many messages `rows` recorded rows give.
+fn all_topics(uavs: usize, rows: usize) -> BTreeMap<String, usize> {
+    let mut t: BTreeMap<String, usize> = topics(uavs).into_iter().map(|t| (t, rows)).collect();
+    for topic in transform_topics(uavs) {
+        t.insert(topic, rows.div_ceil(TRANSFORM_ROWS));
+    }
+    t.insert(SCENE.into(), rows.div_ceil(SCENE_ROWS));
     t
 }
 
@@ -131,8 +173,10 @@ fn element(msg: &Value, field: &str, k: usize, what: &str) -> f64 {
     number(&msg[field][k], &format!("{what}.{field}[{k}]"))
 }
 
-/// Reads `run.mcap` with the mcap crate and checks it against `timeseries.csv`.
-fn check_against_csv(out: &Path, uavs: usize, dt: f64) {
+/// Reads `run.mcap` with the mcap crate and checks it against `timeseries.csv`; its start time
+/// must lie in `start` (Unix ns).
+fn check_against_csv(out: &Path, scenario: &Scenario, start: std::ops::RangeInclusive<u64>) {
+    let (uavs, dt) = (scenario.uavs(), scenario.dt());
     let bytes = std::fs::read(out.join("run.mcap")).unwrap_or_else(|e| {
         panic!(
             "{}/run.mcap: {e} (is McapRecorder wired into the run?)",
@@ -142,7 +186,7 @@ fn check_against_csv(out: &Path, uavs: usize, dt: f64) {
     let table = Table::read(&out.join("timeseries.csv"));
     let n = table.rows.len();
     assert!(n > 10, "only {n} rows in timeseries.csv");
-    let expected_topics = topics(uavs);
+    let expected_topics = all_topics(uavs, n);
 
     // Channels and schemas.
     let mut by_topic: BTreeMap<String, Vec<Msg>> = BTreeMap::new();
@@ -176,33 +220,53 @@ fn check_against_csv(out: &Path, uavs: usize, dt: f64) {
         });
     }
     let got: Vec<&String> = by_topic.keys().collect();
-    let mut want: Vec<&String> = expected_topics.iter().collect();
-    want.sort();
+    let want: Vec<&String> = expected_topics.keys().collect();
     assert_eq!(got, want, "topics");
+    for (topic, count) in &expected_topics {
+        assert_eq!(by_topic[topic].len(), *count, "{topic}: messages");
+    }
 
     // Summary and indexes, for seeking.
     let summary = mcap::Summary::read(&bytes)
         .expect("a summary")
         .expect("a summary section");
     let stats = summary.stats.as_ref().expect("statistics");
-    assert_eq!(stats.message_count, (n * expected_topics.len()) as u64);
+    let messages: usize = expected_topics.values().sum();
+    assert_eq!(stats.message_count, messages as u64);
     assert_eq!(stats.channel_count as usize, expected_topics.len());
-    assert_eq!(stats.schema_count, 4);
+    assert_eq!(stats.schema_count, 6, "4 quadswarm, 2 Foxglove");
     assert!(!summary.chunk_indexes.is_empty(), "chunked");
     for ci in &summary.chunk_indexes {
         assert!(!ci.message_index_offsets.is_empty(), "message indexes");
     }
+    let [index] = summary.metadata_indexes.as_slice() else {
+        panic!(
+            "one metadata record, not {}",
+            summary.metadata_indexes.len()
+        );
+    };
+    let metadata = mcap::read::metadata(&bytes, index).expect("the metadata record");
+    assert_eq!(metadata.name, "quadswarm");
+    let start_ns: u64 = metadata.metadata["start_ns"].parse().expect("start_ns");
+    assert!(
+        start.contains(&start_ns),
+        "start_ns {start_ns} not in {start:?}"
+    );
 
-    // Values, tick by tick.
-    for (topic, msgs) in &by_topic {
-        assert_eq!(msgs.len(), n, "{topic}: messages vs CSV rows");
+    // Values, tick by tick. Log times are wall-clock: the run's start plus the simulated time.
+    for topic in topics(uavs) {
+        let msgs = &by_topic[&topic];
         for (row, m) in msgs.iter().enumerate() {
             let t = table.get(row, "t");
             let what = format!("{topic} row {row}");
             assert_eq!(number(&m.json["t"], &what), t, "{what}: t");
             let tick = m.json["tick"].as_u64().expect("tick");
             assert_eq!(tick as f64 * dt, t, "{what}: tick");
-            assert_eq!(m.log_time, (t * 1e9).round() as u64, "{what}: log time");
+            assert_eq!(
+                m.log_time,
+                start_ns + (t * 1e9).round() as u64,
+                "{what}: log time"
+            );
             assert_eq!(m.publish_time, m.log_time, "{what}: publish time");
             assert_eq!(m.sequence as usize, row, "{what}: sequence");
             if row > 0 {
@@ -252,47 +316,225 @@ fn check_against_csv(out: &Path, uavs: usize, dt: f64) {
             }
         }
     }
+    check_view(&by_topic, scenario);
 }
 
-const PYTHON_CHECK: &str = r#"
-import json, sys
-from mcap.reader import make_reader
+/// A Foxglove `time` in nanoseconds.
+fn time_ns(v: &Value, what: &str) -> u64 {
+    let sec = v["sec"].as_u64().unwrap_or_else(|| panic!("{what}: sec"));
+    let nsec = v["nsec"].as_u64().unwrap_or_else(|| panic!("{what}: nsec"));
+    assert!(nsec < 1_000_000_000, "{what}: nsec {nsec}");
+    sec * 1_000_000_000 + nsec
+}
 
-counts, last = {}, {}
-with open(sys.argv[1], "rb") as f:
-    reader = make_reader(f)
-    summary = reader.get_summary()
-    assert summary is not None and summary.statistics is not None, "no summary"
-    for schema, channel, message in reader.iter_messages():
-        assert channel.message_encoding == "json", channel.topic
-        assert schema.encoding == "jsonschema", channel.topic
-        json.loads(schema.data)
-        body = json.loads(message.data)
-        assert message.log_time == round(body["t"] * 1e9), (channel.topic, message.log_time)
-        assert message.log_time >= last.get(channel.topic, -1), channel.topic
-        last[channel.topic] = message.log_time
-        counts[channel.topic] = counts.get(channel.topic, 0) + 1
-print(json.dumps({"counts": counts, "messages": summary.statistics.message_count}))
-"#;
+fn xyz(v: &Value, what: &str) -> [f64; 3] {
+    ["x", "y", "z"].map(|k| number(&v[k], &format!("{what}.{k}")))
+}
 
-/// Reads `run.mcap` with the Python reader; fails (not skips) if it is missing.
-fn check_with_python(out: &Path, uavs: usize) {
-    let import = Command::new("python3").args(["-c", "import mcap"]).output();
-    match import {
-        Ok(o) if o.status.success() => {}
-        Ok(o) => panic!(
-            "the Python MCAP reader is missing: run `pip install mcap` ({})",
-            String::from_utf8_lossy(&o.stderr).trim()
-        ),
-        Err(e) => panic!("python3 does not run ({e}): install it and `pip install mcap`"),
+fn array3(v: &Value, what: &str) -> [f64; 3] {
+    std::array::from_fn(|k| number(&v[k], &format!("{what}[{k}]")))
+}
+
+/// Within half a millimetre: the scene's coordinates are rounded to the millimetre.
+fn near_mm(a: [f64; 3], b: [f64; 3]) -> bool {
+    (0..3).all(|l| (a[l] - b[l]).abs() <= 5e-4 + 1e-12)
+}
+
+/// The Foxglove topics against the quadswarm messages of the same tick.
+fn check_view(by_topic: &BTreeMap<String, Vec<Msg>>, scenario: &Scenario) {
+    let uavs = scenario.uavs();
+    let reference = &by_topic["/reference"];
+    let leader = &by_topic["/leader/transform"];
+    for (k, m) in leader.iter().enumerate() {
+        let row = k * TRANSFORM_ROWS;
+        let what = format!("/leader/transform #{k}");
+        assert_eq!(m.log_time, reference[row].log_time, "{what}: tick");
+        assert_eq!(time_ns(&m.json["timestamp"], &what), m.log_time, "{what}");
+        assert_eq!(m.json["parent_frame_id"], "world", "{what}");
+        assert_eq!(m.json["child_frame_id"], "leader", "{what}");
+        let n = array3(&reference[row].json["n"], "n");
+        assert_eq!(xyz(&m.json["translation"], &what), n, "{what}: n");
     }
+    for i in 1..=uavs {
+        let state = &by_topic[&format!("/uav{i}/state")];
+        let topic = format!("/uav{i}/transform");
+        for (k, m) in by_topic[&topic].iter().enumerate() {
+            let row = k * TRANSFORM_ROWS;
+            let what = format!("{topic} #{k}");
+            let s = &state[row].json;
+            assert_eq!(m.log_time, state[row].log_time, "{what}: tick");
+            assert_eq!(m.sequence as usize, k, "{what}: sequence");
+            assert_eq!(time_ns(&m.json["timestamp"], &what), m.log_time, "{what}");
+            assert_eq!(m.json["parent_frame_id"], "world", "{what}");
+            assert_eq!(m.json["child_frame_id"], format!("uav{i}"), "{what}");
+            let position = array3(&s["position"], "position");
+            assert_eq!(xyz(&m.json["translation"], &what), position, "{what}");
+            let q = quaternion_zyx(array3(&s["attitude"], "attitude"));
+            let r = &m.json["rotation"];
+            let got = ["x", "y", "z", "w"].map(|c| number(&r[c], &what));
+            assert_eq!(got, [q.x, q.y, q.z, q.w], "{what}: rotation");
+        }
+    }
+    let formation = Formation::new(&scenario.spec.formation, uavs);
+    let edges = scenario.graph.edge_count();
+    for (k, m) in by_topic[SCENE].iter().enumerate() {
+        let row = k * SCENE_ROWS;
+        let what = format!("/scene #{k}");
+        assert_eq!(m.log_time, reference[row].log_time, "{what}: tick");
+        let entities = m.json["entities"].as_array().expect("entities");
+        let by_id: HashMap<&str, &Value> = entities
+            .iter()
+            .map(|e| (e["id"].as_str().expect("an id"), e))
+            .collect();
+        assert_eq!(by_id.len(), 3 + 2 * uavs, "{what}: entities");
+        let n = array3(&reference[row].json["n"], "n");
+        let t = number(&reference[row].json["t"], "t");
+        let slots = &by_id["slots"]["spheres"];
+        for i in 1..=uavs {
+            let h = array3(
+                &by_topic[&format!("/uav{i}/state")][row].json["position"],
+                "h",
+            );
+            let vehicle = by_id[format!("vehicle/uav{i}").as_str()];
+            assert_eq!(vehicle["frame_id"], format!("uav{i}"), "{what}");
+            assert_eq!(vehicle["frame_locked"], true, "{what}");
+            assert_eq!(
+                vehicle["cylinders"].as_array().map(Vec::len),
+                Some(4),
+                "rotors"
+            );
+            let f = formation.at(i - 1, t).f;
+            let slot = xyz(&slots[i - 1]["pose"]["position"], &what);
+            assert!(
+                near_mm(slot, std::array::from_fn(|l| n[l] + f[l])),
+                "{what}: slot {i} at {slot:?}, n + F_i = {n:?} + {f:?}"
+            );
+            let trail = by_id[format!("trail/uav{i}").as_str()]["lines"][0]["points"]
+                .as_array()
+                .expect("trail points");
+            let end = xyz(trail.last().expect("a trail point"), &what);
+            assert!(
+                near_mm(end, h),
+                "{what}: trail {i} ends at {end:?}, h = {h:?}"
+            );
+        }
+        let graph = &by_id["graph"]["lines"];
+        assert_eq!(
+            graph[0]["points"].as_array().map(Vec::len),
+            Some(2 * edges),
+            "{what}: a line per edge"
+        );
+    }
+}
+
+/// A Python 3 that has the `mcap` and `jsonschema` packages, made once per test binary; `Err`
+/// says why there is none (the Python checks are then skipped, unless `QS_PYTHON=1`).
+fn python() -> Result<&'static Path, &'static str> {
+    static PYTHON: OnceLock<Result<PathBuf, String>> = OnceLock::new();
+    match PYTHON.get_or_init(find_or_make_python) {
+        Ok(p) => Ok(p.as_path()),
+        Err(why) => {
+            assert!(std::env::var("QS_PYTHON").as_deref() != Ok("1"), "{why}");
+            Err(why.as_str())
+        }
+    }
+}
+
+/// Whether `python` imports what `mcap_check.py` needs.
+fn has_packages(python: &Path) -> bool {
+    Command::new(python)
+        .args([
+            "-c",
+            "import mcap.reader, jsonschema.validators; jsonschema.Draft202012Validator",
+        ])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// The system's `python3` if it has the packages; otherwise the virtual environment under
+/// `target/tmp/`, made (python3 -m venv) and filled (pip) if missing. A failed pip install
+/// (PyPI out of reach) is a failure, not a skip: python3 is there and says it can install.
+fn find_or_make_python() -> Result<PathBuf, String> {
+    let system = PathBuf::from("python3");
+    match Command::new(&system).arg("--version").output() {
+        Ok(o) if o.status.success() => {}
+        _ => return Err("python3 is not on PATH: the Python reader's checks are skipped".into()),
+    }
+    if has_packages(&system) {
+        return Ok(system);
+    }
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("python");
+    let venv_python = dir.join("bin/python");
+    if has_packages(&venv_python) {
+        return Ok(venv_python);
+    }
+    // Built beside and renamed into place, so that a concurrent test run never sees half a
+    // venv (a venv may be moved: `python -m` finds its packages relative to itself).
+    let building = dir.with_file_name(format!("python.{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&building);
+    let o = Command::new(&system)
+        .args(["-m", "venv"])
+        .arg(&building)
+        .output()
+        .map_err(|e| format!("python3 -m venv did not run: {e}"))?;
+    if !o.status.success() {
+        return Err(format!(
+            "python3 cannot make a virtual environment (Debian: apt-get install python3-venv), \
+             so the Python reader's checks are skipped: {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ));
+    }
+    eprintln!(
+        "installing the Python packages mcap and jsonschema into {}",
+        dir.display()
+    );
+    let o = Command::new(building.join("bin/python"))
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "mcap>=1.1,<2",
+            "jsonschema>=4.18,<5",
+        ])
+        .output()
+        .expect("the venv's python runs");
+    assert!(
+        o.status.success(),
+        "pip could not install mcap and jsonschema into {} (is PyPI reachable?): {}",
+        building.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    if std::fs::rename(&building, &dir).is_err() {
+        // Another run put its own there first; use that one.
+        let _ = std::fs::remove_dir_all(&building);
+    }
+    assert!(
+        has_packages(&venv_python),
+        "{} lacks the packages",
+        dir.display()
+    );
+    Ok(venv_python)
+}
+
+/// Reads `run.mcap` with the Python reader (`tests/mcap_check.py`), which also validates every
+/// Foxglove message against its schema, and compares what it counted with the CSV.
+fn check_with_python(out: &Path, uavs: usize) {
+    let python = match python() {
+        Ok(p) => p,
+        Err(why) => {
+            eprintln!("skipped: {why}");
+            return;
+        }
+    };
     let path = out.join("run.mcap");
-    let o = Command::new("python3")
-        .arg("-c")
-        .arg(PYTHON_CHECK)
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/mcap_check.py");
+    let o = Command::new(python)
+        .arg(&script)
         .arg(&path)
         .output()
-        .expect("python3 runs");
+        .expect("python runs");
     assert!(
         o.status.success(),
         "the Python reader failed on {}: {}",
@@ -301,22 +543,38 @@ fn check_with_python(out: &Path, uavs: usize) {
     );
     let stdout = String::from_utf8_lossy(&o.stdout);
     let report: Value = serde_json::from_str(stdout.trim()).expect("the script's JSON");
-    let rows = Table::read(&out.join("timeseries.csv")).rows.len() as u64;
+    let rows = Table::read(&out.join("timeseries.csv")).rows.len();
     let counts = report["counts"].as_object().expect("counts");
-    let topics = topics(uavs);
+    let topics = all_topics(uavs, rows);
     assert_eq!(
         counts.len(),
         topics.len(),
         "topics seen by Python: {stdout}"
     );
-    for t in &topics {
-        assert_eq!(counts.get(t).and_then(Value::as_u64), Some(rows), "{t}");
+    for (t, n) in &topics {
+        assert_eq!(
+            counts.get(t).and_then(Value::as_u64),
+            Some(*n as u64),
+            "{t}"
+        );
     }
     assert_eq!(
         report["messages"].as_u64(),
-        Some(rows * topics.len() as u64),
+        Some(topics.values().sum::<usize>() as u64),
         "message count in the summary"
     );
+    // Every message of every Foxglove topic went through the schema check.
+    let validated = report["validated"].as_object().expect("validated");
+    let mut foxglove = transform_topics(uavs);
+    foxglove.push(SCENE.into());
+    assert_eq!(validated.len(), foxglove.len(), "validated: {stdout}");
+    for t in &foxglove {
+        assert_eq!(
+            validated.get(t).and_then(Value::as_u64),
+            Some(topics[t] as u64),
+            "{t} validated"
+        );
+    }
 }
 
 #[test]
@@ -326,7 +584,7 @@ fn library_run_mcap_matches_csv() {
     run_library(&scenario, &out);
     let rows = Table::read(&out.join("timeseries.csv")).rows.len() as u64;
     assert_eq!(rows, scenario.ticks.div_ceil(scenario.spec.output.every));
-    check_against_csv(&out, scenario.uavs(), scenario.dt());
+    check_against_csv(&out, &scenario, LIBRARY_START_NS..=LIBRARY_START_NS);
     check_with_python(&out, scenario.uavs());
     let _ = std::fs::remove_dir_all(&out);
 }
@@ -335,6 +593,7 @@ fn library_run_mcap_matches_csv() {
 fn binary_run_writes_mcap() {
     let out = out_dir("bin");
     let out_s = out.display().to_string();
+    let before = unix_ns();
     let r = Command::new(BIN)
         .args(["run", "--inproc", CONFIG, "--out", &out_s, "--quiet"])
         .current_dir(repo())
@@ -347,7 +606,15 @@ fn binary_run_writes_mcap() {
         String::from_utf8_lossy(&r.stderr)
     );
     let scenario = Scenario::load(&repo().join(CONFIG)).expect("the config");
-    check_against_csv(&out, scenario.uavs(), scenario.dt());
+    // The run stamps its start with the clock, between our two readings.
+    check_against_csv(&out, &scenario, before..=unix_ns());
     check_with_python(&out, scenario.uavs());
     let _ = std::fs::remove_dir_all(&out);
+}
+
+fn unix_ns() -> u64 {
+    let d = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .expect("a clock after 1970");
+    u64::try_from(d.as_nanos()).expect("before 2554")
 }
