@@ -149,9 +149,9 @@ fn transform_topics(uavs: usize) -> Vec<String> {
 
 const SCENE: &str = "/scene";
 
-/// Of the recorded rows (100 Hz in paper5-calm: dt 1 ms, `every` 10), every 4th has the
-/// transforms (25 Hz) and every 10th a scene update (10 Hz).
-const TRANSFORM_ROWS: usize = 4;
+/// Of the recorded rows (100 Hz in paper5-calm: dt 1 ms, `every` 10), every 5th has the
+/// transforms (20 Hz) and every 10th a scene update (10 Hz).
+const TRANSFORM_ROWS: usize = 5;
 const SCENE_ROWS: usize = 10;
 
 /// Every topic of the file, with how many messages `rows` recorded rows give.

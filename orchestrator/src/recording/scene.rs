@@ -21,7 +21,7 @@
 //! - `trail/uav<i>` (frame `world`): the UAV's recent path.
 //!
 //! **Decimation**, so that the 3-D view costs a small part of the file (the 120 s paper5 run:
-//! 35.3 MB without it, 38.7 MB with it; README "Opening a run in Foxglove"): transforms every
+//! 35.3 MB without it, 38.5 MB with it; README "Opening a run in Foxglove"): transforms every
 //! [`TRANSFORM_PERIOD`] of simulated time (Foxglove interpolates between them), the scene every
 //! [`SCENE_PERIOD`], trail points every [`TRAIL_PERIOD`] over the last [`TRAIL_LENGTH`]; every
 //! period is rounded to a whole number of recorded ticks (`output.every`), at least one. The
@@ -44,9 +44,10 @@ use super::foxglove::{
 };
 use crate::frame::SwarmFrame;
 
-/// Simulated time between two transforms of a frame (25 Hz: smooth enough once Foxglove
-/// interpolates; the 100 Hz of the recorded ticks would triple their cost for nothing seen).
-pub const TRANSFORM_PERIOD: f64 = 0.04;
+/// Simulated time between two transforms of a frame (20 Hz: smooth once Foxglove interpolates
+/// between them; the 100 Hz of the recorded ticks would cost five times as much for nothing
+/// seen). Half of [`SCENE_PERIOD`], so that every scene update has transforms of its own tick.
+pub const TRANSFORM_PERIOD: f64 = 0.05;
 
 /// Simulated time between two scene updates (10 Hz: the slots and graph lines, drawn in
 /// `world`, lag the vehicles by at most this; a vehicle moves a few centimetres in it).
@@ -391,11 +392,12 @@ mod tests {
 
     #[test]
     fn strides_are_whole_recorded_ticks() {
-        assert_eq!(stride(0.04, 0.001, 10), 40);
-        assert_eq!(stride(0.1, 0.001, 10), 100);
+        assert_eq!(stride(TRANSFORM_PERIOD, 0.001, 10), 50);
+        assert_eq!(stride(SCENE_PERIOD, 0.001, 10), 100);
         // Coarser recording than the period: every recorded tick.
-        assert_eq!(stride(0.04, 0.001, 100), 100);
-        assert_eq!(stride(0.04, 0.01, 1), 4);
+        assert_eq!(stride(0.05, 0.001, 100), 100);
+        // Rounded to whole recorded ticks.
+        assert_eq!(stride(0.05, 0.01, 2), 6);
     }
 
     fn scenario() -> Scenario {
