@@ -434,7 +434,10 @@ fn python() -> Result<&'static Path, &'static str> {
     match PYTHON.get_or_init(find_or_make_python) {
         Ok(p) => Ok(p.as_path()),
         Err(why) => {
-            assert!(std::env::var("QS_PYTHON").as_deref() != Ok("1"), "{why}");
+            assert!(
+                std::env::var("QS_PYTHON").as_deref() != Ok("1"),
+                "{why} (QS_PYTHON=1: the Python checks must run)"
+            );
             Err(why.as_str())
         }
     }
@@ -458,7 +461,7 @@ fn find_or_make_python() -> Result<PathBuf, String> {
     let system = PathBuf::from("python3");
     match Command::new(&system).arg("--version").output() {
         Ok(o) if o.status.success() => {}
-        _ => return Err("python3 is not on PATH: the Python reader's checks are skipped".into()),
+        _ => return Err("python3 is not on PATH".into()),
     }
     if has_packages(&system) {
         return Ok(system);
@@ -479,8 +482,7 @@ fn find_or_make_python() -> Result<PathBuf, String> {
         .map_err(|e| format!("python3 -m venv did not run: {e}"))?;
     if !o.status.success() {
         return Err(format!(
-            "python3 cannot make a virtual environment (Debian: apt-get install python3-venv), \
-             so the Python reader's checks are skipped: {}",
+            "python3 cannot make a virtual environment (Debian: apt-get install python3-venv): {}",
             String::from_utf8_lossy(&o.stderr).trim()
         ));
     }
@@ -524,7 +526,7 @@ fn check_with_python(out: &Path, uavs: usize) {
     let python = match python() {
         Ok(p) => p,
         Err(why) => {
-            eprintln!("skipped: {why}");
+            eprintln!("skipped: the Python reader's checks: {why}");
             return;
         }
     };
