@@ -260,7 +260,7 @@ fn wrapped_process_runs_under_its_prefix() {
     ]);
     assert_eq!(
         r.status.code(),
-        Some(3),
+        Some(4),
         "{}",
         String::from_utf8_lossy(&r.stderr)
     );
