@@ -16,32 +16,15 @@
 //! roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
 //! ```
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::ConfigError;
 use crate::wiring::{Node, ProcessId, Topic, Wiring};
 
 /// The inbox name of a host's bridge: local publishers of a topic read on another host wake it.
 pub const BRIDGE: &str = "bridge";
-
-#[derive(Debug, thiserror::Error)]
-pub enum DeployError {
-    #[error("{file}: cannot read")]
-    Io {
-        file: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-    #[error("{file}: {message}")]
-    Parse { file: PathBuf, message: String },
-    #[error("{file}: key `{key}`: {reason}")]
-    Invalid {
-        file: PathBuf,
-        key: String,
-        reason: String,
-    },
-}
 
 /// One host of a deployment.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -65,28 +48,28 @@ pub struct Deployment {
 }
 
 impl Deployment {
-    /// Reads and checks the deployment file `path` for a swarm of `uavs` vehicles.
-    pub fn load(path: &Path, uavs: usize) -> Result<Self, DeployError> {
-        let text = std::fs::read_to_string(path).map_err(|source| DeployError::Io {
+    /// Reads the deployment file `path` and places a swarm of `uavs` vehicles by it. Errors
+    /// are the scenario file's ([`ConfigError`]): they name the file and the key.
+    pub fn load_placement(path: &Path, uavs: usize) -> Result<Placement, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
             file: path.to_owned(),
             source,
         })?;
-        Self::parse(&text, path, uavs)
+        Self::place(&text, path, uavs)
     }
 
-    /// Parses and checks `text` (named `file` in errors).
-    pub fn parse(text: &str, file: &Path, uavs: usize) -> Result<Self, DeployError> {
-        let d: Deployment = toml::from_str(text).map_err(|e| DeployError::Parse {
+    /// [`Deployment::load_placement`] of the text `text` of the file `file`.
+    pub fn place(text: &str, file: &Path, uavs: usize) -> Result<Placement, ConfigError> {
+        let d: Deployment = toml::from_str(text).map_err(|e| ConfigError::Parse {
             file: file.to_owned(),
             message: e.message().to_owned(),
         })?;
         d.placement(uavs)
-            .map_err(|(key, reason)| DeployError::Invalid {
+            .map_err(|(key, reason)| ConfigError::Invalid {
                 file: file.to_owned(),
                 key,
                 reason,
-            })?;
-        Ok(d)
+            })
     }
 
     /// Where every node runs; `Err((key, reason))` for a deployment that does not fit a swarm
@@ -282,6 +265,10 @@ mod tests {
         CommGraph::new(5, &[[1, 2], [2, 3], [3, 4], [4, 5], [5, 1]], &[1]).unwrap()
     }
 
+    fn place(text: &str) -> Result<Placement, ConfigError> {
+        Deployment::place(text, Path::new("d.toml"), 5)
+    }
+
     const TWO: &str = r#"
 [[host]]
 name = "ground"
@@ -293,8 +280,7 @@ roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
 
     #[test]
     fn roles_not_named_run_on_the_first_host() {
-        let d = Deployment::parse(TWO, Path::new("d.toml"), 5).unwrap();
-        let p = d.placement(5).unwrap();
+        let p = place(TWO).unwrap();
         assert_eq!(p.host_of(Node::Orchestrator), 0);
         assert_eq!(p.host_of(Node::Role(ProcessId::Leader)), 0);
         assert_eq!(p.host_of(Node::Role(ProcessId::Agent(3))), 0);
@@ -307,10 +293,7 @@ roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
     fn a_topic_crosses_once_per_reading_host() {
         let g = ring5();
         let w = Wiring::new(&g);
-        let p = Deployment::parse(TWO, Path::new("d.toml"), 5)
-            .unwrap()
-            .placement(5)
-            .unwrap();
+        let p = place(TWO).unwrap();
         let c = p.crossings(&w);
         let has = |t, from, to| c.contains(&Crossing { topic: t, from, to });
         // Agent 3 (ground) reads shared/4 (air); agent 5 (air) reads shared/1 (ground).
@@ -341,7 +324,7 @@ roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
     #[test]
     fn bad_deployments_are_refused_under_their_key() {
         let bad = |text: &str, key: &str| {
-            let e = Deployment::parse(text, Path::new("d.toml"), 5).unwrap_err();
+            let e = place(text).unwrap_err();
             let s = e.to_string();
             assert!(s.contains(&format!("key `{key}`")), "{s}");
             assert!(s.starts_with("d.toml"), "{s}");
@@ -370,7 +353,7 @@ roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
             "[[host]]\nname = \"a\"\nroles = [\"leader\"]\n[[host]]\nname = \"b\"\nendpoint = \"tcp/x:1\"\nroles = [\"leader\"]\n",
             "host[1].roles[0]",
         );
-        let e = Deployment::parse("[[host]]\nnam = 1\n", Path::new("d.toml"), 5).unwrap_err();
+        let e = place("[[host]]\nnam = 1\n").unwrap_err();
         assert!(e.to_string().contains("nam"), "{e}");
     }
 }

@@ -809,10 +809,7 @@ pub struct BenchArgs {
 
 /// The deployment file of `--deploy`, checked against the scenario.
 fn load_deploy(file: &Path, scenario: &Scenario) -> Result<crate::processes::DeployOptions> {
-    let d = quadswarm::deploy::Deployment::load(file, scenario.uavs())?;
-    let placement = d
-        .placement(scenario.uavs())
-        .map_err(|(k, r)| anyhow::anyhow!("{}: key `{k}`: {r}", file.display()))?;
+    let placement = quadswarm::deploy::Deployment::load_placement(file, scenario.uavs())?;
     Ok(crate::processes::DeployOptions {
         file: std::fs::canonicalize(file).unwrap_or_else(|_| file.to_owned()),
         placement,

@@ -138,9 +138,7 @@ fn serve(session: &zenoh::Session, job: &Job, dir: &Path, interrupted: &AtomicBo
     std::fs::write(&config, &job.scenario)?;
     std::fs::write(&deploy, &job.deployment)?;
     let scenario = Scenario::load(&config)?;
-    let placement = Deployment::load(&deploy, scenario.uavs())?
-        .placement(scenario.uavs())
-        .map_err(|(k, r)| anyhow!("{}: key `{k}`: {r}", deploy.display()))?;
+    let placement = Deployment::load_placement(&deploy, scenario.uavs())?;
     let h = placement
         .host_named(&job.host)
         .with_context(|| format!("the deployment has no host `{}`", job.host))?;

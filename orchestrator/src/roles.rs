@@ -101,11 +101,7 @@ pub fn run_process(args: &RoleArgs, id: ProcessId) -> Result<()> {
     let ns = RunNamespace::new(args.run_id.clone())?;
     let transport = match (&args.deploy, &args.host) {
         (Some(file), Some(host)) => {
-            let placement = Deployment::load(file, scenario.uavs())?
-                .placement(scenario.uavs())
-                .map_err(|(key, reason)| {
-                    anyhow::anyhow!("{}: key `{key}`: {reason}", file.display())
-                })?;
+            let placement = Deployment::load_placement(file, scenario.uavs())?;
             let h = placement
                 .host_named(host)
                 .with_context(|| format!("--host {host}: not a host of {}", file.display()))?;

@@ -106,7 +106,8 @@ fn write_deploy(dir: &Path, text: &str) -> PathBuf {
     p
 }
 
-fn run_deployed(ns: Option<&str>, config: &Path, deploy: &Path, out: &Path) -> Output {
+/// `quadswarm run CONFIG --deploy DEPLOY --out OUT --quiet` in namespace `ns`.
+fn deployed(ns: Option<&str>, config: &Path, deploy: &Path, out: &Path) -> Command {
     command(
         ns,
         &[
@@ -119,8 +120,18 @@ fn run_deployed(ns: Option<&str>, config: &Path, deploy: &Path, out: &Path) -> O
             "--quiet",
         ],
     )
-    .output()
-    .expect("run")
+}
+
+fn run_deployed(ns: Option<&str>, config: &Path, deploy: &Path, out: &Path) -> Output {
+    deployed(ns, config, deploy, out).output().expect("run")
+}
+
+/// `quadswarm host --once` in namespaces qs-air1 and qs-air2, as NETNS_DEPLOY places them.
+fn spawn_netns_hosts(dir: &Path) -> Vec<Child> {
+    HOSTS[1..]
+        .iter()
+        .map(|(h, ip)| spawn_host(Some(h), h, &format!("tcp/{ip}:7447"), dir))
+        .collect()
 }
 
 /// Waits for a host to exit (at most `limit`); its exit status success.
@@ -201,6 +212,50 @@ fn two_hosts_on_loopback_give_the_in_process_bytes() {
     assert_nothing_left(&run_id(&out));
 }
 
+/// A generated swarm (7 UAVs, a random graph) split over two hosts on loopback: its roles,
+/// the leader among them, placed without regard to the graph, so that many topics cross.
+#[test]
+fn a_generated_swarm_across_two_hosts_gives_the_in_process_bytes() {
+    let dir = out_dir("hosts-generated");
+    std::fs::create_dir_all(&dir).expect("mkdir");
+    let generated = dir.join("gen7.toml");
+    let r = quadswarm(&[
+        "new",
+        "--uavs",
+        "7",
+        "--graph",
+        "random",
+        "--seed",
+        "11",
+        "-o",
+        &generated.display().to_string(),
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r.stderr));
+    let config = shortened(&generated.display().to_string(), 2.0, &dir.join("short"));
+    let port = 18_000 + (std::process::id() % 1000) as u16;
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let deploy = write_deploy(
+        &dir,
+        &format!(
+            "[[host]]\nname = \"ground\"\n\n[[host]]\nname = \"air\"\nendpoint = \"{endpoint}\"\n\
+             roles = [\"leader\", \"agent:2\", \"plant:3\", \"agent:3\", \"agent:6\", \"plant:6\", \"plant:7\"]\n"
+        ),
+    );
+    let mut host = spawn_host(None, "air", &endpoint, &dir);
+    let out = dir.join("deployed");
+    let r = run_deployed(None, &config, &deploy, &out);
+    let host_ok = wait_host(&mut host, Duration::from_secs(20));
+    assert!(r.status.code().is_some(), "{}", text(&r.stderr));
+    assert_eq!(host_ok, Some(true), "the host's part went well");
+    let a = std::fs::read(out.join("timeseries.csv")).expect("timeseries.csv");
+    let b = in_process(&config, &dir.join("inproc"));
+    assert!(
+        a == b,
+        "the generated swarm across two hosts differs from the in-process run"
+    );
+    assert_nothing_left(&run_id(&out));
+}
+
 #[test]
 fn a_deployment_that_does_not_fit_is_refused_naming_file_and_key() {
     let dir = out_dir("hosts-bad");
@@ -255,10 +310,7 @@ fn paper5_across_three_namespaces_converges_and_equals_the_in_process_run() {
     let dir = out_dir("hosts-netns");
     let config = repo().join("configs/paper5.toml");
     let deploy = write_deploy(&dir, NETNS_DEPLOY);
-    let mut hosts: Vec<Child> = HOSTS[1..]
-        .iter()
-        .map(|(h, ip)| spawn_host(Some(h), h, &format!("tcp/{ip}:7447"), &dir))
-        .collect();
+    let mut hosts = spawn_netns_hosts(&dir);
     let out = dir.join("deployed");
     let r = run_deployed(Some("ground"), &config, &deploy, &out);
     for h in &mut hosts {
@@ -281,27 +333,13 @@ fn faulty_run(tag: &str, fault: impl FnOnce(&mut [Child])) -> (Output, String, P
     let dir = out_dir(tag);
     let config = shortened("configs/paper5.toml", 30.0, &dir);
     let deploy = write_deploy(&dir, NETNS_DEPLOY);
-    let mut hosts: Vec<Child> = HOSTS[1..]
-        .iter()
-        .map(|(h, ip)| spawn_host(Some(h), h, &format!("tcp/{ip}:7447"), &dir))
-        .collect();
+    let mut hosts = spawn_netns_hosts(&dir);
     let out = dir.join("deployed");
-    let run = command(
-        Some("ground"),
-        &[
-            "run",
-            &config.display().to_string(),
-            "--deploy",
-            &deploy.display().to_string(),
-            "--out",
-            &out.display().to_string(),
-            "--quiet",
-        ],
-    )
-    .stdout(Stdio::piped())
-    .stderr(Stdio::piped())
-    .spawn()
-    .expect("run");
+    let run = deployed(Some("ground"), &config, &deploy, &out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run");
     std::thread::sleep(Duration::from_secs(3));
     fault(&mut hosts);
     let r = run.wait_with_output().expect("run ends");
