@@ -153,6 +153,11 @@ pub struct RunArgs {
     /// Do not show the progress bar.
     #[arg(short, long)]
     pub quiet: bool,
+    /// The files to write besides summary.json and scenario.toml, comma-separated: any of
+    /// csv (timeseries.csv), mcap (run.mcap), plots (plots/, drawn without the CSV), or none.
+    #[arg(long, value_enum, value_delimiter = ',', value_name = "LIST",
+          default_value = "csv,mcap,plots")]
+    pub outputs: Vec<crate::output::Output>,
     /// How the processes wait for messages: block (sleep in the kernel), spin (poll and yield
     /// the CPU, never sleep) or spin:<duration> (poll and yield that long, then sleep). The
     /// default is the fastest measured here (BENCHMARKS.md).
@@ -209,6 +214,11 @@ impl Default for RunArgs {
             deploy: None,
             out: None,
             quiet: false,
+            outputs: vec![
+                crate::output::Output::Csv,
+                crate::output::Output::Mcap,
+                crate::output::Output::Plots,
+            ],
             wait: DEFAULT_WAIT.parse().unwrap_or_default(),
             watchdog: DEFAULT_WATCHDOG,
             external: Vec::new(),
@@ -368,6 +378,13 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
     if args.threads && (!args.external.is_empty() || !args.wrap.is_empty()) {
         anyhow::bail!("--external and --wrap need the process runtime: drop --threads");
     }
+    let outputs = match crate::output::Outputs::from_list(&args.outputs) {
+        Ok(o) => o,
+        // A usage error, told and exited with as clap does (exit code 2).
+        Err(msg) => <Cli as clap::CommandFactory>::command()
+            .error(clap::error::ErrorKind::ArgumentConflict, msg)
+            .exit(),
+    };
     let (scenario, text) = load(args.config.as_ref(), &args.set)?;
     let out = args
         .out
@@ -384,12 +401,12 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));
-    let result = if args.inproc {
+    let driven = if args.inproc {
         if let Some((id, f)) = args.inject.iter().find(|(_, f)| f.kind != FaultKind::Nan) {
             anyhow::bail!("--inject {f} for {id}: only nan faults exist in process");
         }
         let mut swarm = crate::inproc::InProcessSwarm::with_faults(&scenario, &args.inject)?;
-        crate::runtime::drive_until(&scenario, &mut swarm, &out, show, &interrupted)
+        crate::runtime::drive_until(&scenario, &mut swarm, &out, outputs, show, &interrupted)
     } else if args.threads {
         let watchdog = Duration::from_secs_f64(args.watchdog.max(0.1));
         crate::threads::ThreadSwarm::start(
@@ -400,7 +417,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             interrupted.clone(),
         )
         .and_then(|mut swarm| {
-            crate::runtime::drive_until(&scenario, &mut swarm, &out, show, &interrupted)
+            crate::runtime::drive_until(&scenario, &mut swarm, &out, outputs, show, &interrupted)
         })
     } else {
         let deploy = match &args.deploy {
@@ -427,17 +444,24 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             interrupted.clone(),
         )
         .and_then(|mut swarm| {
-            crate::runtime::drive_until(&scenario, &mut swarm, &out, show, &interrupted)
+            crate::runtime::drive_until(&scenario, &mut swarm, &out, outputs, show, &interrupted)
         })
+    };
+    let (result, figures) = match driven {
+        Ok(d) => (d.result, d.figures),
+        Err(e) => (Err(e), None),
     };
     // Figures help most when a run went wrong: drawn whenever the run recorded a tick, and a
     // plotting failure never changes the verdict.
-    let figures = || match crate::plot::plot_run(&out) {
-        Ok(files) if !files.is_empty() => {
-            say(format_args!("figures in {}", out.join("plots").display()));
+    let draw = |figures: Option<crate::plot::FigureRecorder>| {
+        let Some(figures) = figures else { return };
+        match figures.draw(&out) {
+            Ok(files) if !files.is_empty() => {
+                say(format_args!("figures in {}", out.join("plots").display()));
+            }
+            Ok(_) => {}
+            Err(e) => tracing::info!("no figures: {e:#}"),
         }
-        Ok(_) => {}
-        Err(e) => tracing::info!("no figures: {e:#}"),
     };
     let result = match result {
         Ok(r) => r,
@@ -447,9 +471,11 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             let e = e.context(format!("run of {}", scenario.file.display()));
             let code = report_error(&e);
             if e.downcast_ref::<Interrupted>().is_some() {
-                eprintln!("figures: quadswarm plot {}", out.display());
-            } else if out.join("timeseries.csv").exists() {
-                figures();
+                if out.join("timeseries.csv").exists() {
+                    eprintln!("figures: quadswarm plot {}", out.display());
+                }
+            } else {
+                draw(figures);
             }
             return Ok(code);
         }
@@ -466,7 +492,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         "{}",
         crate::report::render(&result.summary).trim_end()
     ));
-    figures();
+    draw(figures);
     if !args.inproc && !args.threads {
         say(format_args!(
             "process logs in {}",

@@ -4,6 +4,9 @@
 use quadswarm::math::norm3;
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState};
 
+use crate::frame::SwarmFrame;
+use crate::monitor::SwarmMonitor;
+
 /// The columns before the per-UAV ones: time and the leader's position `n`.
 pub const LEADING: [&str; 4] = ["t", "nx", "ny", "nz"];
 
@@ -101,4 +104,26 @@ pub fn header(uavs: usize) -> Vec<String> {
         h.extend(PER_UAV.iter().map(|c| format!("{}_{i}", c.name)));
     }
     h
+}
+
+/// The number of values in a row of a file with `uavs` UAVs.
+pub fn width(uavs: usize) -> usize {
+    LEADING.len() + uavs * PER_UAV.len()
+}
+
+/// The row of `frame`, in the order of [`header`], into `out` (cleared first): what
+/// `timeseries.csv` writes and the figures reduce, from one table.
+pub fn row(frame: &SwarmFrame, monitor: &SwarmMonitor, out: &mut Vec<f64>) {
+    out.clear();
+    out.push(frame.t);
+    out.extend_from_slice(&frame.reference.n);
+    for i in 0..frame.states.len() {
+        let sample = UavSample {
+            state: &frame.states[i],
+            error: monitor.error(frame, i),
+            telemetry: &frame.telemetry[i],
+            command: &frame.commands[i],
+        };
+        out.extend(PER_UAV.iter().map(|c| (c.value)(&sample)));
+    }
 }

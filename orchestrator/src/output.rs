@@ -1,4 +1,5 @@
-//! The output folder of a run: `timeseries.csv` and `summary.json`.
+//! The output folder of a run: which files it gets ([`Outputs`]), `timeseries.csv` and
+//! `summary.json`.
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -7,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use quadswarm::Scenario;
 
-use crate::columns::{self, UavSample};
+use crate::columns;
 use crate::frame::SwarmFrame;
 use crate::monitor::{Summary, SwarmMonitor};
 use crate::summary_file::SummaryFile;
@@ -34,34 +35,102 @@ pub fn default_out_dir(scenario: &str) -> PathBuf {
     }
 }
 
-/// Writes `timeseries.csv` row by row (every `every`-th tick) and `summary.json` at the end.
+/// One of the files a run may leave out (`--outputs`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Output {
+    /// `timeseries.csv`: every kept tick.
+    Csv,
+    /// `run.mcap`: every kept tick, for Foxglove.
+    Mcap,
+    /// `plots/`: the figures, from the run's rows reduced on the fly (no CSV needed).
+    Plots,
+    /// None of them: only `summary.json`, `scenario.toml` (and the process logs).
+    None,
+}
+
+/// Which of the optional files a run writes. `summary.json` and `scenario.toml` are always
+/// written: they are the verdict and how to reproduce it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Outputs {
+    pub csv: bool,
+    pub mcap: bool,
+    pub plots: bool,
+}
+
+impl Outputs {
+    pub const ALL: Outputs = Outputs {
+        csv: true,
+        mcap: true,
+        plots: true,
+    };
+
+    /// The files named in `--outputs`; `none` alone means none of them.
+    pub fn from_list(list: &[Output]) -> Result<Self, String> {
+        if list.contains(&Output::None) {
+            if list.len() > 1 {
+                return Err("--outputs none cannot be combined with other outputs".into());
+            }
+            return Ok(Self {
+                csv: false,
+                mcap: false,
+                plots: false,
+            });
+        }
+        Ok(Self {
+            csv: list.contains(&Output::Csv),
+            mcap: list.contains(&Output::Mcap),
+            plots: list.contains(&Output::Plots),
+        })
+    }
+}
+
+/// Writes `timeseries.csv` row by row (every `every`-th tick), if asked to, and `summary.json`
+/// at the end. Memory does not grow with the run: rows go straight to a buffered file.
 pub struct RunRecorder {
     dir: PathBuf,
-    csv: csv::Writer<BufWriter<File>>,
+    csv: Option<CsvRows>,
     every: u64,
-    uavs: usize,
-    row: Vec<String>,
     run: RunFacts,
+}
+
+/// `timeseries.csv` being written.
+struct CsvRows {
+    writer: csv::Writer<BufWriter<File>>,
+    values: Vec<f64>,
+    text: Vec<String>,
 }
 
 pub use crate::summary_file::RunFacts;
 
 impl RunRecorder {
+    /// Records `timeseries.csv` and `summary.json` into `dir` (created if missing).
     pub fn create(dir: &Path, scenario: &Scenario) -> Result<Self> {
+        Self::with_csv(dir, scenario, true)
+    }
+
+    /// Records `summary.json`, and `timeseries.csv` if `csv`, into `dir`.
+    pub fn with_csv(dir: &Path, scenario: &Scenario, csv: bool) -> Result<Self> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
-        let path = dir.join("timeseries.csv");
-        let file =
-            File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-        let mut csv = csv::Writer::from_writer(BufWriter::new(file));
-        let header = columns::header(scenario.uavs());
-        csv.write_record(&header)?;
+        let csv = if csv {
+            let path = dir.join("timeseries.csv");
+            let file =
+                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+            let mut writer = csv::Writer::from_writer(BufWriter::new(file));
+            let header = columns::header(scenario.uavs());
+            writer.write_record(&header)?;
+            Some(CsvRows {
+                writer,
+                values: Vec::with_capacity(header.len()),
+                text: Vec::with_capacity(header.len()),
+            })
+        } else {
+            None
+        };
         Ok(Self {
             dir: dir.to_path_buf(),
             csv,
             every: scenario.spec.output.every,
-            uavs: scenario.uavs(),
-            row: Vec::with_capacity(header.len()),
             run: RunFacts {
                 mode: "inproc",
                 wall_time_s: 0.0,
@@ -76,27 +145,16 @@ impl RunRecorder {
     /// Records the frame if it is one of the kept ticks. Numbers are written in Rust's
     /// shortest round-trip form, so equal runs give byte-identical files.
     pub fn record(&mut self, frame: &SwarmFrame, monitor: &SwarmMonitor) -> Result<()> {
+        let Some(csv) = &mut self.csv else {
+            return Ok(());
+        };
         if !frame.tick.is_multiple_of(self.every) {
             return Ok(());
         }
-        self.row.clear();
-        self.row.push(frame.t.to_string());
-        self.row
-            .extend(frame.reference.n.iter().map(|x| x.to_string()));
-        for i in 0..self.uavs {
-            let sample = UavSample {
-                state: &frame.states[i],
-                error: monitor.error(frame, i),
-                telemetry: &frame.telemetry[i],
-                command: &frame.commands[i],
-            };
-            self.row.extend(
-                columns::PER_UAV
-                    .iter()
-                    .map(|c| (c.value)(&sample).to_string()),
-            );
-        }
-        self.csv.write_record(&self.row)?;
+        columns::row(frame, monitor, &mut csv.values);
+        csv.text.clear();
+        csv.text.extend(csv.values.iter().map(f64::to_string));
+        csv.writer.write_record(&csv.text)?;
         Ok(())
     }
 
@@ -106,7 +164,9 @@ impl RunRecorder {
     }
 
     pub fn finish(mut self, summary: &Summary) -> Result<()> {
-        self.csv.flush()?;
+        if let Some(csv) = &mut self.csv {
+            csv.writer.flush()?;
+        }
         let path = self.dir.join("summary.json");
         let mut f =
             File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;

@@ -1,7 +1,10 @@
 //! Figures of a run, from its output folder: PNG and SVG files in `<out>/plots/`.
 //!
 //! [`plot_run`] reads `timeseries.csv` (the number of UAVs comes from its header) and, if
-//! present, `summary.json` (scenario name, outcome, check window and tolerance), and writes
+//! present, `summary.json` (scenario name, outcome, check window and tolerance); during a run,
+//! [`FigureRecorder`] takes the same rows from the frames, so a run draws its figures without
+//! a CSV. Either way the rows are reduced as they come ([`decimate`]), so memory stays flat
+//! however long the run. The figures:
 //!
 //! - `trajectories`: the 3-D paths of all UAVs and of the leader's `n(t)` (the paper's Fig. 2),
 //!   with start and end markers;
@@ -21,6 +24,7 @@
 //! (`orchestrator/assets/`), so no system font is needed.
 
 mod data;
+pub mod decimate;
 mod draw;
 mod figures;
 
@@ -32,6 +36,11 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use data::RunData;
+use decimate::Decimator;
+use quadswarm::Scenario;
+
+use crate::frame::SwarmFrame;
+use crate::monitor::SwarmMonitor;
 use draw::FONT;
 use figures::{Cx, Figure};
 
@@ -69,16 +78,57 @@ pub(crate) fn register_font() -> Result<()> {
     .map_err(|e| anyhow!(e))
 }
 
-/// Writes the figures of the run in `out_dir` into `<out_dir>/plots/` and returns the files
-/// written (PNG then SVG for each of [`FIGURES`]).
+/// Writes the figures of the run in `out_dir` (from its `timeseries.csv`) into
+/// `<out_dir>/plots/` and returns the files written (PNG then SVG for each of [`FIGURES`]).
 pub fn plot_run(out_dir: &Path) -> Result<Vec<PathBuf>> {
-    let data = RunData::load(out_dir)?;
+    write_figures(&RunData::load(out_dir)?, out_dir)
+}
+
+/// Collects the figures' data of a run from its frames, at the kept ticks of
+/// `timeseries.csv`, in bounded memory.
+pub struct FigureRecorder {
+    every: u64,
+    uavs: usize,
+    rows: Decimator,
+    row: Vec<f64>,
+}
+
+impl FigureRecorder {
+    pub fn new(scenario: &Scenario) -> Self {
+        let width = crate::columns::width(scenario.uavs());
+        Self {
+            every: scenario.spec.output.every,
+            uavs: scenario.uavs(),
+            rows: Decimator::new(width),
+            row: Vec::with_capacity(width),
+        }
+    }
+
+    pub fn record(&mut self, frame: &SwarmFrame, monitor: &SwarmMonitor) {
+        if frame.tick.is_multiple_of(self.every) {
+            crate::columns::row(frame, monitor, &mut self.row);
+            self.rows.push(&self.row);
+        }
+    }
+
+    /// Draws the figures into `<out_dir>/plots/`, with the outcome from
+    /// `<out_dir>/summary.json`; the files written, none if no tick was recorded.
+    pub fn draw(&self, out_dir: &Path) -> Result<Vec<PathBuf>> {
+        if self.rows.rows() == 0 {
+            return Ok(Vec::new());
+        }
+        write_figures(&RunData::from_rows(out_dir, self.uavs, &self.rows)?, out_dir)
+    }
+}
+
+/// Writes the figures of `data` into `<out_dir>/plots/`.
+fn write_figures(data: &RunData, out_dir: &Path) -> Result<Vec<PathBuf>> {
     register_font()?;
     let dir = out_dir.join("plots");
     std::fs::create_dir_all(&dir)
         .with_context(|| format!("cannot create the folder {}", dir.display()))?;
     // One thread per figure: they only share the (read-only) data.
-    let (data, dir_ref) = (&data, dir.as_path());
+    let dir_ref = dir.as_path();
     let results: Vec<Result<Vec<PathBuf>>> = std::thread::scope(|s| {
         let handles: Vec<_> = Figure::ALL
             .iter()
@@ -123,6 +173,61 @@ fn render(fig: Figure, data: &RunData, dir: &Path) -> Result<Vec<PathBuf>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    use crate::runtime::{FrameBuffers, SwarmRuntime};
+
+    /// The figures of a run draw the same data from its frames as from its `timeseries.csv`
+    /// read back, also once the rows are reduced.
+    #[test]
+    fn figures_from_the_frames_equal_figures_from_the_csv() {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/paper5-calm.toml");
+        let text = std::fs::read_to_string(&file).expect("paper5-calm");
+        let sets = ["duration=25".to_owned(), "check.settle_time=20".to_owned()];
+        let text = quadswarm::config::overrides::apply(&text, &file, &sets).expect("--set");
+        let scenario = Scenario::from_toml(&text, &file).expect("a scenario");
+        let dir = std::env::temp_dir().join(format!("qs-figrec-{}", std::process::id()));
+        let mut swarm = crate::inproc::InProcessSwarm::new(&scenario);
+        let mut monitor = SwarmMonitor::new(&scenario);
+        let mut csv = crate::output::RunRecorder::create(&dir, &scenario).expect("csv");
+        let mut figures = FigureRecorder::new(&scenario);
+        let mut buf = FrameBuffers::default();
+        for tick in 0..scenario.ticks {
+            swarm.tick(tick, &mut buf).expect("a tick");
+            let frame = SwarmFrame {
+                tick,
+                t: scenario.time(tick),
+                states: &buf.states,
+                reference: &buf.reference,
+                commands: &buf.commands,
+                telemetry: &buf.telemetry,
+            };
+            csv.record(&frame, &monitor).expect("a row");
+            figures.record(&frame, &monitor);
+            monitor.observe(&frame);
+        }
+        csv.finish(&monitor.finish(true)).expect("summary.json");
+        assert!(
+            figures.rows.width() > 1,
+            "{} rows: not reduced",
+            figures.rows.rows()
+        );
+        let live = RunData::from_rows(&dir, scenario.uavs(), &figures.rows).expect("live");
+        let read = RunData::load(&dir).expect("from the CSV");
+        let bits = |s: &data::Series| -> Vec<u64> {
+            let mut v: Vec<u64> = s.t.iter().map(|x| x.to_bits()).collect();
+            for i in 1..=scenario.uavs() {
+                for k in 0..data::PER_UAV.len() {
+                    v.extend(s.uav(i, k).iter().map(|x| x.to_bits()));
+                }
+            }
+            v.extend(s.leader.iter().flatten().map(|x| x.to_bits()));
+            v
+        };
+        assert_eq!(bits(&live.lines), bits(&read.lines));
+        assert_eq!(bits(&live.rows), bits(&read.rows));
+        assert_eq!(live.status, read.status);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn the_figure_list_matches_what_is_drawn() {

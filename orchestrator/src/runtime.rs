@@ -12,7 +12,8 @@ use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
 
 use crate::frame::SwarmFrame;
 use crate::monitor::{Summary, SwarmMonitor};
-use crate::output::RunRecorder;
+use crate::output::{Outputs, RunRecorder};
+use crate::plot::FigureRecorder;
 use crate::recording::McapRecorder;
 
 /// Reusable per-tick buffers filled by a runtime.
@@ -44,35 +45,56 @@ pub struct RunResult {
     pub wall_seconds: f64,
 }
 
-/// Drives `runtime` through every tick of the scenario, recording outputs into `out_dir`,
-/// stopping early on divergence. Shows progress on a terminal.
+/// What [`drive_until`] leaves: how the run ended (its files are written either way), and the
+/// figures' data when they were asked for, to draw after the verdict is told.
+pub struct Driven {
+    pub result: Result<RunResult>,
+    pub figures: Option<FigureRecorder>,
+}
+
+/// Drives `runtime` through every tick of the scenario, writing `summary.json`,
+/// `timeseries.csv` and `run.mcap` into `out_dir` (not the figures), stopping early on
+/// divergence. Shows progress on a terminal.
 pub fn drive(
     scenario: &Scenario,
     runtime: &mut dyn SwarmRuntime,
     out_dir: &Path,
     show_progress: bool,
 ) -> Result<RunResult> {
+    let outputs = Outputs {
+        plots: false,
+        ..Outputs::ALL
+    };
+    let interrupted = AtomicBool::new(false);
     drive_until(
         scenario,
         runtime,
         out_dir,
+        outputs,
         show_progress,
-        &AtomicBool::new(false),
-    )
+        &interrupted,
+    )?
+    .result
 }
 
-/// [`drive`], also stopping once `interrupted` is set (Ctrl-C). The outputs of the ticks
-/// run are written however the run ends.
+/// [`drive`] writing the chosen `outputs`, also stopping once `interrupted` is set (Ctrl-C).
+/// The outputs of the ticks run are written however the run ends. The outer error is a
+/// failure to write them.
 pub fn drive_until(
     scenario: &Scenario,
     runtime: &mut dyn SwarmRuntime,
     out_dir: &Path,
+    outputs: Outputs,
     show_progress: bool,
     interrupted: &AtomicBool,
-) -> Result<RunResult> {
+) -> Result<Driven> {
     let mut monitor = SwarmMonitor::new(scenario);
-    let mut recorder = RunRecorder::create(out_dir, scenario)?;
-    let mut mcap = McapRecorder::create(out_dir, scenario)?;
+    let mut recorder = RunRecorder::with_csv(out_dir, scenario, outputs.csv)?;
+    let mut mcap = match outputs.mcap {
+        true => Some(McapRecorder::create(out_dir, scenario)?),
+        false => None,
+    };
+    let mut figures = outputs.plots.then(|| FigureRecorder::new(scenario));
     let progress = if show_progress {
         ProgressBar::new(scenario.ticks)
     } else {
@@ -90,7 +112,12 @@ pub fn drive_until(
         interrupted,
         |frame, monitor| {
             recorder.record(frame, monitor)?;
-            mcap.record(frame)?;
+            if let Some(mcap) = &mut mcap {
+                mcap.record(frame)?;
+            }
+            if let Some(figures) = &mut figures {
+                figures.record(frame, monitor);
+            }
             if frame.tick % 1000 == 0 {
                 progress.set_position(frame.tick);
                 progress.set_message(format!(
@@ -111,11 +138,15 @@ pub fn drive_until(
         wall_time_s: wall,
     });
     recorder.finish(&summary)?;
-    mcap.finish()?;
-    result?;
-    Ok(RunResult {
-        summary,
-        wall_seconds: start.elapsed().as_secs_f64(),
+    if let Some(mcap) = mcap {
+        mcap.finish()?;
+    }
+    Ok(Driven {
+        result: result.map(|()| RunResult {
+            summary,
+            wall_seconds: start.elapsed().as_secs_f64(),
+        }),
+        figures,
     })
 }
 

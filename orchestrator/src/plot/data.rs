@@ -8,10 +8,12 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 
+use super::decimate::{Columns, Decimator};
 use super::draw::fmt_num;
 pub use crate::columns::{LEADING, PER_UAV, q};
 
-/// What the figures need from a run's output folder.
+/// What the figures need from a run: the outcome, and its rows reduced to bounded size by
+/// [`Decimator`] (the whole run while it has at most [`super::decimate::BUCKETS`] rows).
 pub struct RunData {
     /// `summary.json`'s `"scenario"`, else the folder's name.
     pub scenario: String,
@@ -21,14 +23,42 @@ pub struct RunData {
     pub tolerance: Option<f64>,
     /// The check's window `[start, end]` (s), if the summary has it.
     pub window: Option<(f64, f64)>,
-    /// Number of UAVs, from the CSV header.
+    /// Number of UAVs.
     pub uavs: usize,
-    /// Time (s), one entry per CSV row.
+    /// For values against time: per bucket of rows, each column's minimum and maximum in time
+    /// order, so every peak is drawn.
+    pub lines: Series,
+    /// For paths and snapshots: whole rows (the first of each bucket, and the last row).
+    pub rows: Series,
+}
+
+/// Columns of a run laid out as `timeseries.csv` is: `t`, the leader's `n`, then every UAV's.
+pub struct Series {
+    /// Time (s).
     pub t: Vec<f64>,
     /// The leader's `n(t)`: x, y, z.
     pub leader: [Vec<f64>; 3],
     /// `per_uav[i - 1][k]`: quantity `PER_UAV[k]` of UAV `i`.
     per_uav: Vec<Vec<Vec<f64>>>,
+}
+
+impl Series {
+    /// Splits `columns` (in the order of [`crate::columns::header`]) into time, leader and UAVs.
+    fn from_columns(uavs: usize, columns: Columns) -> Self {
+        let mut columns = columns.into_iter();
+        let mut next = || columns.next().unwrap_or_default();
+        let t = next();
+        let leader = [next(), next(), next()];
+        let per_uav = (0..uavs)
+            .map(|_| (0..PER_UAV.len()).map(|_| next()).collect())
+            .collect();
+        Self { t, leader, per_uav }
+    }
+
+    /// Quantity `k` (an index of [`PER_UAV`], see [`q`]) of UAV `i` (1-based).
+    pub fn uav(&self, i: usize, k: usize) -> &[f64] {
+        &self.per_uav[i - 1][k]
+    }
 }
 
 impl RunData {
@@ -40,7 +70,6 @@ impl RunData {
                 dir.display()
             );
         }
-        let (scenario, status, tolerance, window) = read_summary(dir)?;
         let csv_path = dir.join("timeseries.csv");
         let file =
             File::open(&csv_path).with_context(|| format!("cannot open {}", csv_path.display()))?;
@@ -85,7 +114,8 @@ impl RunData {
                 wanted.push(column(&format!("{}_{i}", c.name))?);
             }
         }
-        let mut slots: Vec<Vec<f64>> = vec![Vec::new(); wanted.len()];
+        let mut rows = Decimator::new(wanted.len());
+        let mut values = vec![0.0; wanted.len()];
         let mut record = csv::StringRecord::new();
         loop {
             match reader.read_record(&mut record) {
@@ -96,51 +126,46 @@ impl RunData {
                 }
             }
             let line = record.position().map_or(0, |p| p.line());
-            for (slot, &col) in slots.iter_mut().zip(&wanted) {
+            for (value, &col) in values.iter_mut().zip(&wanted) {
                 let text = record.get(col).unwrap_or("");
-                let value: f64 = text.parse().with_context(|| {
+                *value = text.parse().with_context(|| {
                     format!(
                         "{}: line {line}, column `{}`: `{text}` is not a number",
                         csv_path.display(),
                         &header[col]
                     )
                 })?;
-                slot.push(value);
             }
+            rows.push(&values);
         }
-        if slots[0].is_empty() {
+        if rows.rows() == 0 {
             bail!(
                 "{} has a header but no data rows: nothing to plot",
                 csv_path.display()
             );
         }
-        let mut slots = slots.into_iter();
-        let mut next = || slots.next().unwrap_or_default();
-        let t = next();
-        let leader = [next(), next(), next()];
-        let per_uav = (0..uavs)
-            .map(|_| (0..PER_UAV.len()).map(|_| next()).collect())
-            .collect();
+        Self::from_rows(dir, uavs, &rows)
+    }
+
+    /// The figures' data of the run in `dir` from its rows (in the order of [`crate::columns::header`]),
+    /// with the outcome read from `dir/summary.json` if it is there.
+    pub fn from_rows(dir: &Path, uavs: usize, rows: &Decimator) -> Result<Self> {
+        let (scenario, status, tolerance, window) = read_summary(dir)?;
         let scenario = scenario.unwrap_or_else(|| {
             dir.file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "run".to_owned())
         });
+        let (lines, instants) = rows.finish();
         Ok(Self {
             scenario,
             status,
             tolerance,
             window,
             uavs,
-            t,
-            leader,
-            per_uav,
+            lines: Series::from_columns(uavs, lines),
+            rows: Series::from_columns(uavs, instants),
         })
-    }
-
-    /// Quantity `k` (an index of [`PER_UAV`], see [`q`]) of UAV `i` (1-based).
-    pub fn uav(&self, i: usize, k: usize) -> &[f64] {
-        &self.per_uav[i - 1][k]
     }
 }
 

@@ -23,7 +23,7 @@ where
     DB::ErrorType: 'static,
 {
     let data = cx.data;
-    let rows = snapshot_rows(&data.t, 6);
+    let rows = snapshot_rows(&data.rows.t, 6);
     let n = rows.len();
     let body = header(
         root,
@@ -45,7 +45,7 @@ where
     ));
     for (k, &r) in rows.iter().enumerate() {
         entries.push((
-            format!("t = {} s", fmt_num(data.t[r])),
+            format!("t = {} s", fmt_num(data.rows.t[r])),
             Swatch::Line(ramp(k, n)),
         ));
     }
@@ -59,7 +59,7 @@ where
 
 /// Where UAV `i` is in the x-y plane at row `r`.
 fn pos(data: &RunData, i: usize, r: usize) -> (f64, f64) {
-    (data.uav(i, q::X)[r], data.uav(i, q::Y)[r])
+    (data.rows.uav(i, q::X)[r], data.rows.uav(i, q::Y)[r])
 }
 
 fn finite(p: &(f64, f64)) -> bool {
@@ -92,7 +92,7 @@ where
 {
     let data = cx.data;
     let n = rows.len();
-    let [nx, ny, _] = &data.leader;
+    let [nx, ny, _] = &data.rows.leader;
     let leader_line = time_polyline(nx, ny, false, MAX_POINTS);
     let pts: Vec<(f64, f64)> = rows
         .iter()
@@ -130,7 +130,7 @@ where
                 _ => Some(p),
             });
         if let Some(top) = top {
-            let text = format!("{} s", fmt_num(data.t[r]));
+            let text = format!("{} s", fmt_num(data.rows.t[r]));
             labels.place_above(area, &mut chart, top, text, c)?;
         }
     }
@@ -145,7 +145,7 @@ where
 {
     let data = cx.data;
     let n = rows.len();
-    let [nx, ny, _] = &data.leader;
+    let [nx, ny, _] = &data.rows.leader;
     let grid_rows = n.div_ceil(3).max(1);
     let cells = area.split_evenly((grid_rows, 3));
     for (k, (&r, cell)) in rows.iter().zip(&cells).enumerate() {
@@ -153,7 +153,7 @@ where
         let rel = |i: usize| (pos(data, i, r).0 - nx[r], pos(data, i, r).1 - ny[r]);
         let want = |i: usize| {
             let (x, y) = rel(i);
-            (x - data.uav(i, q::EX)[r], y - data.uav(i, q::EY)[r])
+            (x - data.rows.uav(i, q::EX)[r], y - data.rows.uav(i, q::EY)[r])
         };
         let actual = polygon(data, &rel);
         let desired = polygon(data, &want);
@@ -163,7 +163,7 @@ where
             .copied()
             .chain(std::iter::once((0.0, 0.0)))
             .collect();
-        let caption = format!("t = {} s: h_i − n", fmt_num(data.t[r]));
+        let caption = format!("t = {} s: h_i − n", fmt_num(data.rows.t[r]));
         let mut chart = xy_chart(cell, &caption, &pts, 0.3, true)?;
         if desired.len() > 1 {
             chart.draw_series(DashedLineSeries::new(

@@ -53,7 +53,7 @@ where
             Swatch::Dashed(BLACK),
         ));
     }
-    let t = time_range(&data.t);
+    let t = time_range(&data.lines.t);
     if let Some((a, b)) = data.window.filter(|&(a, b)| a < t.end && b > t.start) {
         entries.push((
             format!("check [{}, {}] s", fmt_num(a), fmt_num(b)),
@@ -62,10 +62,10 @@ where
     }
     let plot = legend(&body, &entries)?;
     let mut panel = Panel::new(
-        &data.t,
+        &data.lines.t,
         "e_i (m)",
         (1..=data.uavs)
-            .map(|i| (data.uav(i, q::E), uav_color(i)))
+            .map(|i| (data.lines.uav(i, q::E), uav_color(i)))
             .collect(),
     );
     panel.x_desc = true;
@@ -83,10 +83,10 @@ fn per_uav_panels<'a>(data: &'a RunData, first: usize, names: &[&str]) -> Vec<Pa
         .enumerate()
         .map(|(k, name)| {
             let mut p = Panel::new(
-                &data.t,
+                &data.lines.t,
                 *name,
                 (1..=data.uavs)
-                    .map(|i| (data.uav(i, first + k), uav_color(i)))
+                    .map(|i| (data.lines.uav(i, first + k), uav_color(i)))
                     .collect(),
             );
             p.x_desc = k + 1 == n;

@@ -35,14 +35,14 @@ where
     let uav_paths: Vec<_> = (1..=data.uavs)
         .map(|i| {
             path3(
-                data.uav(i, q::X),
-                data.uav(i, q::Y),
-                data.uav(i, q::Z),
+                data.rows.uav(i, q::X),
+                data.rows.uav(i, q::Y),
+                data.rows.uav(i, q::Z),
                 MAX_POINTS,
             )
         })
         .collect();
-    let [nx, ny, nz] = &data.leader;
+    let [nx, ny, nz] = &data.rows.leader;
     let leader_path = path3(nx, ny, nz, MAX_POINTS);
     let all = || {
         uav_paths
