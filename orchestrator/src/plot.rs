@@ -13,9 +13,13 @@
 //!   the desired formation `F_i = h_i - n - e_i`;
 //! - `formation_error`: `e_i = |h_i - F_i - n|` against time (Fig. 3), on a log axis when it
 //!   spans more than two decades, with the check's tolerance and window;
+//! - `formation_error_xyz`: the same error per axis, signed;
 //! - `attitude_error`: `eps_phi`, `eps_theta`, `eps_psi`;
-//! - `commands`: `U_s`, `U_p`, `U_q`, `U_r`;
-//! - `rotor_speeds`: one panel per rotor, one line per UAV.
+//! - `commands`: `U_s`, `U_p`, `U_q`, `U_r`, a column of panels per UAV;
+//! - `rotor_speeds`: a panel per UAV with its four rotors.
+//!
+//! Lines of different UAVs differ in colour, dash pattern and marker (staggered in time), so
+//! UAVs with equal errors (a symmetric formation) are all seen.
 //!
 //! Each line is cut to at most about [`MAX_POINTS`] points (keeping each bucket's minimum and
 //! maximum, so peaks survive) and split where a value is NaN or infinite. When 1 % of a linear
@@ -55,10 +59,11 @@ pub const MAX_POINTS: usize = 4000;
 
 /// The figures [`plot_run`] writes, as file names without extension; each is written as
 /// `<name>.png` and `<name>.svg`.
-pub const FIGURES: [&str; 6] = [
+pub const FIGURES: [&str; 7] = [
     "trajectories",
     "formation",
     "formation_error",
+    "formation_error_xyz",
     "attitude_error",
     "commands",
     "rotor_speeds",
@@ -154,14 +159,14 @@ fn render(fig: Figure, data: &RunData, dir: &Path) -> Result<Vec<PathBuf>> {
     let png = dir.join(format!("{}.png", fig.stem()));
     let svg = dir.join(format!("{}.svg", fig.stem()));
     {
-        let root = BitMapBackend::new(&png, fig.size()).into_drawing_area();
+        let root = BitMapBackend::new(&png, fig.size(data.uavs)).into_drawing_area();
         fig.draw(&Cx { data, png: true }, &root)
             .with_context(|| format!("cannot draw {}", png.display()))?;
         root.present()
             .with_context(|| format!("cannot write {}", png.display()))?;
     }
     {
-        let root = SVGBackend::new(&svg, fig.size()).into_drawing_area();
+        let root = SVGBackend::new(&svg, fig.size(data.uavs)).into_drawing_area();
         fig.draw(&Cx { data, png: false }, &root)
             .with_context(|| format!("cannot draw {}", svg.display()))?;
         root.present()

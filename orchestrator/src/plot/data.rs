@@ -150,54 +150,50 @@ impl RunData {
     /// The figures' data of the run in `dir` from its rows (in the order of [`crate::columns::header`]),
     /// with the outcome read from `dir/summary.json` if it is there.
     pub fn from_rows(dir: &Path, uavs: usize, rows: &Decimator) -> Result<Self> {
-        let (scenario, status, tolerance, window) = read_summary(dir)?;
-        let scenario = scenario.unwrap_or_else(|| {
-            dir.file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "run".to_owned())
-        });
+        let info = read_summary(dir)?;
         let (lines, instants) = rows.finish();
+        let lines = Series::from_columns(uavs, lines);
+        let scenario = info
+            .as_ref()
+            .and_then(|i| i.scenario.clone())
+            .unwrap_or_else(|| {
+                dir.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "run".to_owned())
+            });
         Ok(Self {
             scenario,
-            status,
-            tolerance,
-            window,
+            status: info
+                .as_ref()
+                .map_or(String::new(), |i| status(i, &lines, uavs)),
+            tolerance: info.as_ref().and_then(|i| i.tolerance),
+            window: info.as_ref().and_then(|i| i.window),
             uavs,
-            lines: Series::from_columns(uavs, lines),
+            lines,
             rows: Series::from_columns(uavs, instants),
         })
     }
 }
 
-type SummaryInfo = (Option<String>, String, Option<f64>, Option<(f64, f64)>);
+/// What the figures take from `summary.json`: the scenario's name, the check, and the JSON
+/// itself for the status line.
+struct SummaryInfo {
+    scenario: Option<String>,
+    tolerance: Option<f64>,
+    window: Option<(f64, f64)>,
+    json: serde_json::Value,
+}
 
-/// The scenario name, a one-line outcome, the tolerance and the window; all optional.
-fn read_summary(dir: &Path) -> Result<SummaryInfo> {
+/// `dir/summary.json`, if there is one.
+fn read_summary(dir: &Path) -> Result<Option<SummaryInfo>> {
     let path = dir.join("summary.json");
     let text = match std::fs::read_to_string(&path) {
         Ok(text) => text,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Ok((None, String::new(), None, None));
-        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
         Err(e) => return Err(e).with_context(|| format!("cannot read {}", path.display())),
     };
     let json: serde_json::Value = serde_json::from_str(&text)
         .with_context(|| format!("{} is not valid JSON", path.display()))?;
-    let scenario = json["scenario"].as_str().map(str::to_owned);
-    let mut status = String::new();
-    if let Some(outcome) = json["outcome"].as_str() {
-        status.push_str(&outcome.replace('_', " "));
-    }
-    if let Some(t) = json["simulated_time"].as_f64() {
-        status.push_str(&format!(" after {} s", fmt_num(t)));
-    }
-    let d = &json["divergence"];
-    if let (Some(uav), Some(t)) = (d["uav"].as_u64(), d["t"].as_f64()) {
-        status.push_str(&format!(": UAV {uav} at t = {} s", fmt_num(t)));
-        if let (Some(signal), Some(bound)) = (d["signal"].as_str(), d["bound"].as_f64()) {
-            status.push_str(&format!(", {signal} crossed {}", fmt_num(bound)));
-        }
-    }
     let tolerance = json["tolerance"]
         .as_f64()
         .filter(|v| v.is_finite() && *v > 0.0);
@@ -205,5 +201,108 @@ fn read_summary(dir: &Path) -> Result<SummaryInfo> {
         (Some(a), Some(b)) if a.is_finite() && b.is_finite() && a < b => Some((a, b)),
         _ => None,
     };
-    Ok((scenario, status.trim().to_owned(), tolerance, window))
+    Ok(Some(SummaryInfo {
+        scenario: json["scenario"].as_str().map(str::to_owned),
+        tolerance,
+        window,
+        json,
+    }))
+}
+
+/// A second half of the check window whose largest error is above this share of the first
+/// half's is not decaying any more: a bounded oscillation, not a convergence still under way.
+pub const STILL_DECAYING: f64 = 0.5;
+
+/// The one line under each figure's title: what happened, in numbers the reader can check
+/// against the figures.
+///
+/// - converged, still decaying: the largest error over the window;
+/// - converged, not decaying: the band the errors oscillate in over the window's second half
+///   (its largest error above [`STILL_DECAYING`] of the first half's);
+/// - not converged: the largest error over the window, which UAV, against the tolerance;
+/// - diverged: which UAV, when, and what crossed which bound;
+/// - incomplete: when it stopped.
+fn status(info: &SummaryInfo, lines: &Series, uavs: usize) -> String {
+    let json = &info.json;
+    let tol = info.tolerance.map_or(String::new(), |t| {
+        format!(" (tolerance {} m)", fmt_num(t))
+    });
+    let per_uav = |key: &str| -> Vec<(u64, f64)> {
+        json["uavs"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|u| Some((u["uav"].as_u64()?, u[key].as_f64()?)))
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let worst = |key: &str| {
+        per_uav(key)
+            .into_iter()
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    };
+    let window = info.window.map_or(String::new(), |(a, b)| {
+        format!(" over [{}, {}] s", fmt_num(a), fmt_num(b))
+    });
+    match json["outcome"].as_str() {
+        Some("converged") => {
+            let (first, second) = (worst("window_first_half_max"), worst("window_second_half_max"));
+            let Some((_, max)) = worst("window_max") else {
+                return "converged".to_owned();
+            };
+            match (first, second, info.window) {
+                (Some((_, f)), Some((_, s)), Some((a, b))) if s > STILL_DECAYING * f => {
+                    let mid = 0.5 * (a + b);
+                    let lo = (1..=uavs)
+                        .flat_map(|i| {
+                            lines
+                                .t
+                                .iter()
+                                .zip(lines.uav(i, q::E))
+                                .filter(|(t, _)| **t >= mid && **t <= b)
+                                .map(|(_, e)| *e)
+                        })
+                        .filter(|e| e.is_finite())
+                        .fold(f64::INFINITY, f64::min);
+                    let lo = if lo.is_finite() { lo } else { 0.0 };
+                    format!(
+                        "converged to a bounded oscillation: e_i between {} and {} m over [{}, {}] s{tol}",
+                        fmt_num(lo),
+                        fmt_num(s),
+                        fmt_num(mid),
+                        fmt_num(b)
+                    )
+                }
+                _ => format!(
+                    "converged: every e_i at most {} m{window}, still decaying{tol}",
+                    fmt_num(max)
+                ),
+            }
+        }
+        Some("not_converged") => match worst("window_max") {
+            Some((uav, max)) => format!(
+                "not converged: e_{uav} reaches {} m{window}{tol}",
+                fmt_num(max)
+            ),
+            None => "not converged".to_owned(),
+        },
+        Some("diverged") => {
+            let d = &json["divergence"];
+            let mut s = "diverged".to_owned();
+            if let (Some(uav), Some(t)) = (d["uav"].as_u64(), d["t"].as_f64()) {
+                s.push_str(&format!(" at t = {} s: UAV {uav}", fmt_num(t)));
+                if let (Some(signal), Some(bound)) = (d["signal"].as_str(), d["bound"].as_f64()) {
+                    s.push_str(&format!(", {signal} crossed {}", fmt_num(bound)));
+                }
+            }
+            s
+        }
+        Some("incomplete") => match json["simulated_time"].as_f64() {
+            Some(t) => format!("incomplete: the run stopped at t = {} s", fmt_num(t)),
+            None => "incomplete".to_owned(),
+        },
+        Some(other) => other.replace('_', " "),
+        None => String::new(),
+    }
 }

@@ -5,6 +5,7 @@
 //! figure reads as what it shows, and a drawing fix is made once for every figure.
 
 mod axes3d;
+mod look;
 mod page;
 mod scale;
 mod series;
@@ -17,6 +18,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 pub use axes3d::axis_names_3d;
+pub use look::Look;
 pub use page::{Swatch, header, legend};
 pub use scale::{extent, fmt_num, linear_range, log_range, robust_range, snapshot_rows, wants_log};
 pub use series::{Polyline, clip_y, path3, time_polyline};

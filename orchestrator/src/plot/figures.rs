@@ -10,7 +10,7 @@ use anyhow::Result;
 use plotters::prelude::*;
 
 use super::data::RunData;
-use super::draw::{Area, Swatch, palette};
+use super::draw::{Area, Look, Swatch, palette};
 
 /// The leader's colour.
 const LEADER: RGBColor = RGBColor(0, 0, 0);
@@ -27,10 +27,15 @@ pub struct Cx<'a> {
     pub png: bool,
 }
 
-/// A legend entry per UAV, in its colour.
+/// The look of UAV `i`'s lines against time: its colour, a dash and a marker.
+fn uav_look(i: usize) -> Look {
+    Look::nth(i, uav_color(i))
+}
+
+/// A legend entry per UAV, as its lines look.
 fn uav_entries(data: &RunData) -> Vec<(String, Swatch)> {
     (1..=data.uavs)
-        .map(|i| (format!("UAV {i}"), Swatch::Line(uav_color(i))))
+        .map(|i| (format!("UAV {i}"), Swatch::Look(uav_look(i))))
         .collect()
 }
 
@@ -40,16 +45,18 @@ pub enum Figure {
     Trajectories,
     Formation,
     FormationError,
+    FormationErrorAxes,
     AttitudeError,
     Commands,
     RotorSpeeds,
 }
 
 impl Figure {
-    pub const ALL: [Figure; 6] = [
+    pub const ALL: [Figure; 7] = [
         Figure::Trajectories,
         Figure::Formation,
         Figure::FormationError,
+        Figure::FormationErrorAxes,
         Figure::AttitudeError,
         Figure::Commands,
         Figure::RotorSpeeds,
@@ -61,21 +68,29 @@ impl Figure {
             Figure::Trajectories => "trajectories",
             Figure::Formation => "formation",
             Figure::FormationError => "formation_error",
+            Figure::FormationErrorAxes => "formation_error_xyz",
             Figure::AttitudeError => "attitude_error",
             Figure::Commands => "commands",
             Figure::RotorSpeeds => "rotor_speeds",
         }
     }
 
-    /// Size in pixels.
-    pub fn size(self) -> (u32, u32) {
+    /// Size in pixels, for a run of `uavs` UAVs (the small multiples grow with the swarm).
+    pub fn size(self, uavs: usize) -> (u32, u32) {
         match self {
+            Figure::FormationErrorAxes => (1400, 1100),
+            Figure::Commands => {
+                let (cols, blocks) = time_series::command_grid(uavs);
+                (160 + 330 * cols as u32, 100 + 4 * 240 * blocks as u32)
+            }
+            Figure::RotorSpeeds => {
+                let (cols, rows) = time_series::rotor_grid(uavs);
+                (420 + 520 * cols as u32, 100 + 380 * rows as u32)
+            }
             Figure::Trajectories => (1400, 1100),
             Figure::Formation => (1800, 1000),
             Figure::FormationError => (1400, 850),
             Figure::AttitudeError => (1400, 1100),
-            Figure::Commands => (1400, 1300),
-            Figure::RotorSpeeds => (1600, 1050),
         }
     }
 
@@ -88,6 +103,7 @@ impl Figure {
             Figure::Trajectories => trajectories::draw(cx, root),
             Figure::Formation => formation::draw(cx, root),
             Figure::FormationError => time_series::formation_error(cx, root),
+            Figure::FormationErrorAxes => time_series::formation_error_axes(cx, root),
             Figure::AttitudeError => time_series::attitude_error(cx, root),
             Figure::Commands => time_series::commands(cx, root),
             Figure::RotorSpeeds => time_series::rotor_speeds(cx, root),

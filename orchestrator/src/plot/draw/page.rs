@@ -4,6 +4,7 @@ use anyhow::Result;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
+use super::look::{Look, MarkerAt, dash_path};
 use super::{Area, GREY_TEXT, style};
 
 /// Fills the background, writes the title and the run's status line; returns the rest.
@@ -36,6 +37,8 @@ where
 #[derive(Clone, Copy)]
 pub enum Swatch {
     Line(RGBColor),
+    /// A line's dash and marker, as the panels draw it.
+    Look(Look),
     Faint(RGBColor),
     Dashed(RGBColor),
     Dot(RGBColor),
@@ -66,6 +69,12 @@ where
         match *swatch {
             Swatch::Line(c) => {
                 area.draw(&PathElement::new(vec![(10, y), (46, y)], c.stroke_width(3)))?
+            }
+            Swatch::Look(look) => {
+                for part in dash_path(&[(8, y), (48, y)], look.dash) {
+                    area.draw(&PathElement::new(part, look.color.stroke_width(3)))?;
+                }
+                area.draw(&MarkerAt::new((28, y), look, 11))?;
             }
             Swatch::Faint(c) => {
                 area.draw(&PathElement::new(vec![(10, y), (46, y)], c.stroke_width(2)))?

@@ -4,6 +4,8 @@ use plotters::element::{Drawable, PointCollection};
 use plotters::prelude::*;
 use plotters_backend::{BackendCoord, DrawingErrorKind};
 
+use super::look::{Dash, dash_path};
+
 /// A polyline `width` px wide. plotters turns a wide line on a bitmap into a polygon whose inner
 /// corners shoot far out at sharp reversals (which min/max-decimated noise is full of), so on a
 /// bitmap this draws 1-px lines shifted by a pixel instead; in SVG it is one wide polyline.
@@ -12,6 +14,7 @@ pub struct Stroke<C> {
     color: RGBAColor,
     width: u32,
     png: bool,
+    dash: Dash,
 }
 
 impl<C> Stroke<C> {
@@ -21,7 +24,14 @@ impl<C> Stroke<C> {
             color: color.to_rgba(),
             width,
             png,
+            dash: &[],
         }
+    }
+
+    /// Drawn with `dash` (pixel lengths on and off; empty is solid).
+    pub fn dashed(mut self, dash: Dash) -> Self {
+        self.dash = dash;
+        self
     }
 }
 
@@ -44,6 +54,19 @@ impl<C, DB: DrawingBackend> Drawable<DB> for Stroke<C> {
         if pts.len() < 2 {
             return Ok(());
         }
+        for part in dash_path(&pts, self.dash) {
+            self.draw_part(part, backend)?;
+        }
+        Ok(())
+    }
+}
+
+impl<C> Stroke<C> {
+    fn draw_part<DB: DrawingBackend>(
+        &self,
+        pts: Vec<BackendCoord>,
+        backend: &mut DB,
+    ) -> Result<(), DrawingErrorKind<DB::ErrorType>> {
         if !self.png {
             return backend.draw_path(pts, &self.color.stroke_width(self.width));
         }

@@ -7,6 +7,7 @@ use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, VPos};
 
+use super::look::{Look, MarkerAt, marker_times};
 use super::{
     Area, FONT, GREY_TEXT, Polyline, Stroke, clip_y, extent, fmt_num, linear_range, log_range,
     robust_range, style, tick_fmt, time_polyline, wants_log,
@@ -19,8 +20,11 @@ pub struct Panel<'a> {
     pub t: &'a [f64],
     pub y_desc: String,
     pub x_desc: bool,
-    /// `(values, colour)`, one line each, against `t`.
-    pub series: Vec<(&'a [f64], RGBColor)>,
+    /// `(values, look)`, one line each, against `t`.
+    pub series: Vec<(&'a [f64], Look)>,
+    /// If not empty, the values the y axis is made for instead of the panel's own (which they
+    /// must include): every panel of a row of small multiples gets the same axis.
+    pub shared: Vec<&'a [f64]>,
     /// A dashed horizontal reference line (e.g. a tolerance).
     pub hline: Option<f64>,
     /// A shaded interval of time (e.g. a check window).
@@ -34,13 +38,14 @@ impl<'a> Panel<'a> {
     pub fn new(
         t: &'a [f64],
         y_desc: impl Into<String>,
-        series: Vec<(&'a [f64], RGBColor)>,
+        series: Vec<(&'a [f64], Look)>,
     ) -> Self {
         Self {
             t,
             y_desc: y_desc.into(),
             x_desc: false,
             series,
+            shared: Vec::new(),
             hline: None,
             band: None,
             log_allowed: false,
@@ -49,11 +54,13 @@ impl<'a> Panel<'a> {
     }
 }
 
-/// The x range of a time axis: the times covered (a margin around a single time).
+/// The x range of a time axis: the times covered; a second from a single time on (a run that
+/// stopped at its first tick), never before 0 s.
 pub fn time_range(t: &[f64]) -> Range<f64> {
     match extent(t.iter().copied()) {
         Some((a, b)) if b > a => a..b,
-        e => linear_range(e, 0.0),
+        Some((a, _)) => a..a + 1.0,
+        None => 0.0..1.0,
     }
 }
 
@@ -64,7 +71,7 @@ fn lines(
     panel: &Panel,
     log: bool,
     clip: Option<&Range<f64>>,
-) -> Vec<(Polyline, RGBColor)> {
+) -> Vec<(Polyline, Look)> {
     panel
         .series
         .iter()
@@ -92,11 +99,13 @@ where
 {
     let t = panel.t;
     let all = || {
-        panel
-            .series
-            .iter()
-            .flat_map(|(y, _)| y.iter().copied())
-            .chain(panel.hline)
+        let own = panel.series.iter().map(|(y, _)| *y);
+        let axis: Box<dyn Iterator<Item = &[f64]>> = if panel.shared.is_empty() {
+            Box::new(own)
+        } else {
+            Box::new(panel.shared.iter().copied())
+        };
+        axis.flat_map(|y| y.iter().copied()).chain(panel.hline)
     };
     let x = time_range(t);
     let positive = extent(all().filter(|v| *v > 0.0));
@@ -125,12 +134,14 @@ where
         Some(bulk) => {
             let r = linear_range(Some(bulk), 0.05);
             let lines = lines(t, panel, false, Some(&r));
+            let narrow = area.dim_in_pixel().0 < NARROW;
             let note = full.map(|(lo, hi)| {
-                format!(
-                    "axis cut to the bulk of the data; full range {} … {}",
-                    fmt_num(lo),
-                    fmt_num(hi)
-                )
+                let what = if narrow {
+                    "axis cut; full range"
+                } else {
+                    "axis cut to the bulk of the data; full range"
+                };
+                format!("{what} {} … {}", fmt_num(lo), fmt_num(hi))
             });
             let fmt = tick_fmt(r.end - r.start);
             time_chart(png, area, panel, x, r.clone(), r, &fmt, &lines, note)
@@ -144,6 +155,19 @@ where
     }
 }
 
+/// Panels narrower than this (px) get shorter notes and a narrower label margin.
+const NARROW: u32 = 600;
+
+/// Markers on each line of a panel.
+const MARKERS_PER_LINE: usize = 8;
+
+/// The point of `line` whose time is nearest `t`, if within `tol`.
+fn nearest(line: &Polyline, t: f64, tol: f64) -> Option<(f64, f64)> {
+    line.points()
+        .filter(|p| (p.0 - t).abs() <= tol)
+        .min_by(|a, b| (a.0 - t).abs().total_cmp(&(b.0 - t).abs()))
+}
+
 #[allow(clippy::too_many_arguments)]
 fn time_chart<DB, YC>(
     png: bool,
@@ -153,7 +177,7 @@ fn time_chart<DB, YC>(
     y: YC,
     y_lims: Range<f64>,
     y_fmt: &dyn Fn(&f64) -> String,
-    lines: &[(Polyline, RGBColor)],
+    lines: &[(Polyline, Look)],
     note: Option<String>,
 ) -> Result<()>
 where
@@ -162,6 +186,8 @@ where
     YC: AsRangedCoord<Value = f64>,
     YC::CoordDescType: ValueFormatter<f64>,
 {
+    let width = area.dim_in_pixel().0;
+    let narrow = width < NARROW;
     let mut builder = ChartBuilder::on(area);
     builder
         .margin_top(8)
@@ -169,7 +195,7 @@ where
         .margin_left(10)
         .margin_right(24)
         .x_label_area_size(if panel.x_desc { 58 } else { 34 })
-        .y_label_area_size(100);
+        .y_label_area_size(if narrow { 72 } else { 100 });
     if let Some(caption) = &panel.caption {
         builder.caption(caption, (FONT, 19));
     }
@@ -181,7 +207,7 @@ where
         .axis_desc_style((FONT, 17))
         .x_label_formatter(&x_fmt)
         .y_label_formatter(y_fmt)
-        .x_labels(12)
+        .x_labels((width / 100).clamp(3, 12) as usize)
         .y_labels(8)
         .bold_line_style(BLACK.mix(0.12))
         .light_line_style(BLACK.mix(0.04));
@@ -208,17 +234,24 @@ where
             BLACK.mix(0.7).stroke_width(2),
         ))?;
     }
-    for (line, color) in lines {
+    for (line, look) in lines {
         chart.draw_series(
             line.segments
                 .iter()
-                .map(|seg| Stroke::new(png, seg.clone(), *color, 2)),
+                .map(|seg| Stroke::new(png, seg.clone(), look.color, 2).dashed(look.dash)),
         )?;
         chart.draw_series(
             line.isolated
                 .iter()
-                .map(|&p| Circle::new(p, 4, color.filled())),
+                .map(|&p| Circle::new(p, 4, look.color.filled())),
         )?;
+    }
+    // Markers after every line, so that none hides under a later line.
+    for (j, (line, look)) in lines.iter().enumerate() {
+        let at = marker_times(x.start, x.end, j, lines.len(), MARKERS_PER_LINE)
+            .into_iter()
+            .filter_map(|t| nearest(line, t, 0.02 * (x.end - x.start)));
+        chart.draw_series(at.map(|p| MarkerAt::new(p, *look, 9)))?;
     }
     if let Some(note) = note {
         chart.draw_series(std::iter::once(

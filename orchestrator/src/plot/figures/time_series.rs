@@ -1,13 +1,16 @@
-//! The figures of panels against time: `formation_error` (the paper's Fig. 3),
-//! `attitude_error`, `commands` and `rotor_speeds`.
+//! The figures of panels against time: `formation_error` and `formation_error_xyz` (the
+//! paper's Fig. 3), `attitude_error`, `commands` and `rotor_speeds`. Lines of different UAVs
+//! differ in colour, dash and marker (`Look`), so that equal errors of symmetric UAVs still show
+//! every UAV; where a swarm's lines are bands of noise (commands, rotor speeds) each UAV gets
+//! its own panel.
 
 use anyhow::Result;
 use plotters::prelude::*;
 
-use super::{Cx, uav_color, uav_entries};
+use super::{Cx, uav_entries, uav_look};
 use crate::plot::data::{RunData, q};
 use crate::plot::draw::{
-    Area, Panel, Swatch, draw_time_panel, fmt_num, header, legend, time_range,
+    Area, Look, Panel, Swatch, draw_time_panel, fmt_num, header, legend, time_range,
 };
 
 /// A figure of panels against time in a `rows x cols` grid, with a UAV legend.
@@ -65,7 +68,7 @@ where
         &data.lines.t,
         "e_i (m)",
         (1..=data.uavs)
-            .map(|i| (data.lines.uav(i, q::E), uav_color(i)))
+            .map(|i| (data.lines.uav(i, q::E), uav_look(i)))
             .collect(),
     );
     panel.x_desc = true;
@@ -86,13 +89,35 @@ fn per_uav_panels<'a>(data: &'a RunData, first: usize, names: &[&str]) -> Vec<Pa
                 &data.lines.t,
                 *name,
                 (1..=data.uavs)
-                    .map(|i| (data.lines.uav(i, first + k), uav_color(i)))
+                    .map(|i| (data.lines.uav(i, first + k), uav_look(i)))
                     .collect(),
             );
             p.x_desc = k + 1 == n;
             p
         })
         .collect()
+}
+
+/// The formation error per axis, `h_i − F_i − n` in x, y and z (the paper's Fig. 3).
+pub fn formation_error_axes<DB>(cx: &Cx, root: &Area<DB>) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let mut panels = per_uav_panels(cx.data, q::EX, &["x (m)", "y (m)", "z (m)"]);
+    for p in &mut panels {
+        p.band = cx.data.window;
+    }
+    panels_figure(
+        cx,
+        root,
+        &format!(
+            "{}: formation error per axis h_i − F_i − n (Fig. 3)",
+            cx.data.scenario
+        ),
+        (3, 1),
+        &panels,
+    )
 }
 
 /// The attitude errors, one panel per angle.
@@ -115,46 +140,104 @@ where
     )
 }
 
-/// The four commands, one panel each.
+/// At most this many UAVs side by side in the small multiples of `commands`.
+pub const COMMAND_COLUMNS: usize = 6;
+
+/// The grid of `commands`: (columns, blocks of four rows).
+pub fn command_grid(uavs: usize) -> (usize, usize) {
+    (
+        uavs.clamp(1, COMMAND_COLUMNS),
+        uavs.div_ceil(COMMAND_COLUMNS).max(1),
+    )
+}
+
+/// The four commands of every UAV as small multiples: a column per UAV (wrapping after
+/// [`COMMAND_COLUMNS`]), a row per command, one axis per command for all UAVs. Overlaid, the
+/// commands of a swarm are bands of noise on top of each other.
 pub fn commands<DB>(cx: &Cx, root: &Area<DB>) -> Result<()>
 where
     DB: DrawingBackend,
     DB::ErrorType: 'static,
 {
-    let panels = per_uav_panels(
-        cx.data,
-        q::US,
-        &["U_s (m/s²)", "U_p (rad/s²)", "U_q (rad/s²)", "U_r (rad/s²)"],
-    );
-    panels_figure(
-        cx,
+    let data = cx.data;
+    const NAMES: [&str; 4] = ["U_s (m/s²)", "U_p (rad/s²)", "U_q (rad/s²)", "U_r (rad/s²)"];
+    let body = header(
         root,
-        &format!("{}: commands U_s, U_p, U_q, U_r", cx.data.scenario),
-        (4, 1),
-        &panels,
-    )
+        &format!("{}: commands U_s, U_p, U_q, U_r", data.scenario),
+        &data.status,
+    )?;
+    let (cols, blocks) = command_grid(data.uavs);
+    let areas = body.split_evenly((4 * blocks, cols));
+    for i in 1..=data.uavs {
+        let (block, col) = ((i - 1) / cols, (i - 1) % cols);
+        for (k, name) in NAMES.iter().enumerate() {
+            let mut p = Panel::new(
+                &data.lines.t,
+                if col == 0 { *name } else { "" },
+                vec![(data.lines.uav(i, q::US + k), uav_look(i))],
+            );
+            p.shared = (1..=data.uavs)
+                .map(|j| data.lines.uav(j, q::US + k))
+                .collect();
+            p.x_desc = k == 3;
+            if k == 0 {
+                p.caption = Some(format!("UAV {i}"));
+            }
+            draw_time_panel(cx.png, &areas[(4 * block + k) * cols + col], &p)?;
+        }
+    }
+    Ok(())
 }
 
-/// One panel per rotor.
+/// The grid of `rotor_speeds`: (columns, rows), about square.
+pub fn rotor_grid(uavs: usize) -> (usize, usize) {
+    let cols = (uavs.max(1) as f64).sqrt().ceil() as usize;
+    (cols, uavs.max(1).div_ceil(cols))
+}
+
+/// The rotors' colours, apart from the UAVs' (rotors 1 and 3 turn one way, 2 and 4 the other).
+const ROTOR_COLORS: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+];
+
+/// One panel per UAV with its four rotor speeds, one axis for all.
 pub fn rotor_speeds<DB>(cx: &Cx, root: &Area<DB>) -> Result<()>
 where
     DB: DrawingBackend,
     DB::ErrorType: 'static,
 {
-    let mut panels = per_uav_panels(
-        cx.data,
-        q::W1,
-        &["ω_1 (rad/s)", "ω_2 (rad/s)", "ω_3 (rad/s)", "ω_4 (rad/s)"],
-    );
-    for (k, p) in panels.iter_mut().enumerate() {
-        p.caption = Some(format!("rotor {}", k + 1));
-        p.x_desc = true;
-    }
-    panels_figure(
-        cx,
+    let data = cx.data;
+    let body = header(
         root,
-        &format!("{}: rotor speeds", cx.data.scenario),
-        (2, 2),
-        &panels,
-    )
+        &format!("{}: rotor speeds", data.scenario),
+        &data.status,
+    )?;
+    let rotor_look = |r: usize| Look::nth(r, ROTOR_COLORS[r - 1]);
+    let entries: Vec<(String, Swatch)> = (1..=4)
+        .map(|r| (format!("rotor {r}"), Swatch::Look(rotor_look(r))))
+        .collect();
+    let plots = legend(&body, &entries)?;
+    let (cols, rows) = rotor_grid(data.uavs);
+    let areas = plots.split_evenly((rows, cols));
+    let all: Vec<&[f64]> = (1..=data.uavs)
+        .flat_map(|i| (0..4).map(move |r| (i, r)))
+        .map(|(i, r)| data.lines.uav(i, q::W1 + r))
+        .collect();
+    for (i, area) in (1..=data.uavs).zip(&areas) {
+        let mut p = Panel::new(
+            &data.lines.t,
+            if (i - 1) % cols == 0 { "ω (rad/s)" } else { "" },
+            (1..=4)
+                .map(|r| (data.lines.uav(i, q::W1 + r - 1), rotor_look(r)))
+                .collect(),
+        );
+        p.shared = all.clone();
+        p.caption = Some(format!("UAV {i}"));
+        p.x_desc = (i - 1) / cols + 1 == rows || i + cols > data.uavs;
+        draw_time_panel(cx.png, area, &p)?;
+    }
+    Ok(())
 }
