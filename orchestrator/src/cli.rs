@@ -155,8 +155,13 @@ pub struct RunArgs {
     pub quiet: bool,
     /// The files to write besides summary.json and scenario.toml, comma-separated: any of
     /// csv (timeseries.csv), mcap (run.mcap), plots (plots/, drawn without the CSV), or none.
-    #[arg(long, value_enum, value_delimiter = ',', value_name = "LIST",
-          default_value = "csv,mcap,plots")]
+    #[arg(
+        long,
+        value_enum,
+        value_delimiter = ',',
+        value_name = "LIST",
+        default_value = "csv,mcap,plots"
+    )]
     pub outputs: Vec<crate::output::Output>,
     /// How the processes wait for messages: block (sleep in the kernel), spin (poll and yield
     /// the CPU, never sleep) or spin:<duration> (poll and yield that long, then sleep). The

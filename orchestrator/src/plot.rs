@@ -122,7 +122,10 @@ impl FigureRecorder {
         if self.rows.rows() == 0 {
             return Ok(Vec::new());
         }
-        write_figures(&RunData::from_rows(out_dir, self.uavs, &self.rows)?, out_dir)
+        write_figures(
+            &RunData::from_rows(out_dir, self.uavs, &self.rows)?,
+            out_dir,
+        )
     }
 }
 

@@ -13,7 +13,12 @@ use quadswarm_orchestrator::plot::FIGURES;
 fn entries(dir: &Path) -> BTreeSet<String> {
     std::fs::read_dir(dir)
         .expect("the output folder")
-        .map(|e| e.expect("an entry").file_name().to_string_lossy().into_owned())
+        .map(|e| {
+            e.expect("an entry")
+                .file_name()
+                .to_string_lossy()
+                .into_owned()
+        })
         .collect()
 }
 
@@ -71,7 +76,13 @@ fn over_processes_the_figures_are_drawn_without_a_csv() {
     let out = run_with("outputs-plots", &["--outputs", "plots"]);
     assert_eq!(
         entries(&out),
-        set(&["commands.txt", "logs", "plots", "scenario.toml", "summary.json"])
+        set(&[
+            "commands.txt",
+            "logs",
+            "plots",
+            "scenario.toml",
+            "summary.json"
+        ])
     );
     for name in FIGURES {
         for ext in ["png", "svg"] {
@@ -101,7 +112,12 @@ fn none_leaves_the_verdict_only_and_the_default_is_everything() {
     let mixed = run_with("outputs-mixed", &["--inproc", "--outputs", "mcap,csv"]);
     assert_eq!(
         entries(&mixed),
-        set(&["run.mcap", "scenario.toml", "summary.json", "timeseries.csv"])
+        set(&[
+            "run.mcap",
+            "scenario.toml",
+            "summary.json",
+            "timeseries.csv"
+        ])
     );
 }
 
@@ -117,6 +133,10 @@ fn a_bad_list_is_a_usage_error() {
         let err = text(&r.stderr);
         assert_eq!(r.status.code(), Some(2), "{list}: {err}");
         assert!(err.contains(says), "{list}: {err}");
-        assert!(!out.exists(), "{list}: a refused run wrote {}", out.display());
+        assert!(
+            !out.exists(),
+            "{list}: a refused run wrote {}",
+            out.display()
+        );
     }
 }

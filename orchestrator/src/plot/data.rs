@@ -30,6 +30,20 @@ pub struct RunData {
     pub lines: Series,
     /// For paths and snapshots: whole rows (the first of each bucket, and the last row).
     pub rows: Series,
+    /// The simulated time the run covered (`summary.json`'s `simulated_time`), which may lie
+    /// past the last kept tick.
+    pub simulated_time: Option<f64>,
+}
+
+impl RunData {
+    /// The time axis of the figures: from the first kept tick to the end of the run.
+    pub fn time_axis(&self) -> std::ops::Range<f64> {
+        let t = &self.lines.t;
+        match (t.first(), t.last(), self.simulated_time) {
+            (Some(&a), Some(&b), Some(end)) if end.is_finite() && end > a => a..end.max(b),
+            _ => super::draw::time_range(t),
+        }
+    }
 }
 
 /// Columns of a run laid out as `timeseries.csv` is: `t`, the leader's `n`, then every UAV's.
@@ -168,6 +182,9 @@ impl RunData {
                 .map_or(String::new(), |i| status(i, &lines, uavs)),
             tolerance: info.as_ref().and_then(|i| i.tolerance),
             window: info.as_ref().and_then(|i| i.window),
+            simulated_time: info
+                .as_ref()
+                .and_then(|i| i.json["simulated_time"].as_f64()),
             uavs,
             lines,
             rows: Series::from_columns(uavs, instants),
@@ -224,9 +241,9 @@ pub const STILL_DECAYING: f64 = 0.5;
 /// - incomplete: when it stopped.
 fn status(info: &SummaryInfo, lines: &Series, uavs: usize) -> String {
     let json = &info.json;
-    let tol = info.tolerance.map_or(String::new(), |t| {
-        format!(" (tolerance {} m)", fmt_num(t))
-    });
+    let tol = info
+        .tolerance
+        .map_or(String::new(), |t| format!(" (tolerance {} m)", fmt_num(t)));
     let per_uav = |key: &str| -> Vec<(u64, f64)> {
         json["uavs"]
             .as_array()
@@ -237,17 +254,16 @@ fn status(info: &SummaryInfo, lines: &Series, uavs: usize) -> String {
             })
             .unwrap_or_default()
     };
-    let worst = |key: &str| {
-        per_uav(key)
-            .into_iter()
-            .max_by(|a, b| a.1.total_cmp(&b.1))
-    };
+    let worst = |key: &str| per_uav(key).into_iter().max_by(|a, b| a.1.total_cmp(&b.1));
     let window = info.window.map_or(String::new(), |(a, b)| {
         format!(" over [{}, {}] s", fmt_num(a), fmt_num(b))
     });
     match json["outcome"].as_str() {
         Some("converged") => {
-            let (first, second) = (worst("window_first_half_max"), worst("window_second_half_max"));
+            let (first, second) = (
+                worst("window_first_half_max"),
+                worst("window_second_half_max"),
+            );
             let Some((_, max)) = worst("window_max") else {
                 return "converged".to_owned();
             };
@@ -304,5 +320,79 @@ fn status(info: &SummaryInfo, lines: &Series, uavs: usize) -> String {
         },
         Some(other) => other.replace('_', " "),
         None => String::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use serde_json::json;
+
+    /// One UAV whose error over `[0, 10]` s is `e(t)`, sampled every 0.1 s.
+    fn lines(e: impl Fn(f64) -> f64) -> Series {
+        let t: Vec<f64> = (0..=100).map(|k| k as f64 * 0.1).collect();
+        let mut columns: Columns = vec![Vec::new(); LEADING.len() + PER_UAV.len()];
+        for &t in &t {
+            columns[0].push(t);
+            for (k, col) in columns.iter_mut().enumerate().skip(1) {
+                col.push(if k == LEADING.len() + q::E { e(t) } else { 0.0 });
+            }
+        }
+        Series::from_columns(1, columns)
+    }
+
+    fn info(json: serde_json::Value) -> SummaryInfo {
+        SummaryInfo {
+            scenario: None,
+            tolerance: Some(0.2),
+            window: Some((4.0, 10.0)),
+            json,
+        }
+    }
+
+    fn converged(first: f64, second: f64) -> serde_json::Value {
+        json!({"outcome": "converged", "uavs": [{"uav": 1, "window_max": first.max(second),
+            "window_first_half_max": first, "window_second_half_max": second}]})
+    }
+
+    #[test]
+    fn a_steady_oscillation_is_not_called_a_convergence_under_way() {
+        // 0.003 ... 0.14 m, as steady in the second half of the window as in the first.
+        let osc = |t: f64| 0.0715 + 0.0685 * (3.0 * t).sin();
+        let s = status(&info(converged(0.14, 0.14)), &lines(osc), 1);
+        assert!(s.starts_with("converged to a bounded oscillation"), "{s}");
+        assert!(
+            s.contains("between 0.003") && s.contains("and 0.14 m over [7, 10] s"),
+            "{s}"
+        );
+        assert!(s.contains("tolerance 0.2 m"), "{s}");
+        // Halving over the window: still decaying.
+        let s = status(&info(converged(0.1, 0.04)), &lines(|t| (-t).exp()), 1);
+        assert_eq!(
+            s,
+            "converged: every e_i at most 0.1 m over [4, 10] s, still decaying (tolerance 0.2 m)"
+        );
+    }
+
+    #[test]
+    fn failures_say_what_failed_and_when() {
+        let flat = lines(|_| 1.0);
+        let s = json!({"outcome": "not_converged", "uavs": [
+            {"uav": 1, "window_max": 0.5}, {"uav": 2, "window_max": 0.7}]});
+        assert_eq!(
+            status(&info(s), &flat, 1),
+            "not converged: e_2 reaches 0.7 m over [4, 10] s (tolerance 0.2 m)"
+        );
+        let d = json!({"outcome": "diverged", "divergence":
+            {"uav": 3, "t": 2.443, "signal": "formation error", "bound": 50.0}});
+        assert_eq!(
+            status(&info(d), &flat, 1),
+            "diverged at t = 2.443 s: UAV 3, formation error crossed 50"
+        );
+        let i = json!({"outcome": "incomplete", "simulated_time": 1.5});
+        assert_eq!(
+            status(&info(i), &flat, 1),
+            "incomplete: the run stopped at t = 1.5 s"
+        );
     }
 }

@@ -171,7 +171,10 @@ impl Decimator {
         let (c, half) = (self.columns, self.buckets() / 2);
         for j in 0..half {
             for k in 0..c {
-                let (a, b) = (self.extremes[2 * j * c + k], self.extremes[(2 * j + 1) * c + k]);
+                let (a, b) = (
+                    self.extremes[2 * j * c + k],
+                    self.extremes[(2 * j + 1) * c + k],
+                );
                 self.extremes[j * c + k] = Extremes::merge(a, b);
                 self.first[j * c + k] = self.first[2 * j * c + k];
             }
@@ -225,7 +228,11 @@ mod tests {
     fn row(k: usize) -> [f64; 3] {
         let t = k as f64 * 0.01;
         let spike = if k % 997 == 13 { 50.0 } else { 0.0 };
-        let b = if k % 5003 == 7 { f64::NAN } else { (k % 17) as f64 };
+        let b = if k % 5003 == 7 {
+            f64::NAN
+        } else {
+            (k % 17) as f64
+        };
         [t, (t * t * 0.01).sin() + spike, b]
     }
 
@@ -261,13 +268,16 @@ mod tests {
         for n in [BUCKETS + 1, 3 * BUCKETS + 5, 20_011, 100_000] {
             let d = push_all(n);
             let w = d.width() as usize;
-            assert!(n.div_ceil(w) <= BUCKETS && n.div_ceil(w) > BUCKETS / 2, "n = {n}");
+            assert!(
+                n.div_ceil(w) <= BUCKETS && n.div_ceil(w) > BUCKETS / 2,
+                "n = {n}"
+            );
             let (lines, rows) = d.finish();
             let mut k = 0; // index into lines
             for (b, start) in (0..n).step_by(w).enumerate() {
                 let end = (start + w).min(n);
                 assert_eq!(rows[0][b], row(start)[0]);
-                for c in 0..3 {
+                for (c, line) in lines.iter().enumerate() {
                     let vals: Vec<f64> = (start..end).map(|r| row(r)[c]).collect();
                     let finite: Vec<(usize, f64)> = vals
                         .iter()
@@ -282,11 +292,11 @@ mod tests {
                     let gap = vals.iter().any(|v| !v.is_finite());
                     let first = if at_lo <= at_hi { lo } else { hi };
                     let second = if at_lo <= at_hi { hi } else { lo };
-                    assert_eq!(lines[c][k], first, "n = {n}, bucket {b}, column {c}");
+                    assert_eq!(line[k], first, "n = {n}, bucket {b}, column {c}");
                     if end - start == 1 {
                         continue;
                     }
-                    let q = lines[c][k + 1];
+                    let q = line[k + 1];
                     if gap {
                         assert!(q.is_nan(), "n = {n}, bucket {b}, column {c}");
                     } else {

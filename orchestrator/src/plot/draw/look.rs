@@ -110,8 +110,18 @@ pub fn draw_marker<DB: DrawingBackend>(
             return backend.draw_line((x - r, y + r), (x + r, y - r), &w);
         }
         Marker::Triangle => vec![(x, y - r - 1), (x + r + 1, y + r), (x - r - 1, y + r)],
-        Marker::Square => vec![(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)],
-        Marker::Diamond => vec![(x, y - r - 2), (x + r + 1, y), (x, y + r + 2), (x - r - 1, y)],
+        Marker::Square => vec![
+            (x - r, y - r),
+            (x + r, y - r),
+            (x + r, y + r),
+            (x - r, y + r),
+        ],
+        Marker::Diamond => vec![
+            (x, y - r - 2),
+            (x + r + 1, y),
+            (x, y + r + 2),
+            (x - r - 1, y),
+        ],
     };
     backend.fill_polygon(shape.iter().copied(), &fill)?;
     let mut closed = shape.clone();

@@ -32,14 +32,12 @@ pub struct Panel<'a> {
     /// Use a log axis if the values span more than two decades.
     pub log_allowed: bool,
     pub caption: Option<String>,
+    /// The time axis, if not the times of `t` (a run that stopped between two kept ticks).
+    pub x: Option<Range<f64>>,
 }
 
 impl<'a> Panel<'a> {
-    pub fn new(
-        t: &'a [f64],
-        y_desc: impl Into<String>,
-        series: Vec<(&'a [f64], Look)>,
-    ) -> Self {
+    pub fn new(t: &'a [f64], y_desc: impl Into<String>, series: Vec<(&'a [f64], Look)>) -> Self {
         Self {
             t,
             y_desc: y_desc.into(),
@@ -50,6 +48,7 @@ impl<'a> Panel<'a> {
             band: None,
             log_allowed: false,
             caption: None,
+            x: None,
         }
     }
 }
@@ -66,12 +65,7 @@ pub fn time_range(t: &[f64]) -> Range<f64> {
 
 /// The lines of a panel, split at missing values and downsampled; on a clipped axis only the
 /// parts inside `clip`.
-fn lines(
-    t: &[f64],
-    panel: &Panel,
-    log: bool,
-    clip: Option<&Range<f64>>,
-) -> Vec<(Polyline, Look)> {
+fn lines(t: &[f64], panel: &Panel, log: bool, clip: Option<&Range<f64>>) -> Vec<(Polyline, Look)> {
     panel
         .series
         .iter()
@@ -107,7 +101,7 @@ where
         };
         axis.flat_map(|y| y.iter().copied()).chain(panel.hline)
     };
-    let x = time_range(t);
+    let x = panel.x.clone().unwrap_or_else(|| time_range(t));
     let positive = extent(all().filter(|v| *v > 0.0));
     if panel.log_allowed
         && let Some((lo, hi)) = positive.filter(|_| wants_log(positive))

@@ -153,7 +153,10 @@ where
         let rel = |i: usize| (pos(data, i, r).0 - nx[r], pos(data, i, r).1 - ny[r]);
         let want = |i: usize| {
             let (x, y) = rel(i);
-            (x - data.rows.uav(i, q::EX)[r], y - data.rows.uav(i, q::EY)[r])
+            (
+                x - data.rows.uav(i, q::EX)[r],
+                y - data.rows.uav(i, q::EY)[r],
+            )
         };
         let actual = polygon(data, &rel);
         let desired = polygon(data, &want);

@@ -9,9 +9,7 @@ use plotters::prelude::*;
 
 use super::{Cx, uav_entries, uav_look};
 use crate::plot::data::{RunData, q};
-use crate::plot::draw::{
-    Area, Look, Panel, Swatch, draw_time_panel, fmt_num, header, legend, time_range,
-};
+use crate::plot::draw::{Area, Look, Panel, Swatch, draw_time_panel, fmt_num, header, legend};
 
 /// A figure of panels against time in a `rows x cols` grid, with a UAV legend.
 fn panels_figure<DB>(
@@ -56,7 +54,7 @@ where
             Swatch::Dashed(BLACK),
         ));
     }
-    let t = time_range(&data.lines.t);
+    let t = data.time_axis();
     if let Some((a, b)) = data.window.filter(|&(a, b)| a < t.end && b > t.start) {
         entries.push((
             format!("check [{}, {}] s", fmt_num(a), fmt_num(b)),
@@ -71,6 +69,7 @@ where
             .map(|i| (data.lines.uav(i, q::E), uav_look(i)))
             .collect(),
     );
+    panel.x = Some(data.time_axis());
     panel.x_desc = true;
     panel.log_allowed = true;
     panel.hline = data.tolerance;
@@ -92,6 +91,7 @@ fn per_uav_panels<'a>(data: &'a RunData, first: usize, names: &[&str]) -> Vec<Pa
                     .map(|i| (data.lines.uav(i, first + k), uav_look(i)))
                     .collect(),
             );
+            p.x = Some(data.time_axis());
             p.x_desc = k + 1 == n;
             p
         })
@@ -179,6 +179,7 @@ where
             p.shared = (1..=data.uavs)
                 .map(|j| data.lines.uav(j, q::US + k))
                 .collect();
+            p.x = Some(data.time_axis());
             p.x_desc = k == 3;
             if k == 0 {
                 p.caption = Some(format!("UAV {i}"));
@@ -229,12 +230,17 @@ where
     for (i, area) in (1..=data.uavs).zip(&areas) {
         let mut p = Panel::new(
             &data.lines.t,
-            if (i - 1) % cols == 0 { "ω (rad/s)" } else { "" },
+            if (i - 1) % cols == 0 {
+                "ω (rad/s)"
+            } else {
+                ""
+            },
             (1..=4)
                 .map(|r| (data.lines.uav(i, q::W1 + r - 1), rotor_look(r)))
                 .collect(),
         );
         p.shared = all.clone();
+        p.x = Some(data.time_axis());
         p.caption = Some(format!("UAV {i}"));
         p.x_desc = (i - 1) / cols + 1 == rows || i + cols > data.uavs;
         draw_time_panel(cx.png, area, &p)?;

@@ -3,7 +3,7 @@
 use anyhow::Result;
 use plotters::prelude::*;
 
-use super::{Cx, LEADER, uav_color, uav_entries};
+use super::{Cx, LEADER, uav_color};
 use crate::plot::MAX_POINTS;
 use crate::plot::data::q;
 use crate::plot::draw::{
@@ -26,7 +26,10 @@ where
         ),
         &data.status,
     )?;
-    let mut entries = uav_entries(data);
+    // Paths in 3-D rarely lie on top of each other: colour alone, as drawn.
+    let mut entries: Vec<(String, Swatch)> = (1..=data.uavs)
+        .map(|i| (format!("UAV {i}"), Swatch::Line(uav_color(i))))
+        .collect();
     entries.push(("leader n(t)".to_owned(), Swatch::Line(LEADER)));
     entries.push(("start".to_owned(), Swatch::Dot(RGBColor(90, 90, 90))));
     entries.push(("end".to_owned(), Swatch::Cross(RGBColor(90, 90, 90))));
