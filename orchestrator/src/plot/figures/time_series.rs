@@ -174,7 +174,14 @@ where
             let mut p = Panel::new(
                 &data.lines.t,
                 if col == 0 { *name } else { "" },
-                vec![(data.lines.uav(i, q::US + k), uav_look(i))],
+                // Alone in its panel, the line needs no dash (on noise, dashes are stripes).
+                vec![(
+                    data.lines.uav(i, q::US + k),
+                    Look {
+                        dash: &[],
+                        ..uav_look(i)
+                    },
+                )],
             );
             p.shared = (1..=data.uavs)
                 .map(|j| data.lines.uav(j, q::US + k))
