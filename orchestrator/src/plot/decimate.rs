@@ -13,10 +13,20 @@
 //! - the bucket's first row, untouched: paths and snapshots need values of one instant.
 //!
 //! While a run has at most [`BUCKETS`] rows, nothing is reduced and both series are the rows.
+//! Rows wider than [`MAX_CELLS`] / [`BUCKETS`] values get fewer buckets, so that a large
+//! swarm's figures take at most 64 MiB.
 
 /// At most this many buckets. Each gives a line two points, so a line has at most twice this
 /// many: about 1.5 points per pixel of the widest panel.
 pub const BUCKETS: usize = 1024;
+
+/// At most this many (bucket, column) cells of 32 bytes, 64 MiB: a swarm of more than 85 UAVs
+/// gets fewer buckets (their panels are small multiples, narrower anyway), never below
+/// [`MIN_BUCKETS`].
+pub const MAX_CELLS: usize = 1 << 21;
+
+/// The fewest buckets, whatever the width of a row.
+pub const MIN_BUCKETS: usize = 256;
 
 /// The extremes of one column over one bucket.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,10 +105,17 @@ impl Extremes {
     }
 }
 
+/// The buckets of rows of `columns` values: even (they merge in pairs), in the cell budget.
+fn capacity_for(columns: usize) -> usize {
+    (MAX_CELLS / columns.max(1)).clamp(MIN_BUCKETS, BUCKETS) & !1
+}
+
 /// Reduces pushed rows to at most [`BUCKETS`] buckets; see the module documentation.
 #[derive(Debug)]
 pub struct Decimator {
     columns: usize,
+    /// Buckets before a merge: even, at most [`BUCKETS`].
+    capacity: usize,
     /// Rows per full bucket.
     width: u64,
     /// Rows pushed into the last bucket (0: it is full, or there is none).
@@ -118,13 +135,15 @@ pub type Columns = Vec<Vec<f64>>;
 
 impl Decimator {
     pub fn new(columns: usize) -> Self {
+        let capacity = capacity_for(columns);
         Self {
             columns,
+            capacity,
             width: 1,
             open: 0,
             rows: 0,
-            extremes: Vec::with_capacity(BUCKETS * columns),
-            first: Vec::with_capacity(BUCKETS * columns),
+            extremes: Vec::with_capacity(capacity * columns),
+            first: Vec::with_capacity(capacity * columns),
             last: vec![f64::NAN; columns],
         }
     }
@@ -132,6 +151,11 @@ impl Decimator {
     /// Rows pushed so far.
     pub fn rows(&self) -> u64 {
         self.rows
+    }
+
+    /// Buckets at most.
+    pub fn capacity(&self) -> usize {
+        self.capacity
     }
 
     /// Rows per bucket now.
@@ -143,7 +167,7 @@ impl Decimator {
     pub fn push(&mut self, row: &[f64]) {
         debug_assert_eq!(row.len(), self.columns);
         if self.open == 0 {
-            if self.buckets() == BUCKETS {
+            if self.buckets() == self.capacity {
                 self.merge_pairs();
             }
             self.extremes.extend(row.iter().map(|&v| Extremes::of(v)));
@@ -332,5 +356,10 @@ mod tests {
         }
         assert!(d.extremes.len() <= BUCKETS * 3 && d.first.len() <= BUCKETS * 3);
         assert!(d.extremes.capacity() <= BUCKETS * 3);
+        // A row of 256 UAVs: fewer buckets, in the budget.
+        assert_eq!(capacity_for(4 + 5 * 24), BUCKETS);
+        assert_eq!(capacity_for(4 + 256 * 24), 340);
+        assert!(capacity_for(4 + 256 * 24) * (4 + 256 * 24) <= MAX_CELLS);
+        assert_eq!(capacity_for(10_000_000), MIN_BUCKETS);
     }
 }
