@@ -105,6 +105,10 @@ pub fn draw_marker<DB: DrawingBackend>(
             return backend.draw_circle((x, y), r as u32, &fill, true);
         }
         Marker::Cross => {
+            // A white cross under it: the rim of the filled shapes.
+            let under = WHITE.stroke_width(6);
+            backend.draw_line((x - r, y - r), (x + r, y + r), &under)?;
+            backend.draw_line((x - r, y + r), (x + r, y - r), &under)?;
             let w = look.color.stroke_width(3);
             backend.draw_line((x - r, y - r), (x + r, y + r), &w)?;
             return backend.draw_line((x - r, y + r), (x + r, y - r), &w);

@@ -54,12 +54,30 @@ impl<C, DB: DrawingBackend> Drawable<DB> for Stroke<C> {
         if pts.len() < 2 {
             return Ok(());
         }
-        for part in dash_path(&pts, self.dash) {
+        // A dash pattern shows on a line that goes somewhere; on noise (a path many times
+        // longer than it is wide) it only cuts stripes into the band and splits the SVG into
+        // thousands of pieces, so noise is drawn solid.
+        let length: f64 = pts
+            .windows(2)
+            .map(|w| f64::from(w[1].0 - w[0].0).hypot(f64::from(w[1].1 - w[0].1)))
+            .sum();
+        let (x0, x1) = pts
+            .iter()
+            .fold((i32::MAX, i32::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let dash = if length > NOISE * f64::from((x1 - x0).max(1)) {
+            &[]
+        } else {
+            self.dash
+        };
+        for part in dash_path(&pts, dash) {
             self.draw_part(part, backend)?;
         }
         Ok(())
     }
 }
+
+/// A path longer than this many times its width is noise, drawn solid.
+const NOISE: f64 = 6.0;
 
 impl<C> Stroke<C> {
     fn draw_part<DB: DrawingBackend>(
