@@ -219,11 +219,7 @@ impl Default for RunArgs {
             deploy: None,
             out: None,
             quiet: false,
-            outputs: vec![
-                crate::output::Output::Csv,
-                crate::output::Output::Mcap,
-                crate::output::Output::Plots,
-            ],
+            outputs: crate::output::Output::EVERY.to_vec(),
             wait: DEFAULT_WAIT.parse().unwrap_or_default(),
             watchdog: DEFAULT_WATCHDOG,
             external: Vec::new(),
@@ -1001,6 +997,18 @@ mod cli_tests {
     #[test]
     fn the_command_line_has_no_clashing_flags() {
         Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn a_run_writes_every_output_by_default_however_it_is_built() {
+        let Some(Command::Run(parsed)) = Cli::parse_from(["quadswarm", "run"]).command else {
+            panic!("`quadswarm run` is a run");
+        };
+        assert_eq!(parsed.outputs, RunArgs::default().outputs);
+        assert_eq!(
+            crate::output::Outputs::from_list(&parsed.outputs),
+            Ok(crate::output::Outputs::ALL)
+        );
     }
 
     #[test]

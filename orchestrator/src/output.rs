@@ -48,6 +48,11 @@ pub enum Output {
     None,
 }
 
+impl Output {
+    /// Every file: the default of `--outputs`.
+    pub const EVERY: [Output; 3] = [Output::Csv, Output::Mcap, Output::Plots];
+}
+
 /// Which of the optional files a run writes. `summary.json` and `scenario.toml` are always
 /// written: they are the verdict and how to reproduce it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -90,9 +90,10 @@ pub fn drive_until(
 ) -> Result<Driven> {
     let mut monitor = SwarmMonitor::new(scenario);
     let mut recorder = RunRecorder::with_csv(out_dir, scenario, outputs.csv)?;
-    let mut mcap = match outputs.mcap {
-        true => Some(McapRecorder::create(out_dir, scenario)?),
-        false => None,
+    let mut mcap = if outputs.mcap {
+        Some(McapRecorder::create(out_dir, scenario)?)
+    } else {
+        None
     };
     let mut figures = outputs.plots.then(|| FigureRecorder::new(scenario));
     let progress = if show_progress {
