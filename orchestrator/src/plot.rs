@@ -19,7 +19,8 @@
 //! - `rotor_speeds`: a panel per UAV with its four rotors.
 //!
 //! Lines of different UAVs differ in colour, dash pattern and marker (staggered in time), so
-//! UAVs with equal errors (a symmetric formation) are all seen.
+//! UAVs with equal errors (a symmetric formation) are all seen; noise is drawn as its
+//! translucent band (`draw::Stroke`), so that bands mix where they overlap.
 //!
 //! Each line is cut to at most about [`MAX_POINTS`] points (keeping each bucket's minimum and
 //! maximum, so peaks survive) and split where a value is NaN or infinite. When 1 % of a linear
