@@ -71,9 +71,47 @@ fn over_processes_only_the_csv_is_written_when_asked_for() {
     assert_cleaned_up(&out);
 }
 
+/// Width and height of a PNG, from its header.
+fn png_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).expect("a PNG");
+    let be = |k: usize| u32::from_be_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
+    assert_eq!(&bytes[1..4], b"PNG", "{}", path.display());
+    (be(16), be(20))
+}
+
+/// A generated swarm beyond the bundled ones: 7 UAVs on a random graph, 3 s.
+fn generated_seven(dir: &Path) -> String {
+    std::fs::create_dir_all(dir).expect("mkdir");
+    let file = dir.join("random7.toml").display().to_string();
+    let r = quadswarm(&[
+        "new",
+        "--uavs",
+        "7",
+        "--graph",
+        "random",
+        "--seed",
+        "5",
+        "--duration",
+        "3",
+        "-o",
+        &file,
+        "--force",
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r.stderr));
+    file
+}
+
 #[test]
 fn over_processes_the_figures_are_drawn_without_a_csv() {
-    let out = run_with("outputs-plots", &["--outputs", "plots"]);
+    let out = out_dir("outputs-plots");
+    let config = generated_seven(&out_dir("outputs-plots-config"));
+    let o = out.display().to_string();
+    let r = quadswarm(&["run", &config, "-q", "--out", &o, "--outputs", "plots"]);
+    assert!(
+        matches!(r.status.code(), Some(0 | 3)),
+        "{}",
+        text(&r.stderr)
+    );
     assert_eq!(
         entries(&out),
         set(&[
@@ -91,6 +129,17 @@ fn over_processes_the_figures_are_drawn_without_a_csv() {
             assert!(len > 10_000, "{} is {len} bytes", f.display());
         }
     }
+    // Seven UAVs' commands: six columns, then a second block of four rows for UAV 7; their
+    // rotors on a 3 x 3 grid.
+    let plots = out.join("plots");
+    assert_eq!(
+        png_size(&plots.join("commands.png")),
+        (160 + 330 * 6, 100 + 4 * 240 * 2)
+    );
+    assert_eq!(
+        png_size(&plots.join("rotor_speeds.png")),
+        (420 + 520 * 3, 100 + 380 * 3)
+    );
     assert_cleaned_up(&out);
 }
 
