@@ -35,17 +35,6 @@ pub struct RunData {
     pub simulated_time: Option<f64>,
 }
 
-impl RunData {
-    /// The time axis of the figures: from the first kept tick to the end of the run.
-    pub fn time_axis(&self) -> std::ops::Range<f64> {
-        let t = &self.lines.t;
-        match (t.first(), t.last(), self.simulated_time) {
-            (Some(&a), Some(&b), Some(end)) if end.is_finite() && end > a => a..end.max(b),
-            _ => super::draw::time_range(t),
-        }
-    }
-}
-
 /// Columns of a run laid out as `timeseries.csv` is: `t`, the leader's `n`, then every UAV's.
 pub struct Series {
     /// Time (s).
@@ -159,6 +148,15 @@ impl RunData {
             );
         }
         Self::from_rows(dir, uavs, &rows)
+    }
+
+    /// The time axis of the figures: from the first kept tick to the end of the run.
+    pub fn time_axis(&self) -> std::ops::Range<f64> {
+        let t = &self.lines.t;
+        match (t.first(), t.last(), self.simulated_time) {
+            (Some(&a), Some(&b), Some(end)) if end.is_finite() && end > a => a..end.max(b),
+            _ => super::draw::time_range(t),
+        }
     }
 
     /// The figures' data of the run in `dir` from its rows (in the order of [`crate::columns::header`]),

@@ -32,6 +32,17 @@ where
     Ok(())
 }
 
+/// A panel of `series` against the run's time, on the run's time axis.
+fn time_panel<'a>(
+    data: &'a RunData,
+    y_desc: impl Into<String>,
+    series: Vec<(&'a [f64], Look)>,
+) -> Panel<'a> {
+    let mut p = Panel::new(&data.lines.t, y_desc, series);
+    p.x = Some(data.time_axis());
+    p
+}
+
 /// `e_i = |h_i - F_i - n|` of every UAV in one panel, with the check's tolerance and window.
 pub fn formation_error<DB>(cx: &Cx, root: &Area<DB>) -> Result<()>
 where
@@ -62,14 +73,13 @@ where
         ));
     }
     let plot = legend(&body, &entries)?;
-    let mut panel = Panel::new(
-        &data.lines.t,
+    let mut panel = time_panel(
+        data,
         "e_i (m)",
         (1..=data.uavs)
             .map(|i| (data.lines.uav(i, q::E), uav_look(i)))
             .collect(),
     );
-    panel.x = Some(data.time_axis());
     panel.x_desc = true;
     panel.log_allowed = true;
     panel.hline = data.tolerance;
@@ -84,14 +94,13 @@ fn per_uav_panels<'a>(data: &'a RunData, first: usize, names: &[&str]) -> Vec<Pa
         .iter()
         .enumerate()
         .map(|(k, name)| {
-            let mut p = Panel::new(
-                &data.lines.t,
+            let mut p = time_panel(
+                data,
                 *name,
                 (1..=data.uavs)
                     .map(|i| (data.lines.uav(i, first + k), uav_look(i)))
                     .collect(),
             );
-            p.x = Some(data.time_axis());
             p.x_desc = k + 1 == n;
             p
         })
@@ -171,8 +180,8 @@ where
     for i in 1..=data.uavs {
         let (block, col) = ((i - 1) / cols, (i - 1) % cols);
         for (k, name) in NAMES.iter().enumerate() {
-            let mut p = Panel::new(
-                &data.lines.t,
+            let mut p = time_panel(
+                data,
                 if col == 0 { *name } else { "" },
                 // Alone in its panel, the line needs no dash (on noise, dashes are stripes).
                 vec![(
@@ -186,7 +195,6 @@ where
             p.shared = (1..=data.uavs)
                 .map(|j| data.lines.uav(j, q::US + k))
                 .collect();
-            p.x = Some(data.time_axis());
             p.x_desc = k == 3;
             if k == 0 {
                 p.caption = Some(format!("UAV {i}"));
@@ -235,8 +243,8 @@ where
         .map(|(i, r)| data.lines.uav(i, q::W1 + r))
         .collect();
     for (i, area) in (1..=data.uavs).zip(&areas) {
-        let mut p = Panel::new(
-            &data.lines.t,
+        let mut p = time_panel(
+            data,
             if (i - 1) % cols == 0 {
                 "ω (rad/s)"
             } else {
@@ -247,7 +255,6 @@ where
                 .collect(),
         );
         p.shared = all.clone();
-        p.x = Some(data.time_axis());
         p.caption = Some(format!("UAV {i}"));
         p.x_desc = (i - 1) / cols + 1 == rows || i + cols > data.uavs;
         draw_time_panel(cx.png, area, &p)?;
