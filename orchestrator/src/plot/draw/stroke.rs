@@ -78,7 +78,7 @@ impl<C, DB: DrawingBackend> Drawable<DB> for Stroke<C> {
 }
 
 /// A path longer than this many times its width is noise, drawn as its band.
-const NOISE: f64 = 6.0;
+const NOISE: f64 = 25.0;
 
 /// The opacity of a noise band.
 const NOISE_OPACITY: f64 = 0.5;

@@ -228,7 +228,11 @@ where
             BLACK.mix(0.7).stroke_width(2),
         ))?;
     }
-    for (line, look) in lines {
+    // Solid lines first: a dashed line drawn over an equal solid one leaves both seen, a solid
+    // one drawn last would cover every line equal to it.
+    let mut order: Vec<&(Polyline, Look)> = lines.iter().collect();
+    order.sort_by_key(|(_, look)| !look.dash.is_empty());
+    for (line, look) in order {
         chart.draw_series(
             line.segments
                 .iter()
