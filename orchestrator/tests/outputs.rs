@@ -147,6 +147,14 @@ fn over_processes_the_figures_are_drawn_without_a_csv() {
 fn none_leaves_the_verdict_only_and_the_default_is_everything() {
     let none = run_with("outputs-none", &["--inproc", "--outputs", "none"]);
     assert_eq!(entries(&none), set(&["scenario.toml", "summary.json"]));
+    // Nothing to redraw from: `plot` says why, naming the folder.
+    let r = quadswarm(&["plot", &none.display().to_string()]);
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&none.display().to_string()) && err.contains("--outputs"),
+        "{err}"
+    );
     let all = run_with("outputs-all", &["--inproc"]);
     assert_eq!(
         entries(&all),

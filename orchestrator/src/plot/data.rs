@@ -74,8 +74,23 @@ impl RunData {
             );
         }
         let csv_path = dir.join("timeseries.csv");
-        let file =
-            File::open(&csv_path).with_context(|| format!("cannot open {}", csv_path.display()))?;
+        let file = match File::open(&csv_path) {
+            Ok(f) => f,
+            // A run with `--outputs` but no `csv`: say so, rather than only "not found".
+            Err(e)
+                if e.kind() == std::io::ErrorKind::NotFound
+                    && dir.join("summary.json").is_file() =>
+            {
+                bail!(
+                    "{} has no timeseries.csv to draw from: the run left it out (`--outputs` \
+                     without csv); run it again with `--outputs csv,plots`",
+                    dir.display()
+                );
+            }
+            Err(e) => {
+                return Err(e).with_context(|| format!("cannot open {}", csv_path.display()));
+            }
+        };
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(true)
             .trim(csv::Trim::All)
