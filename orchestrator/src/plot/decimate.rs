@@ -4,8 +4,9 @@
 //!
 //! A bucket holds `width` rows (a power of two; the last bucket may hold fewer). When the
 //! buckets are full, neighbours are merged pairwise and `width` doubles, so a run of `N` rows
-//! ends with `N / width` between `BUCKETS / 2` and `BUCKETS`, and memory does not depend on
-//! `N`. What each bucket keeps, per column:
+//! ends with between half the capacity and the capacity of buckets (the capacity is
+//! [`BUCKETS`], fewer for wide rows), and memory does not depend on `N`. What each bucket
+//! keeps, per column:
 //!
 //! - its minimum and its maximum over the finite values, and which came first, so that a line
 //!   drawn through them (see [`Decimator::finish`]) keeps every peak;
