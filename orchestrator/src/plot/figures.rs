@@ -39,7 +39,10 @@ fn uav_entries(data: &RunData) -> Vec<(String, Swatch)> {
         .collect()
 }
 
-/// The six figures of a run.
+/// The narrowest figure: room for the title and the status line under it.
+const MIN_WIDTH: u32 = 1400;
+
+/// The figures of a run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Figure {
     Trajectories,
@@ -81,11 +84,18 @@ impl Figure {
             Figure::FormationErrorAxes => (1400, 1100),
             Figure::Commands => {
                 let (cols, blocks) = time_series::command_grid(uavs);
-                (160 + 330 * cols as u32, 100 + 4 * 240 * blocks as u32)
+                // At least as wide as the title and status line of a small swarm.
+                (
+                    (160 + 330 * cols as u32).max(MIN_WIDTH),
+                    100 + 4 * 240 * blocks as u32,
+                )
             }
             Figure::RotorSpeeds => {
                 let (cols, rows) = time_series::rotor_grid(uavs);
-                (420 + 520 * cols as u32, 100 + 380 * rows as u32)
+                (
+                    (420 + 520 * cols as u32).max(MIN_WIDTH),
+                    100 + 380 * rows as u32,
+                )
             }
             Figure::Trajectories => (1400, 1100),
             Figure::Formation => (1800, 1000),
