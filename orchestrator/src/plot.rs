@@ -183,8 +183,6 @@ fn render(fig: Figure, data: &RunData, dir: &Path) -> Result<Vec<PathBuf>> {
 mod tests {
     use super::*;
 
-    use crate::runtime::{FrameBuffers, SwarmRuntime};
-
     /// The figures of a run draw the same data from its frames as from its `timeseries.csv`
     /// read back, also once the rows are reduced.
     #[test]
@@ -199,21 +197,19 @@ mod tests {
         let mut monitor = SwarmMonitor::new(&scenario);
         let mut csv = crate::output::RunRecorder::create(&dir, &scenario).expect("csv");
         let mut figures = FigureRecorder::new(&scenario);
-        let mut buf = FrameBuffers::default();
-        for tick in 0..scenario.ticks {
-            swarm.tick(tick, &mut buf).expect("a tick");
-            let frame = SwarmFrame {
-                tick,
-                t: scenario.time(tick),
-                states: &buf.states,
-                reference: &buf.reference,
-                commands: &buf.commands,
-                telemetry: &buf.telemetry,
-            };
-            csv.record(&frame, &monitor).expect("a row");
-            figures.record(&frame, &monitor);
-            monitor.observe(&frame);
-        }
+        let ran = crate::runtime::run_ticks(
+            &scenario,
+            &mut swarm,
+            &mut monitor,
+            &std::sync::atomic::AtomicBool::new(false),
+            |frame, monitor| {
+                csv.record(frame, monitor)?;
+                figures.record(frame, monitor);
+                Ok(())
+            },
+        )
+        .expect("the rows are written");
+        ran.expect("every tick runs");
         csv.finish(&monitor.finish(true)).expect("summary.json");
         assert!(
             figures.rows.width() > 1,

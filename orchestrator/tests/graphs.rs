@@ -4,21 +4,9 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use common::{assert_cleaned_up, out_dir, quadswarm, run};
-
-/// Writes a scenario with `quadswarm new` into `dir`.
-fn generated(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
-    std::fs::create_dir_all(dir).expect("mkdir");
-    let path = dir.join(format!("{name}.toml"));
-    let path_s = path.display().to_string();
-    let mut all = vec!["new", "--name", name, "-o", &path_s, "--force"];
-    all.extend_from_slice(args);
-    let r = quadswarm(&all);
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    path
-}
+use common::{assert_cleaned_up, generated, out_dir, run};
 
 /// Runs `config` over processes and in process; asserts the same exit code and the same
 /// `timeseries.csv`, and that the run went the distance it should (`min_ticks`).

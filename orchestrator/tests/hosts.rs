@@ -218,19 +218,11 @@ fn two_hosts_on_loopback_give_the_in_process_bytes() {
 fn a_generated_swarm_across_two_hosts_gives_the_in_process_bytes() {
     let dir = out_dir("hosts-generated");
     std::fs::create_dir_all(&dir).expect("mkdir");
-    let generated = dir.join("gen7.toml");
-    let r = quadswarm(&[
-        "new",
-        "--uavs",
-        "7",
-        "--graph",
-        "random",
-        "--seed",
-        "11",
-        "-o",
-        &generated.display().to_string(),
-    ]);
-    assert_eq!(r.status.code(), Some(0), "{}", text(&r.stderr));
+    let generated = common::generated(
+        &dir,
+        "gen7",
+        &["--uavs", "7", "--graph", "random", "--seed", "11"],
+    );
     let config = shortened(&generated.display().to_string(), 2.0, &dir.join("short"));
     let port = 18_000 + (std::process::id() % 1000) as u16;
     let endpoint = format!("tcp/127.0.0.1:{port}");

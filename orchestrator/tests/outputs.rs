@@ -79,32 +79,25 @@ fn png_size(path: &Path) -> (u32, u32) {
     (be(16), be(20))
 }
 
-/// A generated swarm beyond the bundled ones: 7 UAVs on a random graph, 3 s.
-fn generated_seven(dir: &Path) -> String {
-    std::fs::create_dir_all(dir).expect("mkdir");
-    let file = dir.join("random7.toml").display().to_string();
-    let r = quadswarm(&[
-        "new",
-        "--uavs",
-        "7",
-        "--graph",
-        "random",
-        "--seed",
-        "5",
-        "--duration",
-        "3",
-        "-o",
-        &file,
-        "--force",
-    ]);
-    assert_eq!(r.status.code(), Some(0), "{}", text(&r.stderr));
-    file
-}
-
 #[test]
 fn over_processes_the_figures_are_drawn_without_a_csv() {
     let out = out_dir("outputs-plots");
-    let config = generated_seven(&out_dir("outputs-plots-config"));
+    // A generated swarm beyond the bundled ones: 7 UAVs on a random graph, 3 s.
+    let config = common::generated(
+        &out_dir("outputs-plots-config"),
+        "random7",
+        &[
+            "--uavs",
+            "7",
+            "--graph",
+            "random",
+            "--seed",
+            "5",
+            "--duration",
+            "3",
+        ],
+    );
+    let config = config.display().to_string();
     let o = out.display().to_string();
     let r = quadswarm(&["run", &config, "-q", "--out", &o, "--outputs", "plots"]);
     assert!(

@@ -159,3 +159,15 @@ pub fn log_time(log: &Path, needle: &str) -> Option<std::time::SystemTime> {
             + std::time::Duration::from_nanos(nanos),
     )
 }
+
+/// Writes a scenario with `quadswarm new` into `dir`.
+pub fn generated(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
+    std::fs::create_dir_all(dir).expect("mkdir");
+    let path = dir.join(format!("{name}.toml"));
+    let path_s = path.display().to_string();
+    let mut all = vec!["new", "--name", name, "-o", &path_s, "--force"];
+    all.extend_from_slice(args);
+    let r = quadswarm(&all);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    path
+}
