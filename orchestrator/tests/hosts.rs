@@ -183,33 +183,42 @@ fn assert_nothing_left(id: &str) {
     }
 }
 
+/// Runs `config` with `roles` (a TOML list's items) on a second host `air` on loopback at
+/// `port`, the rest on the ground, and asserts that its `timeseries.csv` equals the in-process
+/// run's and that nothing of the run is left.
+fn assert_loopback_equals_inproc(dir: &Path, config: &Path, port: u16, roles: &str) {
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let deploy = write_deploy(
+        dir,
+        &format!(
+            "[[host]]\nname = \"ground\"\n\n[[host]]\nname = \"air\"\nendpoint = \"{endpoint}\"\n\
+             roles = [{roles}]\n"
+        ),
+    );
+    let mut host = spawn_host(None, "air", &endpoint, dir);
+    let out = dir.join("deployed");
+    let r = run_deployed(None, config, &deploy, &out);
+    let host_ok = wait_host(&mut host, Duration::from_secs(20));
+    assert!(r.status.code().is_some(), "{}", text(&r.stderr));
+    assert_eq!(host_ok, Some(true), "the host's part went well");
+    let a = std::fs::read(out.join("timeseries.csv")).expect("timeseries.csv");
+    let b = in_process(config, &dir.join("inproc"));
+    assert!(
+        a == b,
+        "{}: the run across two hosts differs from the in-process run",
+        config.display()
+    );
+    assert_cleaned_up(&out);
+    assert_nothing_left(&run_id(&out));
+}
+
 #[test]
 fn two_hosts_on_loopback_give_the_in_process_bytes() {
     let dir = out_dir("hosts-loopback");
     let config = shortened("configs/paper5.toml", 3.0, &dir);
     let port = 17_000 + (std::process::id() % 1000) as u16;
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let deploy = write_deploy(
-        &dir,
-        &format!(
-            "[[host]]\nname = \"ground\"\n\n[[host]]\nname = \"air\"\nendpoint = \"{endpoint}\"\n\
-             roles = [\"leader\", \"agent:1\", \"plant:1\", \"agent:4\", \"plant:4\"]\n"
-        ),
-    );
-    let mut host = spawn_host(None, "air", &endpoint, &dir);
-    let out = dir.join("deployed");
-    let r = run_deployed(None, &config, &deploy, &out);
-    let host_ok = wait_host(&mut host, Duration::from_secs(20));
-    assert!(r.status.code().is_some(), "{}", text(&r.stderr));
-    assert_eq!(host_ok, Some(true), "the host's part went well");
-    let a = std::fs::read(out.join("timeseries.csv")).expect("timeseries.csv");
-    let b = in_process(&config, &dir.join("inproc"));
-    assert!(
-        a == b,
-        "the run across two hosts differs from the in-process run"
-    );
-    assert_cleaned_up(&out);
-    assert_nothing_left(&run_id(&out));
+    let roles = r#""leader", "agent:1", "plant:1", "agent:4", "plant:4""#;
+    assert_loopback_equals_inproc(&dir, &config, port, roles);
 }
 
 /// A generated swarm (7 UAVs, a random graph) split over two hosts on loopback: its roles,
@@ -217,7 +226,6 @@ fn two_hosts_on_loopback_give_the_in_process_bytes() {
 #[test]
 fn a_generated_swarm_across_two_hosts_gives_the_in_process_bytes() {
     let dir = out_dir("hosts-generated");
-    std::fs::create_dir_all(&dir).expect("mkdir");
     let generated = common::generated(
         &dir,
         "gen7",
@@ -225,27 +233,8 @@ fn a_generated_swarm_across_two_hosts_gives_the_in_process_bytes() {
     );
     let config = shortened(&generated.display().to_string(), 2.0, &dir.join("short"));
     let port = 18_000 + (std::process::id() % 1000) as u16;
-    let endpoint = format!("tcp/127.0.0.1:{port}");
-    let deploy = write_deploy(
-        &dir,
-        &format!(
-            "[[host]]\nname = \"ground\"\n\n[[host]]\nname = \"air\"\nendpoint = \"{endpoint}\"\n\
-             roles = [\"leader\", \"agent:2\", \"plant:3\", \"agent:3\", \"agent:6\", \"plant:6\", \"plant:7\"]\n"
-        ),
-    );
-    let mut host = spawn_host(None, "air", &endpoint, &dir);
-    let out = dir.join("deployed");
-    let r = run_deployed(None, &config, &deploy, &out);
-    let host_ok = wait_host(&mut host, Duration::from_secs(20));
-    assert!(r.status.code().is_some(), "{}", text(&r.stderr));
-    assert_eq!(host_ok, Some(true), "the host's part went well");
-    let a = std::fs::read(out.join("timeseries.csv")).expect("timeseries.csv");
-    let b = in_process(&config, &dir.join("inproc"));
-    assert!(
-        a == b,
-        "the generated swarm across two hosts differs from the in-process run"
-    );
-    assert_nothing_left(&run_id(&out));
+    let roles = r#""leader", "agent:2", "plant:3", "agent:3", "agent:6", "plant:6", "plant:7""#;
+    assert_loopback_equals_inproc(&dir, &config, port, roles);
 }
 
 #[test]
