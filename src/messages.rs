@@ -102,6 +102,9 @@ pub struct SharedData {
     pub formation_dot: [f64; 3],
     pub yaw_estimate: f64,
     pub leader_velocity_estimate: [f64; 3],
+    /// Estimate of the leader's acceleration `n''` (zero unless the leader-motion observer
+    /// remedy is on).
+    pub leader_acceleration_estimate: [f64; 3],
     /// Estimate of the leader's position `n` (zero unless the leader-position observer remedy
     /// is on).
     pub leader_position_estimate: [f64; 3],

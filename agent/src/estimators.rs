@@ -220,3 +220,105 @@ impl RampDisturbanceObserver {
         }
     }
 }
+
+/// Remedy: a distributed observer of the leader's velocity `n'` and acceleration `n''` that
+/// needs no bound on the leader's motion. The agents that see the leader are pinned to its
+/// `n'`, `n''`; a follower runs, per axis, a consensus on its neighbours' shared estimates,
+/// each level fed forward by the one above it (the chain of the leader-position observer,
+/// one order higher):
+///
+/// - `s_a = mean_j (a_i - a_j)`, `a_i' = -c s_a - kappa_i sgn(s_a)`: the acceleration;
+/// - `s_v = mean_j (nu_i - nu_j)`, `nu_i' = a_i - c s_v`: the velocity, whose rate is the
+///   acceleration estimate, so that the velocity feed-forward of (11) and its rate in
+///   `d alpha/dt` (16) are both smooth;
+/// - `kappa_i' = gamma |s_a| - sigma kappa_i`, `kappa_i >= 0`: the sliding gain adapts to
+///   what the leader's jerk needs (the adaptive-gain consensus of Li, Liu, Ren and Xie, IEEE
+///   TAC 2013, with sigma-modification against the drift that explicit Euler's tick-level
+///   chatter would otherwise cause).
+///
+/// The linear part tracks any smooth leader with a lag of `n'''` over `c` per hop; the
+/// sliding part removes that lag on deep graphs once `kappa_i` exceeds `|n'''|` (Cao and Ren,
+/// IEEE TAC 2012), and its chatter is only `kappa_i dt` in the acceleration, not `kappa_i` in
+/// its rate, as it was for the sign estimator of `n'`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeaderMotionObserver {
+    gain: f64,
+    adaptation: f64,
+    leakage: f64,
+    /// `nu_i`, the estimate of `n'`.
+    pub velocity: [f64; 3],
+    /// `a_i`, the estimate of `n''`.
+    pub acceleration: [f64; 3],
+    /// `kappa_i`, the adaptive sliding gain per axis.
+    pub bound: [f64; 3],
+}
+
+/// The rates of one [`LeaderMotionObserver`] step: `nu_i'`, `a_i'` and `kappa_i'` per axis.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LeaderMotionRates {
+    pub velocity: [f64; 3],
+    pub acceleration: [f64; 3],
+    pub bound: [f64; 3],
+}
+
+impl LeaderMotionObserver {
+    pub fn new(gain: f64, adaptation: f64, leakage: f64) -> Self {
+        Self {
+            gain,
+            adaptation,
+            leakage,
+            velocity: [0.0; 3],
+            acceleration: [0.0; 3],
+            bound: [0.0; 3],
+        }
+    }
+
+    /// This tick's rates. With the leader's `(n', n'')` the estimates are pinned to them (and
+    /// advance by Euler along `n''`, so that what is shared next tick is `n'` predicted);
+    /// otherwise the consensus above over the neighbours' `(nu_j, a_j)`.
+    pub fn estimate(
+        &mut self,
+        leader: Option<([f64; 3], [f64; 3])>,
+        neighbours: impl Iterator<Item = ([f64; 3], [f64; 3])> + Clone,
+    ) -> LeaderMotionRates {
+        if let Some((n_dot, n_ddot)) = leader {
+            self.velocity = n_dot;
+            self.acceleration = n_ddot;
+            return LeaderMotionRates {
+                velocity: n_ddot,
+                ..LeaderMotionRates::default()
+            };
+        }
+        let count = neighbours.clone().count();
+        if count == 0 {
+            return LeaderMotionRates {
+                velocity: self.acceleration,
+                ..LeaderMotionRates::default()
+            };
+        }
+        let (mut s_v, mut s_a) = ([0.0; 3], [0.0; 3]);
+        for (nu_j, a_j) in neighbours {
+            for l in 0..3 {
+                s_v[l] += self.velocity[l] - nu_j[l];
+                s_a[l] += self.acceleration[l] - a_j[l];
+            }
+        }
+        let c = self.gain;
+        let m = 1.0 / count as f64;
+        LeaderMotionRates {
+            velocity: std::array::from_fn(|l| self.acceleration[l] - c * m * s_v[l]),
+            acceleration: std::array::from_fn(|l| -c * m * s_a[l] - self.bound[l] * sgn(s_a[l])),
+            bound: std::array::from_fn(|l| {
+                self.adaptation * (m * s_a[l]).abs() - self.leakage * self.bound[l]
+            }),
+        }
+    }
+
+    pub fn euler_step(&mut self, rates: &LeaderMotionRates, dt: f64) {
+        for l in 0..3 {
+            self.velocity[l] += dt * rates.velocity[l];
+            self.acceleration[l] += dt * rates.acceleration[l];
+            self.bound[l] = (self.bound[l] + dt * rates.bound[l]).max(0.0);
+        }
+    }
+}

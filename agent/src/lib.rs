@@ -17,8 +17,8 @@ pub mod remark1;
 pub use adaptive::AdaptiveEstimate;
 pub use attitude::{AttitudeController, AttitudeInputs, AttitudeOutput};
 pub use estimators::{
-    CommandFilter, DisturbanceObserver, LeaderPositionObserver, RampDisturbanceObserver,
-    SignConsensusEstimator,
+    CommandFilter, DisturbanceObserver, LeaderMotionObserver, LeaderMotionRates,
+    LeaderPositionObserver, RampDisturbanceObserver, SignConsensusEstimator,
 };
 pub use position::{FormationController, PositionInputs, PositionOutput};
 
@@ -159,6 +159,7 @@ impl Agent {
             formation_dot: fp.f_dot,
             yaw_estimate: self.yaw.value,
             leader_velocity_estimate: self.position.leader_velocity_estimate(),
+            leader_acceleration_estimate: self.position.leader_acceleration_estimate(),
             leader_position_estimate: self
                 .position
                 .leader_position_estimate(std::array::from_fn(|l| own.position[l] - fp.f[l])),

@@ -7,7 +7,8 @@ use quadswarm::scenario::FormationPoint;
 
 use crate::adaptive::AdaptiveEstimate;
 use crate::estimators::{
-    DisturbanceObserver, LeaderPositionObserver, RampDisturbanceObserver, SignConsensusEstimator,
+    DisturbanceObserver, LeaderMotionObserver, LeaderMotionRates, LeaderPositionObserver,
+    RampDisturbanceObserver, SignConsensusEstimator,
 };
 use crate::laws::AlphaArgs;
 
@@ -48,6 +49,8 @@ pub struct FormationController {
     pub theta_hat: [AdaptiveEstimate; 3],
     /// Remedy: distributed estimate of the leader's velocity `n'` (built like (31)).
     pub leader_velocity: Option<[SignConsensusEstimator; 3]>,
+    /// Remedy: distributed observer of the leader's `n'` and `n''` (instead of the above).
+    pub leader_motion: Option<LeaderMotionObserver>,
     position_observer: Option<DisturbanceObserver>,
     /// Remedy: the ramp observer of `w_h`, whose rate enters `d alpha/dt`.
     position_ramp_observer: Option<RampDisturbanceObserver>,
@@ -96,6 +99,9 @@ impl FormationController {
             leader_velocity: remedies
                 .leader_velocity_estimator
                 .map(|e| [SignConsensusEstimator::new(0.0, e.eps1, e.eps2); 3]),
+            leader_motion: remedies
+                .leader_motion_observer
+                .map(|o| LeaderMotionObserver::new(o.gain, o.adaptation, o.leakage)),
             position_ramp_observer: remedies
                 .disturbance_observer
                 .position_ramp
@@ -114,8 +120,28 @@ impl FormationController {
 
     /// This agent's estimate of the leader's velocity, shared with its neighbours.
     pub fn leader_velocity_estimate(&self) -> [f64; 3] {
-        self.leader_velocity
-            .map_or([0.0; 3], |e| e.map(|x| x.value))
+        match (&self.leader_motion, &self.leader_velocity) {
+            (Some(o), _) => o.velocity,
+            (None, Some(e)) => e.map(|x| x.value),
+            (None, None) => [0.0; 3],
+        }
+    }
+
+    /// This agent's estimate of the leader's acceleration (zero without the leader-motion
+    /// observer), shared with its neighbours.
+    pub fn leader_acceleration_estimate(&self) -> [f64; 3] {
+        self.leader_motion.map_or([0.0; 3], |o| o.acceleration)
+    }
+
+    /// Remedy: this tick's rates of the leader-motion observer.
+    fn observe_leader_motion(&mut self, inp: &PositionInputs) -> Option<LeaderMotionRates> {
+        let observer = self.leader_motion.as_mut()?;
+        let leader = inp.leader.map(|r| (r.n_dot, r.n_ddot));
+        let neighbours = inp
+            .neighbours
+            .iter()
+            .map(|s| (s.leader_velocity_estimate, s.leader_acceleration_estimate));
+        Some(observer.estimate(leader, neighbours))
     }
 
     /// This agent's estimate of `w_h` from the ramp observer (zero without it), shared with its
@@ -146,6 +172,7 @@ impl FormationController {
 
     /// Computes `u_i` for this tick, then advances every state of the loop by one Euler step.
     pub fn step(&mut self, inp: &PositionInputs, dt: f64) -> PositionOutput {
+        let motion = self.observe_leader_motion(inp);
         let n_hat = self.observe_leader_position(inp);
         let g = &self.gains;
         let mut out = PositionOutput::default();
@@ -180,7 +207,10 @@ impl FormationController {
                 match (inp.leader, &self.leader_velocity, nu_dot) {
                     (Some(r), _, _) => (self.d_i * r.n_dot[l], self.d_i * r.n_ddot[l]),
                     (None, Some(est), Some(d)) => (est[l].value, d),
-                    _ => (0.0, 0.0),
+                    (None, _, _) => match (&self.leader_motion, &motion) {
+                        (Some(o), Some(rates)) => (o.velocity[l], rates.velocity[l]),
+                        _ => (0.0, 0.0),
+                    },
                 };
             let args = AlphaArgs {
                 h_i: inp.h[l],
@@ -272,6 +302,9 @@ impl FormationController {
         }
         if let Some(o) = self.position_ramp_observer.as_mut() {
             o.euler_step(inp.h, inp.v, dt);
+        }
+        if let (Some(o), Some(rates)) = (self.leader_motion.as_mut(), &motion) {
+            o.euler_step(rates, dt);
         }
         if let (Some(o), Some((_, rate))) = (self.leader_position.as_mut(), n_hat) {
             o.euler_step(rate, dt);

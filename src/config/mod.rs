@@ -65,8 +65,8 @@ pub use graph::GraphSection;
 pub use initial::InitialSection;
 pub use output::OutputSection;
 pub use remedies::{
-    CommandFilter, DisturbanceObserver, EstimatorGains, LeaderPositionObserver, Leakage,
-    PerEstimate, Projection, Remedies,
+    CommandFilter, DisturbanceObserver, EstimatorGains, LeaderMotionObserver,
+    LeaderPositionObserver, Leakage, PerEstimate, Projection, Remedies,
 };
 pub use scenario::Scenario;
 pub use trajectory::{PathSpec, TrajectorySection, YawSpec};

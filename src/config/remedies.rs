@@ -22,6 +22,10 @@ pub struct Remedies {
     pub projection: Projection,
     /// Distributed estimate of the leader's velocity `n'` for the followers' feed-forward.
     pub leader_velocity_estimator: Option<EstimatorGains>,
+    /// Distributed observer of the leader's velocity `n'` and acceleration `n''` with an
+    /// adaptive sliding gain, for the followers' feed-forward in (11) and (16); needs no bound
+    /// on the leader's motion. Instead of `leader_velocity_estimator`.
+    pub leader_motion_observer: Option<LeaderMotionObserver>,
     /// Disturbance observers: bandwidths (rad/s) per channel.
     #[serde(default)]
     pub disturbance_observer: DisturbanceObserver,
@@ -55,6 +59,21 @@ pub struct LeaderPositionObserver {
     pub gain: f64,
     /// Weight of the absolute term `h_i - F_i - n_hat_i` in `chi_i`.
     pub tracking: f64,
+}
+
+/// The leader-motion observer remedy (`agent::LeaderMotionObserver`): followers estimate `n'`
+/// and `n''` by consensus, `a_i' = -c s_a - kappa_i sgn(s_a)`, `nu_i' = a_i - c s_v`, with the
+/// sliding gain adapting as `kappa_i' = gamma |s_a| - sigma kappa_i`.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeaderMotionObserver {
+    /// Consensus rate `c` (1/s) of both levels.
+    pub gain: f64,
+    /// Adaptation rate `gamma` (1/s) of the sliding gain `kappa_i` (m/s^3).
+    pub adaptation: f64,
+    /// Leakage `sigma` (1/s) of `kappa_i`, so that it follows the jerk the leader needs now
+    /// instead of keeping the largest ever seen.
+    pub leakage: f64,
 }
 
 /// One optional value per adaptive estimate of (13), (19), (36), (43): the leakage rates
@@ -137,6 +156,14 @@ impl Remedies {
         section!(v, self.leakage)?;
         section!(v, self.projection)?;
         section!(v, optional self.leader_velocity_estimator)?;
+        let motion = field!(self.leader_motion_observer);
+        if motion.1.is_some() && self.leader_velocity_estimator.is_some() {
+            return Err(v.invalid(
+                motion.0,
+                "replaces `leader_velocity_estimator`: set one of the two",
+            ));
+        }
+        section!(v, optional self.leader_motion_observer, dt)?;
         section!(v, self.disturbance_observer)?;
         section!(v, optional self.attitude_command_filter)?;
         section!(v, optional self.leader_position_observer, dt)
@@ -180,6 +207,23 @@ impl CommandFilter {
     fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
         v.positive(field!(self.omega))?;
         v.positive(field!(self.zeta))
+    }
+}
+
+impl LeaderMotionObserver {
+    fn validate(&self, v: &Validator, dt: f64) -> Result<(), ConfigError> {
+        let gain = field!(self.gain);
+        v.positive(gain)?;
+        v.non_negative(field!(self.adaptation))?;
+        v.non_negative(field!(self.leakage))?;
+        // As for the leader-position observer: explicit Euler of a consensus on the mean.
+        if self.gain * dt > 1.0 {
+            return Err(v.invalid(
+                gain.0,
+                format!("must be at most 1 / dt = {} (explicit Euler)", 1.0 / dt),
+            ));
+        }
+        Ok(())
     }
 }
 
