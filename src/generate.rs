@@ -85,6 +85,28 @@ pub enum GenerateError {
     TooHeavy { mass: f64, liftable: f64 },
     #[error("yaw rate {rate} rad/s: must be finite")]
     YawRate { rate: f64 },
+    #[error("speed {speed} m/s: must be finite and > 0")]
+    Speed { speed: f64 },
+    #[error("radius {radius} m: must be finite and > 0")]
+    Radius { radius: f64 },
+    #[error(
+        "speed / radius: the {trajectory} path has no speed or size to set (only {moving} do)"
+    )]
+    NoSpeed {
+        trajectory: TrajectoryKind,
+        moving: String,
+    },
+    #[error(
+        "speed {speed} m/s on radius {radius} m: the {trajectory} needs {needed:.3} m/s^2 on one          axis, above the controller's accel_limit of {limit} m/s^2 per axis; a radius of at          least {min_radius:.2} m (or a lower speed) keeps it within"
+    )]
+    Infeasible {
+        trajectory: TrajectoryKind,
+        speed: f64,
+        radius: f64,
+        needed: f64,
+        limit: f64,
+        min_radius: f64,
+    },
     #[error("offset {offset} m: must be finite and >= 0")]
     Offset { offset: f64 },
     #[error("dt {dt} s: must be finite and > 0")]
@@ -152,14 +174,29 @@ pub enum TrajectoryKind {
     Helix,
     /// The paper's `n(t) = [0.1 t, 0.001 t^2, 0.1 t]`, `psi_0 = t`.
     Polynomial,
+    /// A horizontal figure-eight (the lemniscate of Gerono).
+    Lemniscate,
 }
 
 impl TrajectoryKind {
-    pub const ALL: [Self; 4] = [Self::Hover, Self::Circle, Self::Helix, Self::Polynomial];
-    pub const NAMES: [&'static str; 4] = ["hover", "circle", "helix", "polynomial"];
+    pub const ALL: [Self; 5] = [
+        Self::Hover,
+        Self::Circle,
+        Self::Helix,
+        Self::Polynomial,
+        Self::Lemniscate,
+    ];
+    pub const NAMES: [&'static str; 5] = ["hover", "circle", "helix", "polynomial", "lemniscate"];
+    /// The paths whose speed and size `--speed` and `--radius` set.
+    pub const MOVING: [Self; 3] = [Self::Circle, Self::Helix, Self::Lemniscate];
 
     pub fn name(self) -> &'static str {
         Self::NAMES[self as usize]
+    }
+
+    /// Whether `--speed` and `--radius` apply to this path.
+    pub fn has_speed(self) -> bool {
+        Self::MOVING.contains(&self)
     }
 
     /// The yaw rate (rad/s) a path has unless one is asked for: the paper turns its yaw with
@@ -267,6 +304,11 @@ pub struct GenerateSpec {
     /// ([`TrajectoryKind::default_yaw_rate`]: the paper's polynomial turns, `psi_0 = t`, the
     /// other paths keep their heading).
     pub yaw_rate: Option<f64>,
+    /// The leader's peak speed (m/s) on a moving path (circle, helix, lemniscate); `None`:
+    /// the path's own rate (0.1 rad/s).
+    pub speed: Option<f64>,
+    /// The moving path's radius (m; the lemniscate's half-width); `None`: 3 m.
+    pub radius: Option<f64>,
     /// `[min, max]` (kg): each UAV's mass drawn uniformly; `None`: every UAV has the template's.
     pub mass: Option<[f64; 2]>,
     /// Distance (m) of each UAV's start from its formation position `n(0) + F_i(0)`.
@@ -293,6 +335,8 @@ impl Default for GenerateSpec {
             trajectory: TrajectoryKind::Helix,
             disturbance: DisturbanceKind::None,
             yaw_rate: None,
+            speed: None,
+            radius: None,
             mass: None,
             offset: 1.0,
             duration: 120.0,
@@ -335,6 +379,12 @@ impl GenerateSpec {
         ));
         if let Some(rate) = self.yaw_rate {
             words.push(format!("--yaw-rate {rate}"));
+        }
+        if let Some(speed) = self.speed {
+            words.push(format!("--speed {speed}"));
+        }
+        if let Some(radius) = self.radius {
+            words.push(format!("--radius {radius}"));
         }
         if let Some([lo, hi]) = self.mass {
             words.push(format!("--mass {lo},{hi}"));
@@ -380,6 +430,7 @@ impl Plan {
     fn new(spec: &GenerateSpec) -> Result<Self, GenerateError> {
         validate(spec)?;
         let template = Template::load()?;
+        validate_speed(spec, template.scenario.spec.remedies.accel_limit)?;
         if let Some(o) = template.scenario.spec.remedies.leader_position_observer
             && o.gain * spec.dt > 1.0
         {
@@ -401,7 +452,7 @@ impl Plan {
         let yaw_rate = spec
             .yaw_rate
             .unwrap_or_else(|| spec.trajectory.default_yaw_rate());
-        let trajectory = trajectory(spec.trajectory, yaw_rate);
+        let trajectory = trajectory(spec, yaw_rate)?;
         let starts = starts(spec, &formation, &trajectory);
         Ok(Self {
             name: spec.name.clone().unwrap_or_else(|| default_name(spec)),
@@ -731,22 +782,43 @@ fn formation(n: usize) -> FormationSection {
     }
 }
 
-/// The path of `kind`, its heading turning at `yaw_rate` (rad/s) from 0.
-fn trajectory(kind: TrajectoryKind, yaw_rate: f64) -> TrajectorySection {
+/// The radius (m) of a moving path unless `--radius` sets one.
+pub const DEFAULT_RADIUS: f64 = 3.0;
+/// The rate (rad/s) of a moving path unless `--speed` sets one.
+pub const DEFAULT_OMEGA: f64 = 0.1;
+/// The helix's climb (m/s).
+pub const HELIX_CLIMB: f64 = 0.1;
+
+/// The path `spec` asks for, its heading turning at `yaw_rate` (rad/s) from 0. On a moving
+/// path, `--speed` is the speed of its horizontal motion, `r omega` on the circle and the
+/// helix (which also climbs), `sqrt(2) r omega` on the lemniscate (its peak, at the crossing).
+fn trajectory(spec: &GenerateSpec, yaw_rate: f64) -> Result<TrajectorySection, GenerateError> {
+    let kind = spec.trajectory;
+    let r = spec.radius.unwrap_or(DEFAULT_RADIUS);
+    let omega = match spec.speed {
+        None => DEFAULT_OMEGA,
+        Some(v) if kind == TrajectoryKind::Lemniscate => v / (2f64.sqrt() * r),
+        Some(v) => v / r,
+    };
     let path = match kind {
         TrajectoryKind::Hover => PathSpec::Hover {
             position: [0.0, 0.0, 2.0],
         },
         TrajectoryKind::Circle => PathSpec::Circle {
             center: [0.0, 0.0, 2.0],
-            radius: 3.0,
-            omega: 0.1,
+            radius: r,
+            omega,
         },
         TrajectoryKind::Helix => PathSpec::Helix {
             center: [0.0, 0.0, 0.0],
-            radius: 3.0,
-            omega: 0.1,
-            climb_rate: 0.1,
+            radius: r,
+            omega,
+            climb_rate: HELIX_CLIMB,
+        },
+        TrajectoryKind::Lemniscate => PathSpec::Lemniscate {
+            center: [0.0, 0.0, 2.0],
+            radius: r,
+            omega,
         },
         TrajectoryKind::Polynomial => PathSpec::Polynomial {
             x: vec![0.0, 0.1],
@@ -754,13 +826,73 @@ fn trajectory(kind: TrajectoryKind, yaw_rate: f64) -> TrajectorySection {
             z: vec![0.0, 0.1],
         },
     };
-    TrajectorySection {
+    Ok(TrajectorySection {
         path,
         yaw: YawSpec {
             initial: 0.0,
             rate: yaw_rate,
         },
+    })
+}
+
+/// The largest `|n_l''|` on one axis of a moving path at `speed` on `radius`: `v^2 / r` on
+/// the circle and the helix, and on the lemniscate too (`2 r omega^2` across it, with
+/// `v = sqrt(2) r omega`).
+pub fn peak_axis_acceleration(speed: f64, radius: f64) -> f64 {
+    speed * speed / radius
+}
+
+/// The largest `|n''|` of a moving path at `speed` on `radius`: `v^2 / r` on the circle and
+/// the helix, `17/16 v^2 / r` on the lemniscate.
+pub fn peak_acceleration(kind: TrajectoryKind, speed: f64, radius: f64) -> f64 {
+    let factor = if kind == TrajectoryKind::Lemniscate {
+        17.0 / 16.0
+    } else {
+        1.0
+    };
+    factor * speed * speed / radius
+}
+
+/// `--speed` and `--radius`: positive, on a moving path only, and within the template's
+/// acceleration limit on every axis (`r omega^2`, twice that across a lemniscate).
+fn validate_speed(spec: &GenerateSpec, accel_limit: Option<f64>) -> Result<(), GenerateError> {
+    if spec.speed.is_none() && spec.radius.is_none() {
+        return Ok(());
     }
+    let kind = spec.trajectory;
+    if !kind.has_speed() {
+        return Err(GenerateError::NoSpeed {
+            trajectory: kind,
+            moving: TrajectoryKind::MOVING.map(TrajectoryKind::name).join(", "),
+        });
+    }
+    if let Some(speed) = spec.speed
+        && !(speed.is_finite() && speed > 0.0)
+    {
+        return Err(GenerateError::Speed { speed });
+    }
+    let radius = spec.radius.unwrap_or(DEFAULT_RADIUS);
+    if !(radius.is_finite() && radius > 0.0) {
+        return Err(GenerateError::Radius { radius });
+    }
+    let speed = spec.speed.unwrap_or(match kind {
+        TrajectoryKind::Lemniscate => 2f64.sqrt() * radius * DEFAULT_OMEGA,
+        _ => radius * DEFAULT_OMEGA,
+    });
+    let needed = peak_axis_acceleration(speed, radius);
+    if let Some(limit) = accel_limit
+        && needed > limit
+    {
+        return Err(GenerateError::Infeasible {
+            trajectory: kind,
+            speed,
+            radius,
+            needed,
+            limit,
+            min_radius: radius * needed / limit,
+        });
+    }
+    Ok(())
 }
 
 /// Per UAV, a mass uniform in `[min, max]`, rounded to grams and kept inside the range.

@@ -25,6 +25,7 @@ use quadswarm::Scenario;
 use quadswarm::config::{ConfigError, DeltaSection, DisturbanceKind, Gains, Remedies};
 use quadswarm::generate::{
     GenerateError, GenerateSpec, GraphKind, LeaderLinks, TrajectoryKind, generate,
+    peak_acceleration,
 };
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -43,6 +44,18 @@ pub const OFFSET_MAX: f64 = 15.0;
 pub const MASS: [f64; 2] = [1.5, 3.5];
 /// Yaw rate (rad/s) of the desired heading: `0..=YAW_RATE_MAX`.
 pub const YAW_RATE_MAX: f64 = 1.0;
+/// The leader's speed (m/s) on a moving path (circle, helix, lemniscate).
+pub const SPEED: [f64; 2] = [0.1, 3.0];
+/// The largest leader acceleration `|n''|` (m/s^2) a moving path is drawn with.
+pub const ACCELERATION_MAX: f64 = 2.0;
+/// The moving path's radius (m) is drawn from `[max(RADIUS[0], what ACCELERATION_MAX
+/// allows at the drawn speed), RADIUS[1]]`.
+pub const RADIUS: [f64; 2] = [1.0, 10.0];
+/// The leader-speed bands of the tables (m/s, `[low, high)`; the last includes its top).
+pub const SPEED_BUCKETS: [[f64; 2]; 4] = [[0.1, 0.5], [0.5, 1.0], [1.0, 2.0], [2.0, 3.0]];
+/// The leader-acceleration bands of the tables (m/s^2, as [`SPEED_BUCKETS`]).
+pub const ACCELERATION_BUCKETS: [[f64; 2]; 4] =
+    [[0.0, 0.1], [0.1, 0.5], [0.5, 1.0], [1.0, ACCELERATION_MAX]];
 /// Issue 8's target for the window max of a calm case (m).
 pub const CALM_TARGET: f64 = 0.05;
 /// Issue 8's target for the window max of a case with the paper's disturbances (m).
@@ -169,11 +182,12 @@ pub enum BatteryError {
 
 /// One generated scenario of the battery.
 ///
-/// Case `i` has graph `i mod 5`, path `i mod 4` and disturbance `(i div 5 + i div 20) mod 2`
-/// (calm first): any 40 consecutive cases hold each of the 40 combinations once, cases
-/// `20 k .. 20 k + 19` every graph twice with each disturbance and every path 5 times. The
-/// rest is drawn from ChaCha8 keyed by the battery's seed, stream `i`, so a case does not
-/// change when the battery grows.
+/// Case `i` has graph `i mod 5`, path `(i + i div 5) mod 5` and disturbance `(i div 5) mod 2`
+/// (calm first): any 50 consecutive cases hold each of the 50 combinations once, cases
+/// `10 k .. 10 k + 9` every graph with each disturbance and every path twice. The rest is
+/// drawn from ChaCha8 keyed by the battery's seed, stream `i`, so a case does not change when
+/// the battery grows: on a moving path (circle, helix, lemniscate) the leader's speed and the
+/// path's radius too, so that its acceleration stays within [`ACCELERATION_MAX`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct BatteryCase {
     pub index: usize,
@@ -188,6 +202,10 @@ pub struct BatteryCase {
     pub mass: [f64; 2],
     /// Rate (rad/s) of the desired heading `psi_0`.
     pub yaw_rate: f64,
+    /// The leader's speed (m/s) and the path's radius (m) on a moving path (`new --speed
+    /// --radius`); `None` on hover and the paper's polynomial.
+    pub speed: Option<f64>,
+    pub radius: Option<f64>,
     /// The case's own seed: its random graph, masses and offset directions (`new --seed`).
     pub seed: u64,
 }
@@ -203,18 +221,39 @@ impl BatteryCase {
         let b = draw_hundredths(&mut rng, MASS[0], MASS[1]);
         let mass = [a.min(b), a.max(b)];
         let yaw_rate = draw_hundredths(&mut rng, 0.0, YAW_RATE_MAX);
+        let seed = u64::from(rng.next_u32());
+        let paths = TrajectoryKind::ALL.len();
+        let trajectory = TrajectoryKind::ALL[(index + index / GraphKind::ALL.len()) % paths];
+        let (speed, radius) = if trajectory.has_speed() {
+            let speed = draw_hundredths(&mut rng, SPEED[0], SPEED[1]);
+            let (speed, radius) = (Some(speed), Some(draw_radius(&mut rng, trajectory, speed)));
+            (speed, radius)
+        } else {
+            (None, None)
+        };
         Self {
             index,
             graph: GraphKind::ALL[index % GraphKind::ALL.len()],
-            trajectory: TrajectoryKind::ALL[index % TrajectoryKind::ALL.len()],
-            disturbance: DISTURBANCES[(index / 5 + index / 20) % 2],
+            trajectory,
+            disturbance: DISTURBANCES[(index / GraphKind::ALL.len()) % 2],
             uavs,
             leader_links,
             offset,
             mass,
             yaw_rate,
-            seed: u64::from(rng.next_u32()),
+            speed,
+            radius,
+            seed,
         }
+    }
+
+    /// The leader's peak acceleration `|n''|` (m/s^2) on a moving path, else `None`.
+    pub fn acceleration(&self) -> Option<f64> {
+        Some(peak_acceleration(
+            self.trajectory,
+            self.speed?,
+            self.radius?,
+        ))
     }
 
     /// `case017-ring5-helix-calm`: the scenario's name and how the errors name the case.
@@ -240,6 +279,8 @@ impl BatteryCase {
             trajectory: self.trajectory,
             disturbance: self.disturbance,
             yaw_rate: Some(self.yaw_rate),
+            speed: self.speed,
+            radius: self.radius,
             mass: Some(self.mass),
             offset: self.offset,
             duration,
@@ -285,6 +326,16 @@ impl BatteryCase {
             .unwrap_or(OFFSET_BUCKETS.len() - 1)
     }
 
+    /// Which of [`SPEED_BUCKETS`] the leader's speed falls in (`None`: not a moving path).
+    fn speed_bucket(&self) -> Option<usize> {
+        self.speed.map(|v| bucket(&SPEED_BUCKETS, v))
+    }
+
+    /// Which of [`ACCELERATION_BUCKETS`] the leader's acceleration falls in.
+    fn acceleration_bucket(&self) -> Option<usize> {
+        self.acceleration().map(|a| bucket(&ACCELERATION_BUCKETS, a))
+    }
+
     /// Which of [`SIZE_BUCKETS`] the swarm falls in.
     fn size_bucket(&self) -> usize {
         SIZE_BUCKETS
@@ -292,6 +343,24 @@ impl BatteryCase {
             .position(|b| b.contains(&self.uavs))
             .unwrap_or(SIZE_BUCKETS.len() - 1)
     }
+}
+
+/// The bucket `[low, high)` holding `x` (the last holds everything above).
+fn bucket(buckets: &[[f64; 2]], x: f64) -> usize {
+    buckets
+        .iter()
+        .position(|[_, hi]| x < *hi)
+        .unwrap_or(buckets.len() - 1)
+}
+
+/// A radius (m, whole centimetres) for `speed` on `trajectory` that keeps its peak acceleration
+/// within [`ACCELERATION_MAX`], uniform over what is left of [`RADIUS`].
+fn draw_radius(rng: &mut ChaCha8Rng, trajectory: TrajectoryKind, speed: f64) -> f64 {
+    let per = f64::from(STEPS);
+    // The smallest radius at which the path needs no more than ACCELERATION_MAX.
+    let tightest = peak_acceleration(trajectory, speed, 1.0) / ACCELERATION_MAX;
+    let low = ((tightest * per).ceil() / per).max(RADIUS[0]);
+    draw_hundredths(rng, low, RADIUS[1])
 }
 
 /// Issue 8's bound on the window max (m) of a case with `disturbance`.
@@ -586,6 +655,76 @@ pub fn markdown(spec: &BatterySpec, results: &[CaseResult]) -> String {
         })
         .collect();
     md.push_str(&table("By initial offset", "offset", &by_offset));
+    md.push_str(&speed_tables(results));
+    md
+}
+
+/// The leader's speed and acceleration: one table of every band with each disturbance, and
+/// one table per speed band by graph and disturbance. Hover and the paper's polynomial (0.14
+/// m/s) are the "slow paths" row.
+fn speed_tables(results: &[CaseResult]) -> String {
+    let slow = |c: &BatteryCase| c.speed.is_none();
+    let band_label = |[lo, hi]: [f64; 2], unit: &str| format!("{lo}-{hi} {unit}");
+    let mut by_speed = Vec::new();
+    for d in DISTURBANCES {
+        let dl = disturbance_label(d);
+        by_speed.push((
+            format!("hover, polynomial, {dl}"),
+            pick(results, |c| slow(c) && c.disturbance == d),
+        ));
+        for (k, b) in SPEED_BUCKETS.iter().enumerate() {
+            by_speed.push((
+                format!("{}, {dl}", band_label(*b, "m/s")),
+                pick(results, |c| c.speed_bucket() == Some(k) && c.disturbance == d),
+            ));
+        }
+    }
+    let mut md = table(
+        "By leader speed (circle, helix, lemniscate)",
+        "speed",
+        &by_speed,
+    );
+    let by_acceleration: Vec<_> = DISTURBANCES
+        .iter()
+        .flat_map(|&d| {
+            ACCELERATION_BUCKETS
+                .iter()
+                .enumerate()
+                .map(move |(k, b)| (k, *b, d))
+        })
+        .map(|(k, b, d)| {
+            (
+                format!("{}, {}", band_label(b, "m/s^2"), disturbance_label(d)),
+                pick(results, |c| {
+                    c.acceleration_bucket() == Some(k) && c.disturbance == d
+                }),
+            )
+        })
+        .collect();
+    md.push_str(&table(
+        "By leader acceleration (circle, helix, lemniscate)",
+        "acceleration",
+        &by_acceleration,
+    ));
+    for (k, b) in SPEED_BUCKETS.iter().enumerate() {
+        let rows: Vec<_> = GraphKind::ALL
+            .iter()
+            .flat_map(|&g| DISTURBANCES.iter().map(move |&d| (g, d)))
+            .map(|(g, d)| {
+                (
+                    format!("{g}, {}", disturbance_label(d)),
+                    pick(results, |c| {
+                        c.speed_bucket() == Some(k) && c.graph == g && c.disturbance == d
+                    }),
+                )
+            })
+            .collect();
+        md.push_str(&table(
+            &format!("Leader speed {}", band_label(*b, "m/s")),
+            "class",
+            &rows,
+        ));
+    }
     md
 }
 
@@ -611,7 +750,9 @@ fn header(spec: &BatterySpec, cases: usize) -> String {
          on swarms drawn from the seed: ring, path, star, complete and \
          random graphs; {u0}-{u1} UAVs; {l0}-{l1} leader links; starts 0-{OFFSET_MAX} m off the \
          formation; masses in {m0}-{m1} kg; yaw rates 0-{YAW_RATE_MAX} rad/s; hover, circle, \
-         helix and polynomial paths; calm and the paper's disturbances. Every case is in \
+         helix, polynomial and lemniscate paths, the moving ones (circle, helix, lemniscate) at \
+         leader speeds of {v0}-{v1} m/s on radii of {r0}-{r1} m with accelerations up to \
+         {ACCELERATION_MAX} m/s^2; calm and the paper's disturbances. Every case is in \
          battery.csv with the `quadswarm new` command that rebuilds it.\n\n\
          Converged / not converged / diverged: the scenario's own `[check]` verdict, as \
          `quadswarm run` gives it (calm: below 0.05 m and not growing; paper: below 1 m). \
@@ -628,6 +769,10 @@ fn header(spec: &BatterySpec, cases: usize) -> String {
         l1 = LEADER_LINKS.end(),
         m0 = MASS[0],
         m1 = MASS[1],
+        v0 = SPEED[0],
+        v1 = SPEED[1],
+        r0 = RADIUS[0],
+        r1 = RADIUS[1],
     )
 }
 
@@ -713,7 +858,7 @@ fn metres(x: f64) -> String {
 }
 
 /// The columns of [`csv`].
-pub const CSV_HEADER: [&str; 18] = [
+pub const CSV_HEADER: [&str; 21] = [
     "index",
     "name",
     "graph",
@@ -725,6 +870,9 @@ pub const CSV_HEADER: [&str; 18] = [
     "mass_min_kg",
     "mass_max_kg",
     "yaw_rate_rad_s",
+    "speed_m_s",
+    "radius_m",
+    "acceleration_m_s2",
     "seed",
     "lemma1_min_eigenvalue",
     "outcome",
@@ -761,6 +909,10 @@ fn csv_row(spec: &BatterySpec, r: &CaseResult) -> Vec<String> {
         c.mass[0].to_string(),
         c.mass[1].to_string(),
         c.yaw_rate.to_string(),
+        c.speed.map_or_else(String::new, |v| v.to_string()),
+        c.radius.map_or_else(String::new, |r| r.to_string()),
+        c.acceleration()
+            .map_or_else(String::new, |a| format!("{a:.4}")),
         c.seed.to_string(),
         format!("{:.6}", r.lemma1_min_eigenvalue),
         outcome_label(r.outcome).to_string(),
@@ -795,10 +947,10 @@ mod tests {
     }
 
     #[test]
-    fn forty_consecutive_cases_hold_every_combination_once() {
-        for start in [0, 40, 13] {
+    fn fifty_consecutive_cases_hold_every_combination_once() {
+        for start in [0, 50, 13] {
             let mut seen = std::collections::BTreeSet::new();
-            for i in start..start + 40 {
+            for i in start..start + 50 {
                 let c = BatteryCase::draw(1, i);
                 seen.insert((
                     c.graph as usize,
@@ -806,25 +958,45 @@ mod tests {
                     c.disturbance as usize,
                 ));
             }
-            assert_eq!(seen.len(), 40, "from case {start}");
+            assert_eq!(seen.len(), 50, "from case {start}");
         }
     }
 
     #[test]
-    fn twenty_consecutive_cases_are_a_fair_sample() {
-        let cases: Vec<BatteryCase> = (0..20).map(|i| BatteryCase::draw(0, i)).collect();
+    fn ten_consecutive_cases_are_a_fair_sample() {
+        let cases: Vec<BatteryCase> = (0..10).map(|i| BatteryCase::draw(0, i)).collect();
         for g in GraphKind::ALL {
             for d in DISTURBANCES {
                 let n = cases
                     .iter()
                     .filter(|c| c.graph == g && c.disturbance == d)
                     .count();
-                assert_eq!(n, 2, "{g} {d:?}");
+                assert_eq!(n, 1, "{g} {d:?}");
             }
         }
         for t in TrajectoryKind::ALL {
-            assert_eq!(cases.iter().filter(|c| c.trajectory == t).count(), 5);
+            assert_eq!(cases.iter().filter(|c| c.trajectory == t).count(), 2);
         }
+    }
+
+    #[test]
+    fn moving_paths_are_drawn_within_the_speed_and_acceleration_ranges() {
+        let cases: Vec<BatteryCase> = (0..500).map(|i| BatteryCase::draw(3, i)).collect();
+        let moving: Vec<&BatteryCase> = cases.iter().filter(|c| c.speed.is_some()).collect();
+        assert_eq!(moving.len(), 300);
+        let mut peak = [f64::INFINITY, 0.0_f64];
+        for c in &moving {
+            let (v, r, a) = (c.speed.unwrap(), c.radius.unwrap(), c.acceleration().unwrap());
+            assert!((SPEED[0]..=SPEED[1]).contains(&v), "{c:?}");
+            assert!((RADIUS[0]..=RADIUS[1]).contains(&r), "{c:?}");
+            assert!(a <= ACCELERATION_MAX + 1e-12, "{c:?}");
+            peak = [peak[0].min(a), peak[1].max(a)];
+        }
+        assert!(peak[0] < 0.01 && peak[1] > 1.8, "accelerations {peak:?}");
+        for k in 0..SPEED_BUCKETS.len() {
+            assert!(moving.iter().any(|c| c.speed_bucket() == Some(k)), "band {k}");
+        }
+        assert!(cases.iter().filter(|c| c.speed.is_none()).all(|c| c.radius.is_none()));
     }
 
     #[test]

@@ -597,6 +597,14 @@ pub struct NewArgs {
     /// paper's psi_0 = t; 0, a constant heading, for the other trajectories].
     #[arg(long, value_name = "RAD_PER_S", allow_negative_numbers = true)]
     pub yaw_rate: Option<f64>,
+    /// The leader's horizontal speed (m/s) on circle, helix or lemniscate: r omega on circle
+    /// and helix, the peak (at the crossing) on the lemniscate [default: omega = 0.1 rad/s].
+    /// Refused where the path would need more than the controller's accel_limit on an axis.
+    #[arg(long, value_name = "M_PER_S")]
+    pub speed: Option<f64>,
+    /// The radius (m) of circle and helix, the half-width of the lemniscate [default: 3].
+    #[arg(long, value_name = "METRES")]
+    pub radius: Option<f64>,
     /// Mass range (kg), MIN,MAX or MIN..MAX: each UAV's mass is drawn uniformly from it
     /// [default: every UAV has vehicle.default's mass].
     #[arg(long, value_name = "MIN,MAX", value_parser = parse_mass_range)]
@@ -657,6 +665,8 @@ impl NewArgs {
             trajectory: self.trajectory,
             disturbance: self.disturbance,
             yaw_rate: self.yaw_rate,
+            speed: self.speed,
+            radius: self.radius,
             mass: self.mass,
             offset: self.offset,
             duration: self.duration,

@@ -38,6 +38,15 @@ pub enum PathSpec {
         omega: f64,
         climb_rate: f64,
     },
+    /// A horizontal figure-eight, the lemniscate of Gerono:
+    /// `center + radius [sin(omega t), sin(omega t) cos(omega t), 0]`, `2 radius` wide and
+    /// `radius` deep; peak speed `sqrt(2) radius omega` (at the crossing), peak acceleration
+    /// `17/8 radius omega^2`.
+    Lemniscate {
+        center: [f64; 3],
+        radius: f64,
+        omega: f64,
+    },
 }
 
 /// The desired yaw `psi_0(t) = initial + rate t`.
@@ -70,6 +79,11 @@ impl PathSpec {
                 radius,
                 omega,
             } => Self::circle(v, field!(center), field!(radius), field!(omega)),
+            Self::Lemniscate {
+                center,
+                radius,
+                omega,
+            } => Self::circle(v, field!(center), field!(radius), field!(omega)),
             Self::Helix {
                 center,
                 radius,
@@ -82,7 +96,7 @@ impl PathSpec {
         }
     }
 
-    /// The circle a `circle` and a `helix` share.
+    /// The centre, size and rate a `circle`, a `helix` and a `lemniscate` share.
     fn circle(
         v: &Validator,
         (center, xs): Field<[f64; 3]>,

@@ -208,11 +208,13 @@ fn trajectory_section(plan: &Plan) -> String {
             omega,
         } => (
             format!(
-                "A horizontal circle of radius {} m around {}, {} rad/s ({} m/s); {yaw}.",
+                "A horizontal circle of radius {} m around {}, {} rad/s ({} m/s, {} m/s^2); \
+                 {yaw}.",
                 num(*radius),
                 vec3(center),
                 num(*omega),
-                num(radius * omega)
+                approx(radius * omega),
+                approx(radius * omega * omega)
             ),
             format!(
                 "kind = \"circle\"\ncenter = {}\nradius = {}\nomega = {}",
@@ -228,10 +230,13 @@ fn trajectory_section(plan: &Plan) -> String {
             climb_rate,
         } => (
             format!(
-                "A helix (line8's): radius {} m, {} rad/s, climbing {} m/s; {yaw}.",
+                "A helix (line8's): radius {} m, {} rad/s, climbing {} m/s ({} m/s, {} m/s^2); \
+                 {yaw}.",
                 num(*radius),
                 num(*omega),
-                num(*climb_rate)
+                num(*climb_rate),
+                approx((radius * omega).hypot(*climb_rate)),
+                approx(radius * omega * omega)
             ),
             format!(
                 "kind = \"helix\"\ncenter = {}\nradius = {}\nomega = {}\nclimb_rate = {}",
@@ -239,6 +244,29 @@ fn trajectory_section(plan: &Plan) -> String {
                 num(*radius),
                 num(*omega),
                 num(*climb_rate)
+            ),
+        ),
+        PathSpec::Lemniscate {
+            center,
+            radius,
+            omega,
+        } => (
+            format!(
+                "A horizontal figure-eight (lemniscate of Gerono) {} m wide and {} m deep \
+                 around {}, {} rad/s: peak speed {} m/s at the crossing, peak acceleration {} \
+                 m/s^2; {yaw}.",
+                num(2.0 * radius),
+                num(*radius),
+                vec3(center),
+                num(*omega),
+                approx(2f64.sqrt() * radius * omega),
+                approx(17.0 / 8.0 * radius * omega * omega)
+            ),
+            format!(
+                "kind = \"lemniscate\"\ncenter = {}\nradius = {}\nomega = {}",
+                vec3(center),
+                num(*radius),
+                num(*omega)
             ),
         ),
         PathSpec::Polynomial { x, y, z } => (
@@ -399,6 +427,13 @@ fn comment(text: &str) -> String {
 /// `120`, which TOML reads as an integer).
 fn num(x: f64) -> String {
     format!("{x:?}")
+}
+
+/// A derived value for a comment (a speed, an acceleration): three decimals, no trailing zeros.
+fn approx(x: f64) -> String {
+    let s = format!("{x:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".to_string() } else { s.to_string() }
 }
 
 fn nums(xs: &[f64]) -> String {

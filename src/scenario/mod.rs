@@ -10,4 +10,4 @@ mod trajectory;
 pub use delta::DeltaSchedule;
 pub use disturbance::{Disturbance, DisturbanceSample};
 pub use formation::{Formation, FormationPoint};
-pub use trajectory::DesiredTrajectory;
+pub use trajectory::{DesiredTrajectory, PeakMotion};
