@@ -89,15 +89,15 @@ pub enum GenerateError {
     Speed { speed: f64 },
     #[error("radius {radius} m: must be finite and > 0")]
     Radius { radius: f64 },
-    #[error(
-        "speed / radius: the {trajectory} path has no speed or size to set (only {moving} do)"
-    )]
+    #[error("speed / radius: the {trajectory} path has no speed or size to set (only {moving} do)")]
     NoSpeed {
         trajectory: TrajectoryKind,
         moving: String,
     },
     #[error(
-        "speed {speed} m/s on radius {radius} m: the {trajectory} needs {needed:.3} m/s^2 on one          axis, above the controller's accel_limit of {limit} m/s^2 per axis; a radius of at          least {min_radius:.2} m (or a lower speed) keeps it within"
+        "speed {speed} m/s on radius {radius} m: the {trajectory} needs {needed:.3} m/s^2 on \
+         one axis, above the controller's accel_limit of {limit} m/s^2 per axis; a radius of \
+         at least {min_radius:.2} m (or a lower speed) keeps it within"
     )]
     Infeasible {
         trajectory: TrajectoryKind,

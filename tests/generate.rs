@@ -91,6 +91,7 @@ fn n0(path: &PathSpec) -> [f64; 3] {
         PathSpec::Circle { center, radius, .. } | PathSpec::Helix { center, radius, .. } => {
             [center[0] + radius, center[1], center[2]]
         }
+        PathSpec::Lemniscate { center, .. } => *center,
         PathSpec::Polynomial { x, y, z } => [c0(x), c0(y), c0(z)],
     }
 }
@@ -147,6 +148,7 @@ fn every_graph_and_trajectory_loads_and_satisfies_lemma1() {
                     PathSpec::Circle { .. } => TrajectoryKind::Circle,
                     PathSpec::Helix { .. } => TrajectoryKind::Helix,
                     PathSpec::Polynomial { .. } => TrajectoryKind::Polynomial,
+                    PathSpec::Lemniscate { .. } => TrajectoryKind::Lemniscate,
                 };
                 assert_eq!(kind, trajectory, "{what}");
             }
@@ -715,5 +717,108 @@ fn yaw_rate_is_the_trajectorys_unless_asked() {
         });
         assert!(matches!(e, GenerateError::YawRate { .. }), "{e}");
         assert!(e.to_string().contains("yaw rate"), "{e}");
+    }
+}
+
+/// The leader's peak speed and acceleration over the generated scenario, as its leader flies
+/// it (sampled every tick).
+fn peak_motion(s: &Scenario) -> quadswarm::scenario::PeakMotion {
+    quadswarm::scenario::DesiredTrajectory::new(&s.spec.trajectory)
+        .peak_motion(s.spec.duration, s.dt())
+}
+
+#[test]
+fn speed_and_radius_set_the_moving_paths() {
+    for trajectory in TrajectoryKind::MOVING {
+        for (speed, radius) in [(0.1, 1.0), (1.2, 3.0), (3.0, 4.6), (2.0, 10.0)] {
+            let (text, s) = load(&GenerateSpec {
+                trajectory,
+                speed: Some(speed),
+                radius: Some(radius),
+                ..spec(4, GraphKind::Ring)
+            });
+            let what = format!("{trajectory} at {speed} m/s on {radius} m");
+            let peak = peak_motion(&s);
+            // The helix climbs on top of its horizontal speed; the others are flat.
+            let horizontal = if trajectory == TrajectoryKind::Helix {
+                (peak.speed.powi(2) - 0.1f64.powi(2)).sqrt()
+            } else {
+                peak.speed
+            };
+            assert!(
+                (horizontal - speed).abs() < 1e-9,
+                "{what}: peak speed {peak:?}"
+            );
+            let (accel, factor) = match trajectory {
+                TrajectoryKind::Lemniscate => (peak.acceleration, 17.0 / 16.0),
+                _ => (peak.acceleration, 1.0),
+            };
+            assert!(
+                (accel - factor * speed * speed / radius).abs() < 1e-6,
+                "{what}: peak acceleration {peak:?}"
+            );
+            assert!(
+                text.contains(&format!("--speed {speed} --radius {radius}")),
+                "{text}"
+            );
+        }
+    }
+    // Without the flags the moving paths keep 0.1 rad/s on 3 m, as before.
+    let (_, plain) = load(&GenerateSpec {
+        trajectory: TrajectoryKind::Circle,
+        ..spec(4, GraphKind::Ring)
+    });
+    assert!((peak_motion(&plain).speed - 0.3).abs() < 1e-12);
+}
+
+#[test]
+fn bad_speeds_and_radii_are_refused() {
+    let moving = |trajectory, speed, radius| GenerateSpec {
+        trajectory,
+        speed,
+        radius,
+        ..spec(4, GraphKind::Ring)
+    };
+    for (sp, message) in [
+        (
+            moving(TrajectoryKind::Hover, Some(1.0), None),
+            "the hover path has no speed",
+        ),
+        (
+            moving(TrajectoryKind::Polynomial, None, Some(2.0)),
+            "the polynomial path has no speed",
+        ),
+        (
+            moving(TrajectoryKind::Circle, Some(0.0), None),
+            "speed 0 m/s: must be finite and > 0",
+        ),
+        (
+            moving(TrajectoryKind::Circle, Some(f64::NAN), None),
+            "speed NaN m/s",
+        ),
+        (
+            moving(TrajectoryKind::Lemniscate, Some(1.0), Some(-1.0)),
+            "radius -1 m",
+        ),
+        (
+            moving(TrajectoryKind::Helix, None, Some(f64::INFINITY)),
+            "radius inf m",
+        ),
+        // 5 m/s on 3 m needs 8.3 m/s^2 per axis: the accel limit is 3.
+        (
+            moving(TrajectoryKind::Circle, Some(5.0), None),
+            "needs 8.333 m/s^2 on one axis, above the controller's accel_limit of 3 m/s^2 per \
+             axis; a radius of at least 8.33 m",
+        ),
+        (
+            moving(TrajectoryKind::Lemniscate, Some(4.0), Some(5.0)),
+            "needs 3.200 m/s^2",
+        ),
+    ] {
+        let e = error(&sp);
+        assert!(
+            e.to_string().contains(message),
+            "`{e}` does not say `{message}`"
+        );
     }
 }

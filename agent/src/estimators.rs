@@ -240,36 +240,50 @@ impl RampDisturbanceObserver {
 /// sliding part removes that lag on deep graphs once `kappa_i` exceeds `|n'''|` (Cao and Ren,
 /// IEEE TAC 2012), and its chatter is only `kappa_i dt` in the acceleration, not `kappa_i` in
 /// its rate, as it was for the sign estimator of `n'`.
+///
+/// The same chain one order lower, on `N = 1` axis, observes the desired yaw `psi_0` and its
+/// rate (`velocity` is then `psi_i0`, `acceleration` its rate): the yaw-observer remedy, in
+/// place of the sign estimator (31) whose rate chatters by `eps2` every tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LeaderMotionObserver {
+pub struct LeaderMotionObserver<const N: usize = 3> {
     gain: f64,
     adaptation: f64,
     leakage: f64,
     /// `nu_i`, the estimate of `n'`.
-    pub velocity: [f64; 3],
+    pub velocity: [f64; N],
     /// `a_i`, the estimate of `n''`.
-    pub acceleration: [f64; 3],
+    pub acceleration: [f64; N],
     /// `kappa_i`, the adaptive sliding gain per axis.
-    pub bound: [f64; 3],
+    pub bound: [f64; N],
 }
 
 /// The rates of one [`LeaderMotionObserver`] step: `nu_i'`, `a_i'` and `kappa_i'` per axis.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct LeaderMotionRates {
-    pub velocity: [f64; 3],
-    pub acceleration: [f64; 3],
-    pub bound: [f64; 3],
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LeaderMotionRates<const N: usize = 3> {
+    pub velocity: [f64; N],
+    pub acceleration: [f64; N],
+    pub bound: [f64; N],
 }
 
-impl LeaderMotionObserver {
+impl<const N: usize> Default for LeaderMotionRates<N> {
+    fn default() -> Self {
+        Self {
+            velocity: [0.0; N],
+            acceleration: [0.0; N],
+            bound: [0.0; N],
+        }
+    }
+}
+
+impl<const N: usize> LeaderMotionObserver<N> {
     pub fn new(gain: f64, adaptation: f64, leakage: f64) -> Self {
         Self {
             gain,
             adaptation,
             leakage,
-            velocity: [0.0; 3],
-            acceleration: [0.0; 3],
-            bound: [0.0; 3],
+            velocity: [0.0; N],
+            acceleration: [0.0; N],
+            bound: [0.0; N],
         }
     }
 
@@ -278,9 +292,9 @@ impl LeaderMotionObserver {
     /// otherwise the consensus above over the neighbours' `(nu_j, a_j)`.
     pub fn estimate(
         &mut self,
-        leader: Option<([f64; 3], [f64; 3])>,
-        neighbours: impl Iterator<Item = ([f64; 3], [f64; 3])> + Clone,
-    ) -> LeaderMotionRates {
+        leader: Option<([f64; N], [f64; N])>,
+        neighbours: impl Iterator<Item = ([f64; N], [f64; N])> + Clone,
+    ) -> LeaderMotionRates<N> {
         if let Some((n_dot, n_ddot)) = leader {
             self.velocity = n_dot;
             self.acceleration = n_ddot;
@@ -296,9 +310,9 @@ impl LeaderMotionObserver {
                 ..LeaderMotionRates::default()
             };
         }
-        let (mut s_v, mut s_a) = ([0.0; 3], [0.0; 3]);
+        let (mut s_v, mut s_a) = ([0.0; N], [0.0; N]);
         for (nu_j, a_j) in neighbours {
-            for l in 0..3 {
+            for l in 0..N {
                 s_v[l] += self.velocity[l] - nu_j[l];
                 s_a[l] += self.acceleration[l] - a_j[l];
             }
@@ -314,8 +328,8 @@ impl LeaderMotionObserver {
         }
     }
 
-    pub fn euler_step(&mut self, rates: &LeaderMotionRates, dt: f64) {
-        for l in 0..3 {
+    pub fn euler_step(&mut self, rates: &LeaderMotionRates<N>, dt: f64) {
+        for l in 0..N {
             self.velocity[l] += dt * rates.velocity[l];
             self.acceleration[l] += dt * rates.acceleration[l];
             self.bound[l] = (self.bound[l] + dt * rates.bound[l]).max(0.0);

@@ -111,6 +111,8 @@ pub struct Agent {
     position: FormationController,
     attitude: AttitudeController,
     yaw: SignConsensusEstimator,
+    /// Remedy: the yaw observer, in place of `yaw` (31).
+    yaw_observer: Option<LeaderMotionObserver<1>>,
     tick: u64,
 }
 
@@ -126,6 +128,10 @@ impl Agent {
             ),
             attitude: AttitudeController::new(&cfg.gains, &cfg.remedies),
             yaw: SignConsensusEstimator::new(0.0, cfg.gains.eps1, cfg.gains.eps2),
+            yaw_observer: cfg
+                .remedies
+                .yaw_observer
+                .map(|o| LeaderMotionObserver::new(o.gain, o.adaptation, o.leakage)),
             cfg,
             tick: 0,
         }
@@ -157,7 +163,8 @@ impl Agent {
             velocity: own.velocity,
             formation: fp.f,
             formation_dot: fp.f_dot,
-            yaw_estimate: self.yaw.value,
+            yaw_estimate: self.yaw_estimate(),
+            yaw_rate_estimate: self.yaw_observer.map_or(0.0, |o| o.acceleration[0]),
             leader_velocity_estimate: self.position.leader_velocity_estimate(),
             leader_acceleration_estimate: self.position.leader_acceleration_estimate(),
             leader_position_estimate: self
@@ -166,6 +173,11 @@ impl Agent {
             position_disturbance_estimate: self.position.position_disturbance_estimate(),
             sent_ns: 0,
         }
+    }
+
+    /// `psi_i0`: the estimate of (31), or the yaw observer's.
+    fn yaw_estimate(&self) -> f64 {
+        self.yaw_observer.map_or(self.yaw.value, |o| o.velocity[0])
     }
 
     fn check(&self, inp: &AgentInputs) -> Result<(), AgentError> {
@@ -234,12 +246,23 @@ impl Agent {
             dt,
         );
 
-        // Distributed yaw estimate (31); Remark 1 uses this tick's value.
-        let psi_i0 = self.yaw.value;
-        let yaw_dot = self.yaw.derivative(
-            inp.neighbours.iter().map(|s| s.yaw_estimate),
-            inp.leader.map(|r| r.psi0),
-        );
+        // Distributed yaw estimate (31), or the yaw observer; Remark 1 uses this tick's value.
+        let psi_i0 = self.yaw_estimate();
+        let yaw_rates = self.yaw_observer.as_mut().map(|o| {
+            o.estimate(
+                inp.leader.map(|r| ([r.psi0], [r.psi0_dot])),
+                inp.neighbours
+                    .iter()
+                    .map(|s| ([s.yaw_estimate], [s.yaw_rate_estimate])),
+            )
+        });
+        let yaw_dot = match yaw_rates {
+            Some(_) => 0.0,
+            None => self.yaw.derivative(
+                inp.neighbours.iter().map(|s| s.yaw_estimate),
+                inp.leader.map(|r| r.psi0),
+            ),
+        };
         let remark1_yaw = if cfg.remedies.remark1_measured_yaw {
             inp.own.attitude[2]
         } else {
@@ -259,7 +282,10 @@ impl Agent {
             },
             dt,
         );
-        self.yaw.euler_step(yaw_dot, dt);
+        match (self.yaw_observer.as_mut(), &yaw_rates) {
+            (Some(o), Some(rates)) => o.euler_step(rates, dt),
+            _ => self.yaw.euler_step(yaw_dot, dt),
+        }
 
         let uav = cfg.uav_id();
         let command = Command {

@@ -333,7 +333,8 @@ impl BatteryCase {
 
     /// Which of [`ACCELERATION_BUCKETS`] the leader's acceleration falls in.
     fn acceleration_bucket(&self) -> Option<usize> {
-        self.acceleration().map(|a| bucket(&ACCELERATION_BUCKETS, a))
+        self.acceleration()
+            .map(|a| bucket(&ACCELERATION_BUCKETS, a))
     }
 
     /// Which of [`SIZE_BUCKETS`] the swarm falls in.
@@ -675,7 +676,9 @@ fn speed_tables(results: &[CaseResult]) -> String {
         for (k, b) in SPEED_BUCKETS.iter().enumerate() {
             by_speed.push((
                 format!("{}, {dl}", band_label(*b, "m/s")),
-                pick(results, |c| c.speed_bucket() == Some(k) && c.disturbance == d),
+                pick(results, |c| {
+                    c.speed_bucket() == Some(k) && c.disturbance == d
+                }),
             ));
         }
     }
@@ -986,7 +989,11 @@ mod tests {
         assert_eq!(moving.len(), 300);
         let mut peak = [f64::INFINITY, 0.0_f64];
         for c in &moving {
-            let (v, r, a) = (c.speed.unwrap(), c.radius.unwrap(), c.acceleration().unwrap());
+            let (v, r, a) = (
+                c.speed.unwrap(),
+                c.radius.unwrap(),
+                c.acceleration().unwrap(),
+            );
             assert!((SPEED[0]..=SPEED[1]).contains(&v), "{c:?}");
             assert!((RADIUS[0]..=RADIUS[1]).contains(&r), "{c:?}");
             assert!(a <= ACCELERATION_MAX + 1e-12, "{c:?}");
@@ -994,9 +1001,17 @@ mod tests {
         }
         assert!(peak[0] < 0.01 && peak[1] > 1.8, "accelerations {peak:?}");
         for k in 0..SPEED_BUCKETS.len() {
-            assert!(moving.iter().any(|c| c.speed_bucket() == Some(k)), "band {k}");
+            assert!(
+                moving.iter().any(|c| c.speed_bucket() == Some(k)),
+                "band {k}"
+            );
         }
-        assert!(cases.iter().filter(|c| c.speed.is_none()).all(|c| c.radius.is_none()));
+        assert!(
+            cases
+                .iter()
+                .filter(|c| c.speed.is_none())
+                .all(|c| c.radius.is_none())
+        );
     }
 
     #[test]

@@ -26,6 +26,11 @@ pub struct Remedies {
     /// adaptive sliding gain, for the followers' feed-forward in (11) and (16); needs no bound
     /// on the leader's motion. Instead of `leader_velocity_estimator`.
     pub leader_motion_observer: Option<LeaderMotionObserver>,
+    /// The same observer for the desired yaw `psi_0` and its rate, in place of the sign
+    /// estimator (31): the followers' yaw reference is then smooth (the sign term of (31)
+    /// makes its rate jump by `eps2` from tick to tick, which drove the yaw torque from one
+    /// rotor limit to the other).
+    pub yaw_observer: Option<LeaderMotionObserver>,
     /// Disturbance observers: bandwidths (rad/s) per channel.
     #[serde(default)]
     pub disturbance_observer: DisturbanceObserver,
@@ -164,6 +169,7 @@ impl Remedies {
             ));
         }
         section!(v, optional self.leader_motion_observer, dt)?;
+        section!(v, optional self.yaw_observer, dt)?;
         section!(v, self.disturbance_observer)?;
         section!(v, optional self.attitude_command_filter)?;
         section!(v, optional self.leader_position_observer, dt)

@@ -157,8 +157,14 @@ mod tests {
             let (p1, d1, _) = tr.path_at(t + h);
             let (p0, d0, _) = tr.path_at(t - h);
             for l in 0..3 {
-                assert!(((p1[l] - p0[l]) / (2.0 * h) - d[l]).abs() < 1e-8, "{tr:?} {t}");
-                assert!(((d1[l] - d0[l]) / (2.0 * h) - dd[l]).abs() < 1e-8, "{tr:?} {t}");
+                assert!(
+                    ((p1[l] - p0[l]) / (2.0 * h) - d[l]).abs() < 1e-8,
+                    "{tr:?} {t}"
+                );
+                assert!(
+                    ((d1[l] - d0[l]) / (2.0 * h) - dd[l]).abs() < 1e-8,
+                    "{tr:?} {t}"
+                );
             }
         }
     }
@@ -199,7 +205,10 @@ mod tests {
         // Sampled over a period, the peaks are the closed forms sqrt(2) r w and 17/8 r w^2.
         let peak = tr.peak_motion(period, 1e-4);
         assert!((peak.speed - 2f64.sqrt() * r * w).abs() < 1e-9, "{peak:?}");
-        assert!((peak.acceleration - 17.0 / 8.0 * r * w * w).abs() < 1e-6, "{peak:?}");
+        assert!(
+            (peak.acceleration - 17.0 / 8.0 * r * w * w).abs() < 1e-6,
+            "{peak:?}"
+        );
     }
 
     #[test]
