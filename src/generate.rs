@@ -112,10 +112,15 @@ pub enum GenerateError {
     #[error("dt {dt} s: must be finite and > 0")]
     Dt { dt: f64 },
     #[error(
-        "dt {dt} s: paper5-calm's controller needs dt <= {max} s (its leader-position observer, \
-         gain {gain} 1/s, steps by explicit Euler)"
+        "dt {dt} s: paper5-calm's controller needs dt <= {max} s (its {observer}, gain {gain} \
+         1/s, steps by explicit Euler)"
     )]
-    DtTooLong { dt: f64, max: f64, gain: f64 },
+    DtTooLong {
+        dt: f64,
+        max: f64,
+        observer: &'static str,
+        gain: f64,
+    },
     #[error("duration {duration} s: must be finite and at least one tick (dt = {dt} s)")]
     Duration { duration: f64, dt: f64 },
     #[error(
@@ -405,6 +410,24 @@ pub fn generate(spec: &GenerateSpec) -> Result<String, GenerateError> {
     Ok(render::render(spec, &plan))
 }
 
+/// The longest tick the template's software observers allow, and which one sets it: explicit
+/// Euler of the leader-position observer needs `c dt <= 1`, of the leader-motion and yaw
+/// observers `c dt <= 1/2`.
+fn dt_bound(r: &crate::config::Remedies) -> Option<(&'static str, f64, f64)> {
+    let motion = crate::config::MOTION_OBSERVER_MAX_GAIN_DT;
+    [
+        r.leader_position_observer
+            .map(|o| ("leader-position observer", o.gain, 1.0 / o.gain)),
+        r.leader_motion_observer
+            .map(|o| ("leader-motion observer", o.gain, motion / o.gain)),
+        r.yaw_observer
+            .map(|o| ("yaw observer", o.gain, motion / o.gain)),
+    ]
+    .into_iter()
+    .flatten()
+    .min_by(|a, b| a.2.total_cmp(&b.2))
+}
+
 /// Every choice made, before any text is written.
 struct Plan {
     name: String,
@@ -431,13 +454,14 @@ impl Plan {
         validate(spec)?;
         let template = Template::load()?;
         validate_speed(spec, template.scenario.spec.remedies.accel_limit)?;
-        if let Some(o) = template.scenario.spec.remedies.leader_position_observer
-            && o.gain * spec.dt > 1.0
+        if let Some((observer, gain, max)) = dt_bound(&template.scenario.spec.remedies)
+            && spec.dt > max
         {
             return Err(GenerateError::DtTooLong {
                 dt: spec.dt,
-                max: 1.0 / o.gain,
-                gain: o.gain,
+                max,
+                observer,
+                gain,
             });
         }
         let n = spec.uavs;

@@ -624,13 +624,13 @@ fn bad_input_gives_the_documented_errors() {
             "at least one tick",
         ),
         (
-            // Longer than the leader-position observer's explicit Euler allows (c dt <= 1).
+            // Longer than the leader-motion observer's explicit Euler allows (c dt <= 1/2).
             GenerateSpec {
-                dt: 0.02,
+                dt: 0.002,
                 ..spec(5, GraphKind::Ring)
             },
             |e| matches!(e, E::DtTooLong { .. }),
-            "needs dt <= 0.01 s",
+            "needs dt <= 0.001 s (its leader-motion observer, gain 500 1/s",
         ),
         (
             GenerateSpec {

@@ -223,67 +223,47 @@ impl RampDisturbanceObserver {
 
 /// Remedy: a distributed observer of the leader's velocity `n'` and acceleration `n''` that
 /// needs no bound on the leader's motion. The agents that see the leader are pinned to its
-/// `n'`, `n''`; a follower runs, per axis, a consensus on its neighbours' shared estimates,
-/// each level fed forward by the one above it (the chain of the leader-position observer,
-/// one order higher):
+/// `n'`, `n''`; a follower runs, per axis, a linear consensus on its neighbours' shared
+/// estimates, the velocity fed forward by the acceleration (the distributed observer of Hong,
+/// Hu and Gao, Automatica 2006, one order higher than the leader-position observer's):
 ///
-/// - `s_a = mean_j (a_i - a_j)`, `a_i' = -c s_a - kappa_i sgn(s_a)`: the acceleration;
-/// - `s_v = mean_j (nu_i - nu_j)`, `nu_i' = a_i - c s_v`: the velocity, whose rate is the
-///   acceleration estimate, so that the velocity feed-forward of (11) and its rate in
-///   `d alpha/dt` (16) are both smooth;
-/// - `kappa_i' = gamma |s_a| - sigma kappa_i`, `kappa_i >= 0`: the sliding gain adapts to
-///   what the leader's jerk needs (the adaptive-gain consensus of Li, Liu, Ren and Xie, IEEE
-///   TAC 2013, with sigma-modification against the drift that explicit Euler's tick-level
-///   chatter would otherwise cause).
+/// - `a_i' = -c mean_j (a_i - a_j)`: the acceleration;
+/// - `nu_i' = a_i - c mean_j (nu_i - nu_j)`: the velocity, whose rate is the acceleration
+///   estimate, so that the velocity feed-forward of (11) and its rate in `d alpha/dt` (16) are
+///   both smooth.
 ///
-/// The linear part tracks any smooth leader with a lag of `n'''` over `c` per hop; the
-/// sliding part removes that lag on deep graphs once `kappa_i` exceeds `|n'''|` (Cao and Ren,
-/// IEEE TAC 2012), and its chatter is only `kappa_i dt` in the acceleration, not `kappa_i` in
-/// its rate, as it was for the sign estimator of `n'`.
+/// Linear, it has no sign term to chatter: the sign estimator of `n'` converges only for
+/// `eps2 > sup |n''|`, and its rate, which (16) feeds forward, jumps by `eps2` from tick to
+/// tick. This one follows any smooth leader; what it leaves is a lag of the leader's jerk over
+/// `c` times the slowest mode of the graph's normalised grounded Laplacian, which is why `c` is
+/// as fast as explicit Euler allows (`c dt <= 1/2`: every eigenvalue of the step's iteration
+/// matrix is then in `[0, 1]`, on bipartite graphs too).
 ///
-/// The same chain one order lower, on `N = 1` axis, observes the desired yaw `psi_0` and its
-/// rate (`velocity` is then `psi_i0`, `acceleration` its rate): the yaw-observer remedy, in
-/// place of the sign estimator (31) whose rate chatters by `eps2` every tick.
+/// The same chain on `N = 1` axis observes the desired yaw `psi_0` and its rate (`velocity` is
+/// then `psi_i0`, `acceleration` its rate): the yaw-observer remedy, in place of the sign
+/// estimator (31).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LeaderMotionObserver<const N: usize = 3> {
     gain: f64,
-    adaptation: f64,
-    leakage: f64,
     /// `nu_i`, the estimate of `n'`.
     pub velocity: [f64; N],
     /// `a_i`, the estimate of `n''`.
     pub acceleration: [f64; N],
-    /// `kappa_i`, the adaptive sliding gain per axis.
-    pub bound: [f64; N],
 }
 
-/// The rates of one [`LeaderMotionObserver`] step: `nu_i'`, `a_i'` and `kappa_i'` per axis.
+/// The rates of one [`LeaderMotionObserver`] step: `nu_i'` and `a_i'` per axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LeaderMotionRates<const N: usize = 3> {
     pub velocity: [f64; N],
     pub acceleration: [f64; N],
-    pub bound: [f64; N],
-}
-
-impl<const N: usize> Default for LeaderMotionRates<N> {
-    fn default() -> Self {
-        Self {
-            velocity: [0.0; N],
-            acceleration: [0.0; N],
-            bound: [0.0; N],
-        }
-    }
 }
 
 impl<const N: usize> LeaderMotionObserver<N> {
-    pub fn new(gain: f64, adaptation: f64, leakage: f64) -> Self {
+    pub fn new(gain: f64) -> Self {
         Self {
             gain,
-            adaptation,
-            leakage,
             velocity: [0.0; N],
             acceleration: [0.0; N],
-            bound: [0.0; N],
         }
     }
 
@@ -300,16 +280,10 @@ impl<const N: usize> LeaderMotionObserver<N> {
             self.acceleration = n_ddot;
             return LeaderMotionRates {
                 velocity: n_ddot,
-                ..LeaderMotionRates::default()
+                acceleration: [0.0; N],
             };
         }
         let count = neighbours.clone().count();
-        if count == 0 {
-            return LeaderMotionRates {
-                velocity: self.acceleration,
-                ..LeaderMotionRates::default()
-            };
-        }
         let (mut s_v, mut s_a) = ([0.0; N], [0.0; N]);
         for (nu_j, a_j) in neighbours {
             for l in 0..N {
@@ -317,14 +291,15 @@ impl<const N: usize> LeaderMotionObserver<N> {
                 s_a[l] += self.acceleration[l] - a_j[l];
             }
         }
-        let c = self.gain;
-        let m = 1.0 / count as f64;
+        // A follower always has a neighbour (Lemma 1); without one it holds its estimates.
+        let cm = if count == 0 {
+            0.0
+        } else {
+            self.gain / count as f64
+        };
         LeaderMotionRates {
-            velocity: std::array::from_fn(|l| self.acceleration[l] - c * m * s_v[l]),
-            acceleration: std::array::from_fn(|l| -c * m * s_a[l] - self.bound[l] * sgn(s_a[l])),
-            bound: std::array::from_fn(|l| {
-                self.adaptation * (m * s_a[l]).abs() - self.leakage * self.bound[l]
-            }),
+            velocity: std::array::from_fn(|l| self.acceleration[l] - cm * s_v[l]),
+            acceleration: std::array::from_fn(|l| -cm * s_a[l]),
         }
     }
 
@@ -332,7 +307,6 @@ impl<const N: usize> LeaderMotionObserver<N> {
         for l in 0..N {
             self.velocity[l] += dt * rates.velocity[l];
             self.acceleration[l] += dt * rates.acceleration[l];
-            self.bound[l] = (self.bound[l] + dt * rates.bound[l]).max(0.0);
         }
     }
 }

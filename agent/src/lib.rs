@@ -131,7 +131,7 @@ impl Agent {
             yaw_observer: cfg
                 .remedies
                 .yaw_observer
-                .map(|o| LeaderMotionObserver::new(o.gain, o.adaptation, o.leakage)),
+                .map(|o| LeaderMotionObserver::new(o.gain)),
             cfg,
             tick: 0,
         }

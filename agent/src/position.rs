@@ -101,7 +101,7 @@ impl FormationController {
                 .map(|e| [SignConsensusEstimator::new(0.0, e.eps1, e.eps2); 3]),
             leader_motion: remedies
                 .leader_motion_observer
-                .map(|o| LeaderMotionObserver::new(o.gain, o.adaptation, o.leakage)),
+                .map(|o| LeaderMotionObserver::new(o.gain)),
             position_ramp_observer: remedies
                 .disturbance_observer
                 .position_ramp

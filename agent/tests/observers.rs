@@ -1,6 +1,6 @@
-//! The observers of issue 8's remedies, on signals whose answer is known in closed form.
+//! The observers of the remedies, on signals whose answer is known in closed form.
 
-use quadswarm_agent::{LeaderPositionObserver, RampDisturbanceObserver};
+use quadswarm_agent::{LeaderMotionObserver, LeaderPositionObserver, RampDisturbanceObserver};
 
 const DT: f64 = 1e-3;
 
@@ -119,4 +119,105 @@ fn the_leader_position_observer_converges_on_a_path() {
     assert!(error_at[0] > 1.0, "{error_at:?}");
     assert!(error_at.windows(2).all(|w| w[1] < w[0]), "{error_at:?}");
     assert!(*error_at.last().unwrap() < 1e-3, "{error_at:?}");
+}
+
+/// Ticks the leader-motion observers of a graph one step, as the runtimes do: every agent's
+/// shared estimates are read before any of them steps; agent 0 sees the leader.
+fn step_motion_observers<const N: usize>(
+    agents: &mut [LeaderMotionObserver<N>],
+    neighbours: &[Vec<usize>],
+    leader: ([f64; N], [f64; N]),
+) {
+    let shared: Vec<([f64; N], [f64; N])> = agents
+        .iter()
+        .map(|a| (a.velocity, a.acceleration))
+        .collect();
+    for (i, agent) in agents.iter_mut().enumerate() {
+        let seen = (i == 0).then_some(leader);
+        let rates = agent.estimate(seen, neighbours[i].iter().map(|&j| shared[j]));
+        agent.euler_step(&rates, DT);
+    }
+}
+
+/// One follower beside the leader-linked agent, the leader's jerk `J` constant (`n''` a ramp):
+/// the follower's estimates lag by the discrete closed forms (one tick of delay in the shared
+/// data, explicit Euler): `e_a = J (1/c + dt)` and `e_v = e_a / c + J dt / (2 c) + J dt^2 / 2`,
+/// which tend to the continuous `J / c` and `J / c^2` as `dt -> 0`.
+#[test]
+fn the_leader_motion_observer_lags_a_constant_jerk_by_its_closed_form() {
+    let c = 500.0;
+    let (v0, a0, jerk) = ([0.4, -1.0, 0.1], [0.2, 0.3, -0.1], [0.5, -0.8, 0.25]);
+    let n_dot = |t: f64| std::array::from_fn(|l| v0[l] + a0[l] * t + jerk[l] * t * t / 2.0);
+    let n_ddot = |t: f64| std::array::from_fn(|l| a0[l] + jerk[l] * t);
+    let mut agents = [LeaderMotionObserver::<3>::new(c); 2];
+    let graph = [vec![1], vec![0]];
+    let ticks = 2000;
+    for k in 0..ticks {
+        let t = k as f64 * DT;
+        step_motion_observers(&mut agents, &graph, (n_dot(t), n_ddot(t)));
+    }
+    let t = ticks as f64 * DT;
+    let (nd, ndd): ([f64; 3], [f64; 3]) = (n_dot(t), n_ddot(t));
+    for l in 0..3 {
+        let j = jerk[l];
+        let e_a = j * (1.0 / c + DT);
+        let e_v = e_a / c + j * DT / (2.0 * c) + j * DT * DT / 2.0;
+        let (got_a, got_v) = (
+            ndd[l] - agents[1].acceleration[l],
+            nd[l] - agents[1].velocity[l],
+        );
+        assert!(
+            (got_a - e_a).abs() < 1e-12,
+            "axis {l}: acceleration lag {got_a}, closed form {e_a}"
+        );
+        assert!(
+            (got_v - e_v).abs() < 1e-12,
+            "axis {l}: velocity lag {got_v}, closed form {e_v}"
+        );
+    }
+}
+
+/// A leader of constant acceleration (and a yaw of constant rate) on a path 1-2-3-4-5 pinned at
+/// UAV 1: every follower's estimate becomes exact, however deep, and stays so; a sign
+/// estimator would still be chattering by `eps2 dt` per tick.
+#[test]
+fn the_leader_motion_observer_is_exact_for_a_constant_acceleration_on_a_path() {
+    let graph: Vec<Vec<usize>> = vec![vec![1], vec![0, 2], vec![1, 3], vec![2, 4], vec![3]];
+    let mut motion = [LeaderMotionObserver::<3>::new(500.0); 5];
+    let mut yaw = [LeaderMotionObserver::<1>::new(500.0); 5];
+    let (v0, a) = ([1.0, -0.5, 0.2], [0.8, 0.3, 0.0]);
+    let (psi0, rate) = (0.3, 0.9);
+    let ticks = 20_000;
+    for k in 0..ticks {
+        let t = k as f64 * DT;
+        let n_dot = std::array::from_fn(|l| v0[l] + a[l] * t);
+        step_motion_observers(&mut motion, &graph, (n_dot, a));
+        step_motion_observers(&mut yaw, &graph, ([psi0 + rate * t], [rate]));
+    }
+    let t = ticks as f64 * DT;
+    for (i, (m, y)) in motion.iter().zip(&yaw).enumerate().skip(1) {
+        for l in 0..3 {
+            assert!(
+                (m.acceleration[l] - a[l]).abs() < 1e-9,
+                "UAV {}: {m:?}",
+                i + 1
+            );
+            // The pinned agent shares n' predicted by Euler along n'': exact here.
+            assert!(
+                (m.velocity[l] - (v0[l] + a[l] * t)).abs() < 1e-9,
+                "UAV {}: {m:?}",
+                i + 1
+            );
+        }
+        assert!(
+            (y.velocity[0] - (psi0 + rate * t)).abs() < 1e-9,
+            "UAV {}: {y:?}",
+            i + 1
+        );
+        assert!(
+            (y.acceleration[0] - rate).abs() < 1e-9,
+            "UAV {}: {y:?}",
+            i + 1
+        );
+    }
 }

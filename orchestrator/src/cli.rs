@@ -346,6 +346,10 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             say(format_args!(
                 "eigenvalues of L + D (Lemma 1: all > 0): {ev:.4?}"
             ));
+            say(format_args!(
+                "{}",
+                quadswarm::scenario::Feasibility::of(&s).describe()
+            ));
             Ok(ExitCode::SUCCESS)
         }
     }

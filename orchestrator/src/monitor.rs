@@ -2,7 +2,7 @@
 
 use quadswarm::Scenario;
 use quadswarm::math::{formation_error, norm3};
-use quadswarm::scenario::Formation;
+use quadswarm::scenario::{Feasibility, Formation};
 use serde::Serialize;
 
 use crate::frame::SwarmFrame;
@@ -50,11 +50,17 @@ pub struct UavSummary {
     pub window_max: f64,
     pub window_first_half_max: f64,
     pub window_second_half_max: f64,
+    /// The least error over the window's second half (m; infinite before it).
+    pub window_second_half_min: f64,
     pub peak_thrust: f64,
     pub peak_torque: [f64; 3],
     pub peak_tilt_deg: f64,
     pub saturated_ticks: u32,
     pub converged: bool,
+    /// Within the tolerance, but its second half peaks above the first by more than the growth
+    /// allowance while also falling back below the first half's peak: a bounded oscillation
+    /// (a limit cycle), not a growing error. It counts as converged, and the verdict says so.
+    pub bounded_oscillation: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -77,7 +83,32 @@ pub struct Summary {
     pub window: (f64, f64),
     pub lemma1_min_eigenvalue: f64,
     pub divergence: Option<Divergence>,
+    /// Why the leader's path cannot be flown (`quadswarm check` says it too); empty if it can.
+    pub infeasible: Vec<String>,
     pub uavs: Vec<UavSummary>,
+}
+
+/// How a UAV's error moves over the check window, for `require_falling`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Trend {
+    /// The second half peaks no higher than the first (plus the growth allowance).
+    Falling,
+    /// The second half peaks higher, but also comes back below the first half's peak: a
+    /// bounded oscillation. A growing error stays above where it was.
+    Oscillating,
+    Growing,
+}
+
+impl Trend {
+    pub fn of(u: &UavSummary, allowance: f64) -> Self {
+        if u.window_second_half_max <= u.window_first_half_max + allowance {
+            Self::Falling
+        } else if u.window_second_half_min < u.window_first_half_max - allowance {
+            Self::Oscillating
+        } else {
+            Self::Growing
+        }
+    }
 }
 
 /// Watches every tick; decides converged / not converged / diverged.
@@ -99,6 +130,7 @@ pub struct SwarmMonitor {
     divergence: Option<Divergence>,
     scenario: String,
     lemma1: f64,
+    infeasible: Vec<String>,
 }
 
 impl SwarmMonitor {
@@ -119,6 +151,7 @@ impl SwarmMonitor {
             uavs: (0..s.uavs())
                 .map(|i| UavSummary {
                     uav: i as u32 + 1,
+                    window_second_half_min: f64::INFINITY,
                     ..Default::default()
                 })
                 .collect(),
@@ -127,6 +160,7 @@ impl SwarmMonitor {
             divergence: None,
             scenario: s.spec.name.clone(),
             lemma1: s.graph.lemma1_min_eigenvalue(),
+            infeasible: Feasibility::of(s).problems(),
         }
     }
 
@@ -167,6 +201,7 @@ impl SwarmMonitor {
                     u.window_first_half_max = u.window_first_half_max.max(e);
                 } else {
                     u.window_second_half_max = u.window_second_half_max.max(e);
+                    u.window_second_half_min = u.window_second_half_min.min(e);
                 }
             }
             u.peak_thrust = u.peak_thrust.max(cmd.thrust.abs());
@@ -274,9 +309,14 @@ impl SwarmMonitor {
         let whole_run = completed && self.divergence.is_none();
         for (u, &e) in self.uavs.iter_mut().zip(&self.last_error) {
             u.final_error = e;
-            let falling = !self.require_falling
-                || u.window_second_half_max <= u.window_first_half_max + self.growth_allowance;
-            u.converged = whole_run && u.window_max < self.tolerance && falling;
+            let within = whole_run && u.window_max < self.tolerance;
+            let trend = if self.require_falling {
+                Trend::of(u, self.growth_allowance)
+            } else {
+                Trend::Falling
+            };
+            u.bounded_oscillation = within && trend == Trend::Oscillating;
+            u.converged = within && trend != Trend::Growing;
         }
         let outcome = if self.divergence.is_some() {
             Outcome::Diverged
@@ -296,7 +336,51 @@ impl SwarmMonitor {
             window: (self.settle, self.duration),
             lemma1_min_eigenvalue: self.lemma1,
             divergence: self.divergence,
+            infeasible: self.infeasible,
             uavs: self.uavs,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn halves(first_max: f64, second_min: f64, second_max: f64) -> UavSummary {
+        UavSummary {
+            window_first_half_max: first_max,
+            window_second_half_min: second_min,
+            window_second_half_max: second_max,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_limit_cycle_is_told_from_a_growing_error() {
+        let allowance = 0.0005;
+        // Settling, or flat at its floor.
+        assert_eq!(
+            Trend::of(&halves(0.004, 0.001, 0.003), allowance),
+            Trend::Falling
+        );
+        assert_eq!(
+            Trend::of(&halves(0.004, 0.001, 0.0044), allowance),
+            Trend::Falling
+        );
+        // A limit cycle between 1 and 6 mm whose highest peak fell in the second half.
+        assert_eq!(
+            Trend::of(&halves(0.005, 0.001, 0.006), allowance),
+            Trend::Oscillating
+        );
+        // A ramp: the second half starts where the first ended and stays above it.
+        assert_eq!(
+            Trend::of(&halves(0.005, 0.005, 0.01), allowance),
+            Trend::Growing
+        );
+        // A slow oscillation on a rising trend never comes back down to where it was.
+        assert_eq!(
+            Trend::of(&halves(0.005, 0.0047, 0.009), allowance),
+            Trend::Growing
+        );
     }
 }

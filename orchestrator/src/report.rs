@@ -4,6 +4,36 @@ use std::fmt::Write;
 
 use crate::monitor::{Outcome, REPORT_TIMES, Summary};
 
+/// `; UAVs 3 and 7 in a bounded oscillation ...` when some UAV's error is within the tolerance
+/// but oscillating rather than settling (empty otherwise).
+fn oscillating(summary: &Summary) -> String {
+    let ids: Vec<String> = summary
+        .uavs
+        .iter()
+        .filter(|u| u.bounded_oscillation)
+        .map(|u| u.uav.to_string())
+        .collect();
+    if ids.is_empty() {
+        return String::new();
+    }
+    let (lo, hi) = summary.uavs.iter().filter(|u| u.bounded_oscillation).fold(
+        (f64::INFINITY, 0.0_f64),
+        |(lo, hi), u| {
+            (
+                lo.min(u.window_second_half_min),
+                hi.max(u.window_second_half_max),
+            )
+        },
+    );
+    format!(
+        "; UAV{} {} in a bounded oscillation within it ({:.4}-{:.4} m), not settling",
+        if ids.len() == 1 { "" } else { "s" },
+        ids.join(", "),
+        lo,
+        hi
+    )
+}
+
 pub fn render(summary: &Summary) -> String {
     let mut s = String::new();
     let times: Vec<f64> = REPORT_TIMES
@@ -40,18 +70,28 @@ pub fn render(summary: &Summary) -> String {
             u.peak_thrust,
             u.peak_tilt_deg,
             u.saturated_ticks,
-            if u.converged { "ok" } else { "FAIL" }
+            match (u.converged, u.bounded_oscillation) {
+                (true, true) => "ok (oscillating)",
+                (true, false) => "ok",
+                (false, _) => "FAIL",
+            }
         );
     }
     let (a, b) = summary.window;
     let verdict = match summary.outcome {
         Outcome::Converged => format!(
-            "CONVERGED: every UAV's formation error over [{a}, {b}] s is below {} m",
-            summary.tolerance
+            "CONVERGED: every UAV's formation error over [{a}, {b}] s is below {} m{}",
+            summary.tolerance,
+            oscillating(summary)
         ),
         Outcome::NotConverged => format!(
             "NOT CONVERGED: some UAV's formation error over [{a}, {b}] s is not below {} m{}",
-            summary.tolerance, ""
+            summary.tolerance,
+            if summary.infeasible.is_empty() {
+                ""
+            } else {
+                " (an infeasible path)"
+            }
         ),
         Outcome::Diverged => format!(
             "DIVERGED: {}",
@@ -66,5 +106,15 @@ pub fn render(summary: &Summary) -> String {
         ),
     };
     let _ = writeln!(s, "{verdict}");
+    // A path the vehicles cannot fly is the reason, not the controller.
+    if matches!(summary.outcome, Outcome::NotConverged | Outcome::Diverged)
+        && !summary.infeasible.is_empty()
+    {
+        let _ = writeln!(
+            s,
+            "the path is infeasible for this swarm: {}",
+            summary.infeasible.join("; ")
+        );
+    }
     s
 }

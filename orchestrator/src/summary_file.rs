@@ -36,6 +36,8 @@ pub struct SummaryFile<'a> {
     pub window: (f64, f64),
     pub lemma1_min_eigenvalue: f64,
     pub divergence: Option<&'a Divergence>,
+    /// Why the leader's path cannot be flown by this swarm (empty if it can).
+    pub infeasible: &'a [String],
     pub uavs: Vec<UavFile>,
 }
 
@@ -56,6 +58,8 @@ pub struct UavFile {
     pub peak_tilt_deg: f64,
     pub saturated_ticks: u32,
     pub converged: bool,
+    /// Converged as a bounded oscillation within the tolerance, not settling.
+    pub bounded_oscillation: bool,
 }
 
 impl<'a> SummaryFile<'a> {
@@ -80,6 +84,7 @@ impl<'a> SummaryFile<'a> {
             window: s.window,
             lemma1_min_eigenvalue: s.lemma1_min_eigenvalue,
             divergence: s.divergence.as_ref(),
+            infeasible: &s.infeasible,
             uavs: s
                 .uavs
                 .iter()
@@ -95,6 +100,7 @@ impl<'a> SummaryFile<'a> {
                     peak_tilt_deg: u.peak_tilt_deg,
                     saturated_ticks: u.saturated_ticks,
                     converged: u.converged,
+                    bounded_oscillation: u.bounded_oscillation,
                 })
                 .collect(),
         }

@@ -66,7 +66,8 @@ pub use initial::InitialSection;
 pub use output::OutputSection;
 pub use remedies::{
     CommandFilter, DisturbanceObserver, EstimatorGains, LeaderMotionObserver,
-    LeaderPositionObserver, Leakage, PerEstimate, Projection, Remedies,
+    LeaderPositionObserver, Leakage, MOTION_OBSERVER_MAX_GAIN_DT, PerEstimate, Projection,
+    Remedies,
 };
 pub use scenario::Scenario;
 pub use trajectory::{PathSpec, TrajectorySection, YawSpec};

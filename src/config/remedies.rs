@@ -22,9 +22,9 @@ pub struct Remedies {
     pub projection: Projection,
     /// Distributed estimate of the leader's velocity `n'` for the followers' feed-forward.
     pub leader_velocity_estimator: Option<EstimatorGains>,
-    /// Distributed observer of the leader's velocity `n'` and acceleration `n''` with an
-    /// adaptive sliding gain, for the followers' feed-forward in (11) and (16); needs no bound
-    /// on the leader's motion. Instead of `leader_velocity_estimator`.
+    /// Distributed observer of the leader's velocity `n'` and acceleration `n''`, for the
+    /// followers' feed-forward in (11) and (16); needs no bound on the leader's motion.
+    /// Instead of `leader_velocity_estimator`.
     pub leader_motion_observer: Option<LeaderMotionObserver>,
     /// The same observer for the desired yaw `psi_0` and its rate, in place of the sign
     /// estimator (31): the followers' yaw reference is then smooth (the sign term of (31)
@@ -66,19 +66,14 @@ pub struct LeaderPositionObserver {
     pub tracking: f64,
 }
 
-/// The leader-motion observer remedy (`agent::LeaderMotionObserver`): followers estimate `n'`
-/// and `n''` by consensus, `a_i' = -c s_a - kappa_i sgn(s_a)`, `nu_i' = a_i - c s_v`, with the
-/// sliding gain adapting as `kappa_i' = gamma |s_a| - sigma kappa_i`.
+/// The leader-motion and yaw observer remedies (`agent::LeaderMotionObserver`): followers
+/// estimate `n'` and `n''` (or `psi_0` and `psi_0'`) by a linear consensus on their
+/// neighbours' estimates, `a_i' = -c mean_j (a_i - a_j)`, `nu_i' = a_i - c mean_j (nu_i - nu_j)`.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LeaderMotionObserver {
-    /// Consensus rate `c` (1/s) of both levels.
+    /// Consensus rate `c` (1/s) of both levels; `c dt <= 1/2`.
     pub gain: f64,
-    /// Adaptation rate `gamma` (1/s) of the sliding gain `kappa_i` (m/s^3).
-    pub adaptation: f64,
-    /// Leakage `sigma` (1/s) of `kappa_i`, so that it follows the jerk the leader needs now
-    /// instead of keeping the largest ever seen.
-    pub leakage: f64,
 }
 
 /// One optional value per adaptive estimate of (13), (19), (36), (43): the leakage rates
@@ -216,17 +211,22 @@ impl CommandFilter {
     }
 }
 
+/// The largest `c dt` the leader-motion and yaw observers accept.
+pub const MOTION_OBSERVER_MAX_GAIN_DT: f64 = 0.5;
+
 impl LeaderMotionObserver {
     fn validate(&self, v: &Validator, dt: f64) -> Result<(), ConfigError> {
         let gain = field!(self.gain);
         v.positive(gain)?;
-        v.non_negative(field!(self.adaptation))?;
-        v.non_negative(field!(self.leakage))?;
-        // As for the leader-position observer: explicit Euler of a consensus on the mean.
-        if self.gain * dt > 1.0 {
+        // Explicit Euler of a consensus on the mean with two chained levels: `c dt <= 1/2`
+        // keeps every eigenvalue of the step in [0, 1] on any graph (bipartite ones too).
+        if self.gain * dt > MOTION_OBSERVER_MAX_GAIN_DT {
             return Err(v.invalid(
                 gain.0,
-                format!("must be at most 1 / dt = {} (explicit Euler)", 1.0 / dt),
+                format!(
+                    "must be at most 1 / (2 dt) = {} (explicit Euler)",
+                    MOTION_OBSERVER_MAX_GAIN_DT / dt
+                ),
             ));
         }
         Ok(())

@@ -4,10 +4,12 @@
 
 mod delta;
 mod disturbance;
+mod feasibility;
 mod formation;
 mod trajectory;
 
 pub use delta::DeltaSchedule;
 pub use disturbance::{Disturbance, DisturbanceSample};
+pub use feasibility::Feasibility;
 pub use formation::{Formation, FormationPoint};
 pub use trajectory::{DesiredTrajectory, PeakMotion};
