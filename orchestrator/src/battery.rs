@@ -354,14 +354,22 @@ fn bucket(buckets: &[[f64; 2]], x: f64) -> usize {
         .unwrap_or(buckets.len() - 1)
 }
 
-/// A radius (m, whole centimetres) for `speed` on `trajectory` that keeps its peak acceleration
-/// within [`ACCELERATION_MAX`], uniform over what is left of [`RADIUS`].
+/// A radius (m, whole centimetres) for `speed` on `trajectory`: the peak acceleration is drawn
+/// uniformly (in thousandths) over what [`RADIUS`] allows at that speed, capped at
+/// [`ACCELERATION_MAX`], and the radius is the one that gives it, rounded up to the
+/// centimetre (so the acceleration flown is at most the one drawn).
 fn draw_radius(rng: &mut ChaCha8Rng, trajectory: TrajectoryKind, speed: f64) -> f64 {
-    let per = f64::from(STEPS);
-    // The smallest radius at which the path needs no more than ACCELERATION_MAX.
-    let tightest = peak_acceleration(trajectory, speed, 1.0) / ACCELERATION_MAX;
-    let low = ((tightest * per).ceil() / per).max(RADIUS[0]);
-    draw_hundredths(rng, low, RADIUS[1])
+    // peak_acceleration is k v^2 / r: at r = 1 it is k v^2.
+    let at_unit_radius = peak_acceleration(trajectory, speed, 1.0);
+    let (lo, hi) = (
+        at_unit_radius / RADIUS[1],
+        (at_unit_radius / RADIUS[0]).min(ACCELERATION_MAX),
+    );
+    let per = 1000.0;
+    let (lo, hi) = ((lo * per).ceil() as u64, (hi * per).floor() as u64);
+    let accel = (lo + below(rng, hi.saturating_sub(lo) + 1)) as f64 / per;
+    let cm = f64::from(STEPS);
+    ((at_unit_radius / accel * cm).ceil() / cm).clamp(RADIUS[0], RADIUS[1])
 }
 
 /// Issue 8's bound on the window max (m) of a case with `disturbance`.

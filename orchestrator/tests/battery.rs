@@ -1,7 +1,8 @@
 //! `quadswarm battery`: the case list is a pure function of the seed and covers every class and
 //! the whole of each parameter range; a small battery run by the real binary adds up, and
-//! gives the same bytes on one thread and on two; and issue 8's targets hold on a sample of
-//! full-length cases from a seed the recommended controller was not tuned on.
+//! gives the same bytes on one thread and on two; and the battery's targets hold on a sample
+//! of full-length cases, every leader-speed band among them, from a seed the recommended
+//! controller was not tuned on.
 
 mod common;
 
@@ -14,8 +15,8 @@ use quadswarm::config::DisturbanceKind;
 
 use quadswarm::generate::{GraphKind, TrajectoryKind, generate};
 use quadswarm_orchestrator::battery::{
-    self, BatteryCase, BatterySpec, CSV_HEADER, DISTURBANCES, LEADER_LINKS, MASS, OFFSET_MAX, UAVS,
-    YAW_RATE_MAX,
+    self, ACCELERATION_MAX, BatteryCase, BatterySpec, CSV_HEADER, DISTURBANCES, LEADER_LINKS, MASS,
+    OFFSET_MAX, RADIUS, SPEED, SPEED_BUCKETS, UAVS, YAW_RATE_MAX,
 };
 
 use common::{quadswarm, text};
@@ -83,7 +84,7 @@ fn the_cases_cover_every_class_and_each_range() {
     for t in TrajectoryKind::ALL {
         assert_eq!(
             cases.iter().filter(|c| c.trajectory == t).count(),
-            50,
+            40,
             "{t}"
         );
     }
@@ -132,6 +133,30 @@ fn the_cases_cover_every_class_and_each_range() {
     );
     assert!(cases.iter().all(|c| c.mass[0] <= c.mass[1]));
     assert!(cases.iter().all(|c| c.leader_links <= c.uavs));
+    let moving: Vec<BatteryCase> = cases
+        .iter()
+        .filter(|c| c.trajectory.has_speed())
+        .cloned()
+        .collect();
+    assert_eq!(moving.len(), 120);
+    within(
+        range(&moving, |c| c.speed.expect("a speed")),
+        SPEED,
+        0.1,
+        "speed",
+    );
+    within(
+        range(&moving, |c| c.radius.expect("a radius")),
+        RADIUS,
+        1.0,
+        "radius",
+    );
+    within(
+        range(&moving, |c| c.acceleration().expect("an acceleration")),
+        [0.0, ACCELERATION_MAX],
+        0.2,
+        "acceleration",
+    );
 }
 
 #[test]
@@ -143,6 +168,20 @@ fn every_case_generates_a_scenario_that_loads() {
         assert_eq!(s.uavs(), case.uavs, "{}", case.name());
         assert_eq!(s.spec.graph.leader.len(), case.leader_links);
         assert_eq!(s.spec.trajectory.yaw.rate, case.yaw_rate);
+        // The leader flies the drawn speed (every path has its peak speed at t = 0, the
+        // lemniscate at its crossing) and needs no more than the acceleration drawn for.
+        let peak =
+            quadswarm::scenario::DesiredTrajectory::new(&s.spec.trajectory).peak_motion(2.0, 1e-3);
+        if let (Some(v), Some(a)) = (case.speed, case.acceleration()) {
+            let horizontal = if case.trajectory == TrajectoryKind::Helix {
+                (peak.speed.powi(2) - 0.01).sqrt()
+            } else {
+                peak.speed
+            };
+            assert!((horizontal - v).abs() < 1e-6, "{}: {peak:?}", case.name());
+            assert!(peak.acceleration <= a + 1e-9, "{}: {peak:?}", case.name());
+            assert!(a <= ACCELERATION_MAX + 1e-9, "{}", case.name());
+        }
         assert_eq!(s.spec.disturbance.kind, case.disturbance);
         assert_eq!(s.ticks, 120_000);
         assert!(
@@ -249,6 +288,15 @@ fn a_small_battery_adds_up_and_does_not_depend_on_the_threads() {
         let n: usize = labels.iter().map(|l| row(&md, l)[0]).sum();
         assert_eq!(n, 20, "by {what}");
     }
+    let speed_rows: usize = ["calm", "paper"]
+        .iter()
+        .flat_map(|d| {
+            let bands = SPEED_BUCKETS.map(|[lo, hi]| format!("{lo}-{hi} m/s, {d}"));
+            std::iter::once(format!("hover, polynomial, {d}")).chain(bands)
+        })
+        .map(|l| row(&md, &l)[0])
+        .sum();
+    assert_eq!(speed_rows, 20, "by leader speed");
     let within: usize = row(&md, "all")[4];
     assert_eq!(r1.status.code(), Some(if within == 20 { 0 } else { 3 }));
 
@@ -264,16 +312,22 @@ fn a_small_battery_adds_up_and_does_not_depend_on_the_threads() {
     assert_eq!(rows.len(), 20);
     for (k, r) in rows.iter().enumerate() {
         assert_eq!(r[0], k.to_string(), "rows in case order");
-        let diverged = &r[13] == "diverged";
+        let diverged = &r[16] == "diverged";
         assert_eq!(
-            r[15].is_empty(),
+            r[18].is_empty(),
             diverged,
             "window max unless diverged: {r:?}"
         );
         assert_eq!(
-            r[17].is_empty(),
+            r[20].is_empty(),
             !diverged,
             "divergence text iff diverged: {r:?}"
+        );
+        let moving = ["circle", "helix", "lemniscate"].contains(&&r[5]);
+        assert_eq!(
+            !r[11].is_empty(),
+            moving,
+            "a speed iff a moving path: {r:?}"
         );
     }
     let _ = std::fs::remove_dir_all(&one);
@@ -303,18 +357,27 @@ fn bad_battery_flags_are_refused() {
     assert!(!out.exists(), "nothing written for a refused battery");
 }
 
-/// Issue 8's CI sample: 40 full-length cases (every graph x path x disturbance combination
+/// The battery's CI sample: 50 full-length cases (every graph x path x disturbance combination
 /// once) from seed 7, which no tuning looked at, flown with the recommended controller that
-/// `quadswarm new` writes. The targets are checked on the raw results, not on the table.
+/// `quadswarm new` writes; its moving paths hold every leader-speed band. The targets are
+/// checked on the raw results, not on the table.
 #[test]
 fn the_recommended_controller_meets_the_targets_on_a_sample() {
     let spec = BatterySpec {
         jobs: battery::default_jobs(),
-        ..spec(40, 7)
+        ..spec(50, 7)
     };
+    for (k, [lo, hi]) in SPEED_BUCKETS.iter().enumerate() {
+        let n = battery::scenarios(&spec)
+            .iter()
+            .filter_map(|c| c.speed)
+            .filter(|&v| v >= *lo && (v < *hi || k == SPEED_BUCKETS.len() - 1))
+            .count();
+        assert!(n >= 2, "the sample has {n} cases at {lo}-{hi} m/s");
+    }
     let never = AtomicBool::new(false);
     let results = battery::run_battery(&spec, &never, &|_| {}).expect("the battery runs");
-    assert_eq!(results.len(), 40);
+    assert_eq!(results.len(), 50);
     let classes: BTreeSet<_> = results
         .iter()
         .map(|r| {
@@ -323,7 +386,7 @@ fn the_recommended_controller_meets_the_targets_on_a_sample() {
             (c.graph.name(), c.trajectory.name(), disturbance)
         })
         .collect();
-    assert_eq!(classes.len(), 40, "every combination once");
+    assert_eq!(classes.len(), 50, "every combination once");
     for r in &results {
         let c = &r.case;
         assert!(
