@@ -65,16 +65,10 @@ impl DesiredTrajectory {
             let t = k as f64 * dt;
             let (_, v, a) = self.path_at(t);
             let (speed, accel) = (norm(v), norm(a));
-            if speed > peak.speed {
-                peak.speed = speed;
-            }
-            if accel > peak.acceleration {
-                peak.acceleration = accel;
-                peak.acceleration_vector = a;
-                peak.acceleration_time = t;
-            }
-            for l in 0..3 {
-                peak.axis_acceleration[l] = peak.axis_acceleration[l].max(a[l].abs());
+            peak.speed = peak.speed.max(speed);
+            peak.acceleration = peak.acceleration.max(accel);
+            for (peak_l, a_l) in peak.axis_acceleration.iter_mut().zip(a) {
+                *peak_l = peak_l.max(a_l.abs());
             }
         }
         peak
@@ -88,9 +82,6 @@ pub struct PeakMotion {
     pub speed: f64,
     /// `max |n''|` (m/s^2).
     pub acceleration: f64,
-    /// `n''` where `|n''|` peaks, and when (s).
-    pub acceleration_vector: [f64; 3],
-    pub acceleration_time: f64,
     /// `max |n_l''|` per axis (m/s^2).
     pub axis_acceleration: [f64; 3],
 }
