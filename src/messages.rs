@@ -101,12 +101,16 @@ pub struct SharedData {
     pub formation: [f64; 3],
     pub formation_dot: [f64; 3],
     pub yaw_estimate: f64,
-    /// Estimate of the desired yaw's rate `psi_0'` (zero unless the yaw-observer remedy is on).
+    /// Estimates of the desired yaw's rate `psi_0'` and of its rate (zero unless the
+    /// yaw-observer remedy is on).
     pub yaw_rate_estimate: f64,
+    pub yaw_acceleration_estimate: f64,
     pub leader_velocity_estimate: [f64; 3],
     /// Estimate of the leader's acceleration `n''` (zero unless the leader-motion observer
     /// remedy is on).
     pub leader_acceleration_estimate: [f64; 3],
+    /// Estimate of the leader's jerk (zero unless the leader-motion observer remedy is on).
+    pub leader_jerk_estimate: [f64; 3],
     /// Estimate of the leader's position `n` (zero unless the leader-position observer remedy
     /// is on).
     pub leader_position_estimate: [f64; 3],

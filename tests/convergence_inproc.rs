@@ -47,10 +47,15 @@ fn disturbed_swarm_with_remedies_stays_below_5_cm() {
     let s = run("paper5.toml");
     assert_eq!(s.ticks_run, 120_000);
     assert!(s.divergence.is_none());
-    assert_eq!(s.outcome, Outcome::Converged, "within the 1 m bound");
+    // paper5's own verdict now asks for 0.05 m: a regression fails the default run.
+    assert_eq!(s.tolerance, 0.05);
+    assert_eq!(
+        s.outcome,
+        Outcome::Converged,
+        "within paper5's 0.05 m tolerance"
+    );
     for u in &s.uavs {
-        // Issue 8's target for paper5 is 0.05 m; the recommended remedies reach 0.009 m
-        // (docs/control.md), the earlier set 0.14 m.
+        // The recommended remedies reach 0.008 m (docs/control.md), the earlier set 0.14 m.
         assert!(
             u.window_max < 0.05,
             "UAV {}: {} m over [110, 120] s",

@@ -630,7 +630,7 @@ fn bad_input_gives_the_documented_errors() {
                 ..spec(5, GraphKind::Ring)
             },
             |e| matches!(e, E::DtTooLong { .. }),
-            "needs dt <= 0.001 s (its leader-motion observer, gain 500 1/s",
+            "needs dt <= 0.00125 s (its leader-motion observer, gain 400 1/s",
         ),
         (
             GenerateSpec {

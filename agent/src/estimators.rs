@@ -221,26 +221,29 @@ impl RampDisturbanceObserver {
     }
 }
 
-/// Remedy: a distributed observer of the leader's velocity `n'` and acceleration `n''` that
-/// needs no bound on the leader's motion. The agents that see the leader are pinned to its
-/// `n'`, `n''`; a follower runs, per axis, a linear consensus on its neighbours' shared
-/// estimates, the velocity fed forward by the acceleration (the distributed observer of Hong,
-/// Hu and Gao, Automatica 2006, one order higher than the leader-position observer's):
+/// Remedy: a distributed observer of the leader's velocity `n'`, acceleration `n''` and jerk
+/// `n'''` that needs no bound on the leader's motion. The agents that see the leader are
+/// pinned to its `n'`, `n''` and, as the backward difference of the `n''` they receive, `n'''`;
+/// a follower runs, per axis, a linear consensus on its neighbours' shared estimates, each level
+/// fed forward by the one above it (the distributed observer of Hong, Hu and Gao, Automatica
+/// 2006, two orders higher than the leader-position observer's):
 ///
-/// - `a_i' = -c mean_j (a_i - a_j)`: the acceleration;
+/// - `j_i' = -c mean_j (j_i - j_j)`: the jerk;
+/// - `a_i' = j_i - c mean_j (a_i - a_j)`: the acceleration;
 /// - `nu_i' = a_i - c mean_j (nu_i - nu_j)`: the velocity, whose rate is the acceleration
 ///   estimate, so that the velocity feed-forward of (11) and its rate in `d alpha/dt` (16) are
 ///   both smooth.
 ///
 /// Linear, it has no sign term to chatter: the sign estimator of `n'` converges only for
 /// `eps2 > sup |n''|`, and its rate, which (16) feeds forward, jumps by `eps2` from tick to
-/// tick. This one follows any smooth leader; what it leaves is a lag of the leader's jerk over
-/// `c` times the slowest mode of the graph's normalised grounded Laplacian, which is why `c` is
-/// as fast as explicit Euler allows (`c dt <= 1/2`: every eigenvalue of the step's iteration
-/// matrix is then in `[0, 1]`, on bipartite graphs too).
+/// tick. This one follows any smooth leader. What it leaves is a lag of the leader's snap
+/// `n''''` over `c` times the slowest mode of the graph's normalised grounded Laplacian, in the
+/// jerk, which reaches the acceleration divided by that again: on a deep graph the third level
+/// is what keeps the lag small. `c` is as fast as explicit Euler allows (`c dt <= 1/2`: every
+/// eigenvalue of a level's iteration matrix is then in `[0, 1]`, on bipartite graphs too).
 ///
-/// The same chain on `N = 1` axis observes the desired yaw `psi_0` and its rate (`velocity` is
-/// then `psi_i0`, `acceleration` its rate): the yaw-observer remedy, in place of the sign
+/// The same chain on `N = 1` axis observes the desired yaw `psi_0` and its rates (`velocity`
+/// is then `psi_i0`, `acceleration` its rate): the yaw-observer remedy, in place of the sign
 /// estimator (31).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LeaderMotionObserver<const N: usize = 3> {
@@ -249,13 +252,21 @@ pub struct LeaderMotionObserver<const N: usize = 3> {
     pub velocity: [f64; N],
     /// `a_i`, the estimate of `n''`.
     pub acceleration: [f64; N],
+    /// `j_i`, the estimate of `n'''`.
+    pub jerk: [f64; N],
+    /// A leader-linked agent's `n''` of the tick before, for its backward difference.
+    previous: Option<[f64; N]>,
 }
 
-/// The rates of one [`LeaderMotionObserver`] step: `nu_i'` and `a_i'` per axis.
+/// One agent's shared estimates `(nu_i, a_i, j_i)`.
+pub type MotionEstimate<const N: usize> = ([f64; N], [f64; N], [f64; N]);
+
+/// The rates of one [`LeaderMotionObserver`] step: `nu_i'`, `a_i'` and `j_i'` per axis.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LeaderMotionRates<const N: usize = 3> {
     pub velocity: [f64; N],
     pub acceleration: [f64; N],
+    pub jerk: [f64; N],
 }
 
 impl<const N: usize> LeaderMotionObserver<N> {
@@ -264,31 +275,47 @@ impl<const N: usize> LeaderMotionObserver<N> {
             gain,
             velocity: [0.0; N],
             acceleration: [0.0; N],
+            jerk: [0.0; N],
+            previous: None,
         }
     }
 
+    /// What this agent shares with its neighbours.
+    pub fn shared(&self) -> MotionEstimate<N> {
+        (self.velocity, self.acceleration, self.jerk)
+    }
+
     /// This tick's rates. With the leader's `(n', n'')` the estimates are pinned to them (and
-    /// advance by Euler along `n''`, so that what is shared next tick is `n'` predicted);
-    /// otherwise the consensus above over the neighbours' `(nu_j, a_j)`.
+    /// advance by Euler along `n''` and `n'''`, so that what is shared next tick is predicted);
+    /// otherwise the consensus above over the neighbours' `(nu_j, a_j, j_j)`. `dt` is the tick,
+    /// for the pinned agent's backward difference.
     pub fn estimate(
         &mut self,
         leader: Option<([f64; N], [f64; N])>,
-        neighbours: impl Iterator<Item = ([f64; N], [f64; N])> + Clone,
+        neighbours: impl Iterator<Item = MotionEstimate<N>> + Clone,
+        dt: f64,
     ) -> LeaderMotionRates<N> {
         if let Some((n_dot, n_ddot)) = leader {
+            let jerk = self.previous.map_or([0.0; N], |p| {
+                std::array::from_fn(|l| (n_ddot[l] - p[l]) / dt)
+            });
+            self.previous = Some(n_ddot);
             self.velocity = n_dot;
             self.acceleration = n_ddot;
+            self.jerk = jerk;
             return LeaderMotionRates {
                 velocity: n_ddot,
-                acceleration: [0.0; N],
+                acceleration: jerk,
+                jerk: [0.0; N],
             };
         }
         let count = neighbours.clone().count();
-        let (mut s_v, mut s_a) = ([0.0; N], [0.0; N]);
-        for (nu_j, a_j) in neighbours {
+        let (mut s_v, mut s_a, mut s_j) = ([0.0; N], [0.0; N], [0.0; N]);
+        for (nu_j, a_j, j_j) in neighbours {
             for l in 0..N {
                 s_v[l] += self.velocity[l] - nu_j[l];
                 s_a[l] += self.acceleration[l] - a_j[l];
+                s_j[l] += self.jerk[l] - j_j[l];
             }
         }
         // A follower always has a neighbour (Lemma 1); without one it holds its estimates.
@@ -299,7 +326,8 @@ impl<const N: usize> LeaderMotionObserver<N> {
         };
         LeaderMotionRates {
             velocity: std::array::from_fn(|l| self.acceleration[l] - cm * s_v[l]),
-            acceleration: std::array::from_fn(|l| -cm * s_a[l]),
+            acceleration: std::array::from_fn(|l| self.jerk[l] - cm * s_a[l]),
+            jerk: std::array::from_fn(|l| -cm * s_j[l]),
         }
     }
 
@@ -307,6 +335,7 @@ impl<const N: usize> LeaderMotionObserver<N> {
         for l in 0..N {
             self.velocity[l] += dt * rates.velocity[l];
             self.acceleration[l] += dt * rates.acceleration[l];
+            self.jerk[l] += dt * rates.jerk[l];
         }
     }
 }

@@ -18,7 +18,7 @@ pub use adaptive::AdaptiveEstimate;
 pub use attitude::{AttitudeController, AttitudeInputs, AttitudeOutput};
 pub use estimators::{
     CommandFilter, DisturbanceObserver, LeaderMotionObserver, LeaderMotionRates,
-    LeaderPositionObserver, RampDisturbanceObserver, SignConsensusEstimator,
+    LeaderPositionObserver, MotionEstimate, RampDisturbanceObserver, SignConsensusEstimator,
 };
 pub use position::{FormationController, PositionInputs, PositionOutput};
 
@@ -155,6 +155,7 @@ impl Agent {
     pub fn shared_data(&self, own: &PlantState) -> SharedData {
         let t = self.tick as f64 * self.cfg.dt;
         let fp = self.cfg.formation.at(self.cfg.index, t);
+        let (accel, jerk) = self.position.leader_acceleration_estimate();
         SharedData {
             tick: self.tick,
             uav: self.cfg.uav_id(),
@@ -165,8 +166,10 @@ impl Agent {
             formation_dot: fp.f_dot,
             yaw_estimate: self.yaw_estimate(),
             yaw_rate_estimate: self.yaw_observer.map_or(0.0, |o| o.acceleration[0]),
+            yaw_acceleration_estimate: self.yaw_observer.map_or(0.0, |o| o.jerk[0]),
             leader_velocity_estimate: self.position.leader_velocity_estimate(),
-            leader_acceleration_estimate: self.position.leader_acceleration_estimate(),
+            leader_acceleration_estimate: accel,
+            leader_jerk_estimate: jerk,
             leader_position_estimate: self
                 .position
                 .leader_position_estimate(std::array::from_fn(|l| own.position[l] - fp.f[l])),
@@ -251,9 +254,14 @@ impl Agent {
         let yaw_rates = self.yaw_observer.as_mut().map(|o| {
             o.estimate(
                 inp.leader.map(|r| ([r.psi0], [r.psi0_dot])),
-                inp.neighbours
-                    .iter()
-                    .map(|s| ([s.yaw_estimate], [s.yaw_rate_estimate])),
+                inp.neighbours.iter().map(|s| {
+                    (
+                        [s.yaw_estimate],
+                        [s.yaw_rate_estimate],
+                        [s.yaw_acceleration_estimate],
+                    )
+                }),
+                dt,
             )
         });
         let yaw_dot = match yaw_rates {

@@ -127,21 +127,29 @@ impl FormationController {
         }
     }
 
-    /// This agent's estimate of the leader's acceleration (zero without the leader-motion
-    /// observer), shared with its neighbours.
-    pub fn leader_acceleration_estimate(&self) -> [f64; 3] {
-        self.leader_motion.map_or([0.0; 3], |o| o.acceleration)
+    /// This agent's estimates of the leader's acceleration and jerk (zero without the
+    /// leader-motion observer), shared with its neighbours.
+    pub fn leader_acceleration_estimate(&self) -> ([f64; 3], [f64; 3]) {
+        self.leader_motion
+            .map_or(([0.0; 3], [0.0; 3]), |o| (o.acceleration, o.jerk))
     }
 
     /// Remedy: this tick's rates of the leader-motion observer.
-    fn observe_leader_motion(&mut self, inp: &PositionInputs) -> Option<LeaderMotionRates> {
+    fn observe_leader_motion(
+        &mut self,
+        inp: &PositionInputs,
+        dt: f64,
+    ) -> Option<LeaderMotionRates> {
         let observer = self.leader_motion.as_mut()?;
         let leader = inp.leader.map(|r| (r.n_dot, r.n_ddot));
-        let neighbours = inp
-            .neighbours
-            .iter()
-            .map(|s| (s.leader_velocity_estimate, s.leader_acceleration_estimate));
-        Some(observer.estimate(leader, neighbours))
+        let neighbours = inp.neighbours.iter().map(|s| {
+            (
+                s.leader_velocity_estimate,
+                s.leader_acceleration_estimate,
+                s.leader_jerk_estimate,
+            )
+        });
+        Some(observer.estimate(leader, neighbours, dt))
     }
 
     /// This agent's estimate of `w_h` from the ramp observer (zero without it), shared with its
@@ -172,7 +180,7 @@ impl FormationController {
 
     /// Computes `u_i` for this tick, then advances every state of the loop by one Euler step.
     pub fn step(&mut self, inp: &PositionInputs, dt: f64) -> PositionOutput {
-        let motion = self.observe_leader_motion(inp);
+        let motion = self.observe_leader_motion(inp, dt);
         let n_hat = self.observe_leader_position(inp);
         let g = &self.gains;
         let mut out = PositionOutput::default();

@@ -128,27 +128,32 @@ fn step_motion_observers<const N: usize>(
     neighbours: &[Vec<usize>],
     leader: ([f64; N], [f64; N]),
 ) {
-    let shared: Vec<([f64; N], [f64; N])> = agents
-        .iter()
-        .map(|a| (a.velocity, a.acceleration))
-        .collect();
+    let shared: Vec<_> = agents.iter().map(LeaderMotionObserver::shared).collect();
     for (i, agent) in agents.iter_mut().enumerate() {
         let seen = (i == 0).then_some(leader);
-        let rates = agent.estimate(seen, neighbours[i].iter().map(|&j| shared[j]));
+        let rates = agent.estimate(seen, neighbours[i].iter().map(|&j| shared[j]), DT);
         agent.euler_step(&rates, DT);
     }
 }
 
-/// One follower beside the leader-linked agent, the leader's jerk `J` constant (`n''` a ramp):
-/// the follower's estimates lag by the discrete closed forms (one tick of delay in the shared
-/// data, explicit Euler): `e_a = J (1/c + dt)` and `e_v = e_a / c + J dt / (2 c) + J dt^2 / 2`,
-/// which tend to the continuous `J / c` and `J / c^2` as `dt -> 0`.
+/// One follower beside the leader-linked agent, the leader's snap `S` constant (`n'''` a ramp,
+/// which the leader-linked agent has only as the backward difference of `n''`): the follower's
+/// estimates lag by the discrete closed forms (one tick of delay in the shared data, explicit
+/// Euler) `e_j = S (1/c + 3 dt / 2)` and `e_a = S (1/c^2 + 2 dt / c + dt^2)`, which tend to the
+/// continuous `S / c` and `S / c^2` as `dt -> 0`. A constant jerk (`S = 0`) is tracked exactly.
 #[test]
-fn the_leader_motion_observer_lags_a_constant_jerk_by_its_closed_form() {
+fn the_leader_motion_observer_lags_a_constant_snap_by_its_closed_form() {
     let c = 500.0;
-    let (v0, a0, jerk) = ([0.4, -1.0, 0.1], [0.2, 0.3, -0.1], [0.5, -0.8, 0.25]);
-    let n_dot = |t: f64| std::array::from_fn(|l| v0[l] + a0[l] * t + jerk[l] * t * t / 2.0);
-    let n_ddot = |t: f64| std::array::from_fn(|l| a0[l] + jerk[l] * t);
+    let (v0, a0, j0, snap) = (
+        [0.4, -1.0, 0.1],
+        [0.2, 0.3, -0.1],
+        [0.5, -0.8, 0.25],
+        [0.3, 0.0, -0.6],
+    );
+    let n_dot = |t: f64| {
+        std::array::from_fn(|l| v0[l] + a0[l] * t + j0[l] * t * t / 2.0 + snap[l] * t * t * t / 6.0)
+    };
+    let n_ddot = |t: f64| std::array::from_fn(|l| a0[l] + j0[l] * t + snap[l] * t * t / 2.0);
     let mut agents = [LeaderMotionObserver::<3>::new(c); 2];
     let graph = [vec![1], vec![0]];
     let ticks = 2000;
@@ -157,22 +162,20 @@ fn the_leader_motion_observer_lags_a_constant_jerk_by_its_closed_form() {
         step_motion_observers(&mut agents, &graph, (n_dot(t), n_ddot(t)));
     }
     let t = ticks as f64 * DT;
-    let (nd, ndd): ([f64; 3], [f64; 3]) = (n_dot(t), n_ddot(t));
+    let ndd: [f64; 3] = n_ddot(t);
     for l in 0..3 {
-        let j = jerk[l];
-        let e_a = j * (1.0 / c + DT);
-        let e_v = e_a / c + j * DT / (2.0 * c) + j * DT * DT / 2.0;
-        let (got_a, got_v) = (
-            ndd[l] - agents[1].acceleration[l],
-            nd[l] - agents[1].velocity[l],
+        let s = snap[l];
+        let e_j = s * (1.0 / c + 1.5 * DT);
+        let e_a = s * (1.0 / (c * c) + 2.0 * DT / c + DT * DT);
+        let jerk = j0[l] + s * t;
+        let (got_j, got_a) = (jerk - agents[1].jerk[l], ndd[l] - agents[1].acceleration[l]);
+        assert!(
+            (got_j - e_j).abs() < 1e-10,
+            "axis {l}: jerk lag {got_j}, closed form {e_j}"
         );
         assert!(
-            (got_a - e_a).abs() < 1e-12,
+            (got_a - e_a).abs() < 1e-10,
             "axis {l}: acceleration lag {got_a}, closed form {e_a}"
-        );
-        assert!(
-            (got_v - e_v).abs() < 1e-12,
-            "axis {l}: velocity lag {got_v}, closed form {e_v}"
         );
     }
 }
