@@ -5,13 +5,11 @@
 
 mod common;
 
-use std::path::Path;
-
-use common::{assert_cleaned_up, generated, out_dir, quadswarm, run, summary, text};
+use common::{assert_process_equals_inproc, generated, out_dir, quadswarm, summary, text};
 
 /// The largest window max of any UAV in a run's summary.json.
-fn worst_window_max(out: &Path) -> f64 {
-    summary(out)["uavs"]
+fn worst_window_max(summary: &serde_json::Value) -> f64 {
+    summary["uavs"]
         .as_array()
         .expect("uavs")
         .iter()
@@ -63,26 +61,10 @@ fn fast_leaders_are_tracked_over_processes_as_in_process() {
         // period (17.8 s for the figure-eight) for "not growing" to compare like with like.
         all.extend(["--seed", "5", "--offset", "2"]);
         let config = generated(&dir, name, &all);
-        let config_s = config.display().to_string();
-        let (p, i) = (
-            out_dir(&format!("{name}-proc")),
-            out_dir(&format!("{name}-inproc")),
-        );
-        let rp = run(&config_s, &p, false);
-        assert_eq!(rp.status.code(), Some(0), "{name}: {}", text(&rp.stderr));
-        let worst = worst_window_max(&p);
+        let summary = assert_process_equals_inproc(&config, name, 120_000);
+        assert_eq!(summary["outcome"], "converged", "{name}: {summary}");
+        let worst = worst_window_max(&summary);
         assert!(worst < 0.05, "{name}: window max {worst} m");
-        let ri = run(&config_s, &i, true);
-        assert_eq!(ri.status.code(), Some(0), "{name} in process");
-        let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
-        assert!(
-            csv(&p) == csv(&i),
-            "{name}: processes and in process differ"
-        );
-        assert_cleaned_up(&p);
-        for d in [&p, &i] {
-            let _ = std::fs::remove_dir_all(d);
-        }
     }
 }
 

@@ -171,3 +171,36 @@ pub fn generated(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     path
 }
+
+/// Runs `config` over processes and in process; asserts the same exit code and the same
+/// `timeseries.csv`, and that the run went the distance it should (`min_ticks`); returns the
+/// process run's summary.json.
+pub fn assert_process_equals_inproc(config: &Path, tag: &str, min_ticks: u64) -> serde_json::Value {
+    let (p, i) = (
+        out_dir(&format!("{tag}-proc")),
+        out_dir(&format!("{tag}-inproc")),
+    );
+    let config_s = config.display().to_string();
+    let rp = run(&config_s, &p, false);
+    let ri = run(&config_s, &i, true);
+    let err = String::from_utf8_lossy(&rp.stderr);
+    assert_ne!(
+        rp.status.code(),
+        Some(1),
+        "{tag} over processes failed: {err}"
+    );
+    assert_eq!(rp.status.code(), ri.status.code(), "{tag}: {err}");
+    let summary = summary(&p);
+    let ticks = summary["ticks_run"].as_u64().expect("ticks_run");
+    assert!(ticks >= min_ticks, "{tag}: only {ticks} ticks");
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
+    assert!(
+        csv(&p) == csv(&i),
+        "{tag}: the process run differs from the in-process run"
+    );
+    assert_cleaned_up(&p);
+    for d in [&p, &i] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+    summary
+}
