@@ -410,22 +410,22 @@ pub fn generate(spec: &GenerateSpec) -> Result<String, GenerateError> {
     Ok(render::render(spec, &plan))
 }
 
-/// The longest tick the template's software observers allow, and which one sets it: explicit
-/// Euler of the leader-position observer needs `c dt <= 1`, of the leader-motion and yaw
-/// observers `c dt <= 1/2`.
+/// The longest tick the template's leader-position observer allows (explicit Euler of its
+/// consensus needs `c dt <= 1`), and its gain.
 fn dt_bound(r: &crate::config::Remedies) -> Option<(&'static str, f64, f64)> {
-    let motion = crate::config::MOTION_OBSERVER_MAX_GAIN_DT;
-    [
-        r.leader_position_observer
-            .map(|o| ("leader-position observer", o.gain, 1.0 / o.gain)),
-        r.leader_motion_observer
-            .map(|o| ("leader-motion observer", o.gain, motion / o.gain)),
-        r.yaw_observer
-            .map(|o| ("yaw observer", o.gain, motion / o.gain)),
-    ]
-    .into_iter()
-    .flatten()
-    .min_by(|a, b| a.2.total_cmp(&b.2))
+    r.leader_position_observer
+        .map(|o| ("leader-position observer", o.gain, 1.0 / o.gain))
+}
+
+/// The `c dt` the template's leader-motion and yaw observers keep at its own tick (400 1/s at
+/// 1 ms): a longer tick gets the gain `MOTION_OBSERVER_GAIN_DT / dt`, so that explicit Euler
+/// keeps the same margin below its bound of 1/2.
+pub const MOTION_OBSERVER_GAIN_DT: f64 = 0.4;
+
+/// The leader-motion and yaw observers' gain for `dt`, where the template's is too fast for it.
+fn motion_observer_gain(r: &crate::config::Remedies, dt: f64) -> Option<f64> {
+    let gain = r.leader_motion_observer.or(r.yaw_observer)?.gain;
+    (gain * dt > MOTION_OBSERVER_GAIN_DT).then(|| MOTION_OBSERVER_GAIN_DT / dt)
 }
 
 /// Every choice made, before any text is written.
@@ -440,6 +440,9 @@ struct Plan {
     masses: Option<Vec<f64>>,
     starts: Vec<Start>,
     template: Template,
+    /// The leader-motion and yaw observers' gain where `dt` is longer than the template's
+    /// gain allows (`None`: the template's).
+    observer_gain: Option<f64>,
 }
 
 /// One UAV's initial position `n(0) + F_i(0) + offset u_i`.
@@ -454,6 +457,7 @@ impl Plan {
         validate(spec)?;
         let template = Template::load()?;
         validate_speed(spec, template.scenario.spec.remedies.accel_limit)?;
+        let observer_gain = motion_observer_gain(&template.scenario.spec.remedies, spec.dt);
         if let Some((observer, gain, max)) = dt_bound(&template.scenario.spec.remedies)
             && spec.dt > max
         {
@@ -489,6 +493,7 @@ impl Plan {
             masses,
             starts,
             template,
+            observer_gain,
         })
     }
 }

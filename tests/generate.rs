@@ -434,8 +434,25 @@ fn timing_and_check_window_follow_the_spec() {
     assert_eq!(s.ticks, 15_000);
     assert_eq!(s.spec.check.settle_time, 27.5);
     assert_eq!(
-        s.spec.check.tolerance, 1.0,
-        "paper5's tolerance with disturbances"
+        s.spec.check.tolerance, 0.2,
+        "the battery's target with disturbances"
+    );
+    // dt = 2 ms is past what the template's leader-motion and yaw observers (400 1/s) allow:
+    // their gain is scaled to 0.4 / dt, and the file says so.
+    let motion = s
+        .spec
+        .remedies
+        .leader_motion_observer
+        .expect("the observer");
+    assert_eq!(motion.gain, 200.0);
+    assert_eq!(s.spec.remedies.yaw_observer.map(|o| o.gain), Some(200.0));
+    let (text, _) = load(&GenerateSpec {
+        dt: 0.002,
+        ..spec(3, GraphKind::Complete)
+    });
+    assert!(
+        text.contains("scaled to 0.4 / dt for dt = 0.002 s"),
+        "{text}"
     );
     let (_, calm) = load(&spec(3, GraphKind::Complete));
     assert_eq!(calm.spec.check.tolerance, 0.05, "paper5-calm's without");
@@ -624,13 +641,13 @@ fn bad_input_gives_the_documented_errors() {
             "at least one tick",
         ),
         (
-            // Longer than the leader-motion observer's explicit Euler allows (c dt <= 1/2).
+            // Longer than the leader-position observer's explicit Euler allows (c dt <= 1).
             GenerateSpec {
-                dt: 0.002,
+                dt: 0.02,
                 ..spec(5, GraphKind::Ring)
             },
             |e| matches!(e, E::DtTooLong { .. }),
-            "needs dt <= 0.00125 s (its leader-motion observer, gain 400 1/s",
+            "needs dt <= 0.01 s (its leader-position observer, gain 100 1/s",
         ),
         (
             GenerateSpec {

@@ -766,7 +766,7 @@ fn header(spec: &BatterySpec, cases: usize) -> String {
          {ACCELERATION_MAX} m/s^2; calm and the paper's disturbances. Every case is in \
          battery.csv with the `quadswarm new` command that rebuilds it.\n\n\
          Converged / not converged / diverged: the scenario's own `[check]` verdict, as \
-         `quadswarm run` gives it (calm: below 0.05 m and not growing; paper: below 1 m). \
+         `quadswarm run` gives it (calm: below 0.05 m and not growing; paper: below 0.2 m). \
          Window max: the largest formation error `|h_i - F_i - n|` of any UAV over the check \
          window, the last 1/12 of the run; its spread is over the cases that did not \
          diverge. Within target: did not diverge and the window max is below {CALM_TARGET} m \

@@ -25,7 +25,7 @@ pub(super) fn render(spec: &GenerateSpec, plan: &Plan) -> String {
         overrides_section(spec, plan),
         initial_section(spec, plan),
         check_section(spec),
-        plan.template.section("remedies").to_string(),
+        remedies_section(spec, plan),
     ];
     let mut text = sections
         .iter()
@@ -378,7 +378,32 @@ fn initial_section(spec: &GenerateSpec, plan: &Plan) -> String {
     format!("{}\n[initial]\npositions = [\n{rows}\n]", comment(&why))
 }
 
-/// paper5-calm's verdict without disturbance, paper5's with the paper's.
+/// paper5-calm's `[remedies]`; where the tick is longer than its leader-motion and yaw
+/// observers' gain allows, that gain scaled to the tick, said in a comment.
+fn remedies_section(spec: &GenerateSpec, plan: &Plan) -> String {
+    let text = plan.template.section("remedies");
+    let Some(gain) = plan.observer_gain else {
+        return text.to_string();
+    };
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let key = line.split_whitespace().next().unwrap_or("");
+        if key == "leader_motion_observer" || key == "yaw_observer" {
+            out.push(format!(
+                "{key} = {{ gain = {} }}   # scaled to {} / dt for dt = {} s (explicit Euler)",
+                num(gain),
+                num(crate::generate::MOTION_OBSERVER_GAIN_DT),
+                num(spec.dt)
+            ));
+        } else {
+            out.push(line.to_string());
+        }
+    }
+    out.join("\n")
+}
+
+/// paper5-calm's verdict without disturbance; with the paper's, the battery's target for a
+/// disturbed swarm.
 fn check_section(spec: &GenerateSpec) -> String {
     // paper5's window is the last 10 of its 120 s: the same fraction of any duration.
     let settle = num(round_to(spec.duration * 11.0 / 12.0, 1e3));
@@ -393,11 +418,11 @@ fn check_section(spec: &GenerateSpec) -> String {
             )
         ),
         DisturbanceKind::Paper => format!(
-            "{}\n[check]\nsettle_time = {settle}\ntolerance = 1.0",
+            "{}\n[check]\nsettle_time = {settle}\ntolerance = 0.2",
             comment(
-                "paper5's verdict: over the last 1/12 of the run (its 110..120 s), every \
-                 formation error below 1 m (the disturbed error is a steady oscillation, not a \
-                 decay)."
+                "The battery's verdict for a disturbed swarm: over the last 1/12 of the run \
+                 (paper5's 110..120 s), every formation error below 0.2 m (the disturbed error \
+                 is a steady oscillation, not a decay)."
             )
         ),
     }
