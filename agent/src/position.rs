@@ -49,7 +49,7 @@ pub struct FormationController {
     pub theta_hat: [AdaptiveEstimate; 3],
     /// Remedy: distributed estimate of the leader's velocity `n'` (built like (31)).
     pub leader_velocity: Option<[SignConsensusEstimator; 3]>,
-    /// Remedy: distributed observer of the leader's `n'` and `n''` (instead of the above).
+    /// Remedy: distributed observer of the leader's `n'`, `n''` and `n'''` (instead of the above).
     pub leader_motion: Option<LeaderMotionObserver>,
     position_observer: Option<DisturbanceObserver>,
     /// Remedy: the ramp observer of `w_h`, whose rate enters `d alpha/dt`.

@@ -320,10 +320,7 @@ impl BatteryCase {
 
     /// Which of [`OFFSET_BUCKETS`] the initial offset falls in.
     fn offset_bucket(&self) -> usize {
-        OFFSET_BUCKETS
-            .iter()
-            .position(|[_, hi]| self.offset < *hi)
-            .unwrap_or(OFFSET_BUCKETS.len() - 1)
+        bucket(&OFFSET_BUCKETS, self.offset)
     }
 
     /// Which of [`SPEED_BUCKETS`] the leader's speed falls in (`None`: not a moving path).

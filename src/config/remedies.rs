@@ -22,7 +22,7 @@ pub struct Remedies {
     pub projection: Projection,
     /// Distributed estimate of the leader's velocity `n'` for the followers' feed-forward.
     pub leader_velocity_estimator: Option<EstimatorGains>,
-    /// Distributed observer of the leader's velocity `n'` and acceleration `n''`, for the
+    /// Distributed observer of the leader's velocity `n'`, acceleration `n''` and jerk, for the
     /// followers' feed-forward in (11) and (16); needs no bound on the leader's motion.
     /// Instead of `leader_velocity_estimator`.
     pub leader_motion_observer: Option<LeaderMotionObserver>,
@@ -67,8 +67,9 @@ pub struct LeaderPositionObserver {
 }
 
 /// The leader-motion and yaw observer remedies (`agent::LeaderMotionObserver`): followers
-/// estimate `n'` and `n''` (or `psi_0` and `psi_0'`) by a linear consensus on their
-/// neighbours' estimates, `a_i' = -c mean_j (a_i - a_j)`, `nu_i' = a_i - c mean_j (nu_i - nu_j)`.
+/// estimate `n'`, `n''` and the jerk `j` (or `psi_0` and its rates) by a linear consensus on
+/// their neighbours' estimates, `j_i' = -c mean_j (j_i - j_j)`, `a_i' = j_i - c mean_j (a_i -
+/// a_j)`, `nu_i' = a_i - c mean_j (nu_i - nu_j)`.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LeaderMotionObserver {
