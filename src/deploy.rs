@@ -12,7 +12,7 @@
 //!
 //! [[host]]
 //! name = "air"
-//! endpoint = "tcp/10.77.0.2:7447"
+//! endpoint = "quic/10.77.0.2:7447"
 //! roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
 //! ```
 
@@ -26,13 +26,31 @@ use crate::wiring::{Node, ProcessId, Topic, Wiring};
 /// The inbox name of a host's bridge: local publishers of a topic read on another host wake it.
 pub const BRIDGE: &str = "bridge";
 
+/// The longest host name.
+pub const MAX_HOST_NAME_LEN: usize = 32;
+
+/// A host name: 1 to [`MAX_HOST_NAME_LEN`] of `[A-Za-z0-9_-]` (it names folders and keys).
+pub fn check_host_name(name: &str) -> Result<(), String> {
+    if name.is_empty() || name.len() > MAX_HOST_NAME_LEN {
+        return Err(format!("must be 1 to {MAX_HOST_NAME_LEN} characters long"));
+    }
+    match name
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '-' || *c == '_'))
+    {
+        Some(c) => Err(format!("character {c:?} is not in [A-Za-z0-9_-]")),
+        None => Ok(()),
+    }
+}
+
 /// One host of a deployment.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HostSpec {
     /// Names the host in messages and in `quadswarm host --name`.
     pub name: String,
-    /// Where the host's `quadswarm host` listens (a Zenoh endpoint, `tcp/<address>:<port>`).
+    /// Where the host's `quadswarm host` listens (a Zenoh endpoint, `quic/<address>:<port>`,
+    /// or `tcp/127.0.0.1:<port>` for hosts that share one machine).
     /// None for the first host, the orchestrator's.
     #[serde(default)]
     pub endpoint: Option<String>,
@@ -72,32 +90,42 @@ impl Deployment {
             })
     }
 
-    /// Where every node runs; `Err((key, reason))` for a deployment that does not fit a swarm
-    /// of `uavs` vehicles.
-    pub fn placement(&self, uavs: usize) -> Result<Placement, (String, String)> {
+    /// Reads the deployment file `path`, checking its hosts (names and endpoints) but not
+    /// their roles (which need the scenario).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Io {
+            file: path.to_owned(),
+            source,
+        })?;
+        let d: Deployment = toml::from_str(&text).map_err(|e| ConfigError::Parse {
+            file: path.to_owned(),
+            message: e.message().to_owned(),
+        })?;
+        d.check_hosts()
+            .map_err(|(key, reason)| ConfigError::Invalid {
+                file: path.to_owned(),
+                key,
+                reason,
+            })?;
+        Ok(d)
+    }
+
+    /// The hosts' names (a fixed alphabet, each once) and endpoints (none for the first,
+    /// `quic/` or `tcp/<address>:<port>` for the others); `Err((key, reason))` names the key.
+    pub fn check_hosts(&self) -> Result<(), (String, String)> {
         if self.host.is_empty() {
             return Err(("host".into(), "at least one host is needed".into()));
         }
-        let mut names: Vec<String> = Vec::new();
-        let mut of = vec![0usize; ProcessId::all(uavs).len()];
-        let mut named: Vec<Option<usize>> = vec![None; of.len()];
+        let mut names: Vec<&str> = Vec::new();
         for (h, spec) in self.host.iter().enumerate() {
             let key = |k: &str| format!("host[{h}].{k}");
-            let ok_name = !spec.name.is_empty()
-                && spec
-                    .name
-                    .chars()
-                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-            if !ok_name {
-                return Err((
-                    key("name"),
-                    format!("`{}`: use letters, digits, - and _", spec.name),
-                ));
+            if let Err(reason) = check_host_name(&spec.name) {
+                return Err((key("name"), format!("`{}`: {reason}", spec.name)));
             }
-            if names.contains(&spec.name) {
+            if names.contains(&spec.name.as_str()) {
                 return Err((key("name"), format!("`{}` names two hosts", spec.name)));
             }
-            names.push(spec.name.clone());
+            names.push(&spec.name);
             match (h, &spec.endpoint) {
                 (0, Some(_)) => {
                     return Err((
@@ -112,14 +140,29 @@ impl Deployment {
                         "missing: where its `quadswarm host --listen` runs".into(),
                     ));
                 }
-                (_, Some(e)) if !e.starts_with("tcp/") || !e[4..].contains(':') => {
+                (_, Some(e))
+                    if !(e.starts_with("tcp/") || e.starts_with("quic/"))
+                        || !e.split_once('/').is_some_and(|(_, a)| a.contains(':')) =>
+                {
                     return Err((
                         key("endpoint"),
-                        format!("`{e}`: expected tcp/<address>:<port>"),
+                        format!("`{e}`: expected quic/<address>:<port> (or tcp/ on loopback)"),
                     ));
                 }
                 _ => {}
             }
+        }
+        Ok(())
+    }
+
+    /// Where every node runs; `Err((key, reason))` for a deployment that does not fit a swarm
+    /// of `uavs` vehicles.
+    pub fn placement(&self, uavs: usize) -> Result<Placement, (String, String)> {
+        self.check_hosts()?;
+        let names: Vec<String> = self.host.iter().map(|h| h.name.clone()).collect();
+        let mut of = vec![0usize; ProcessId::all(uavs).len()];
+        let mut named: Vec<Option<usize>> = vec![None; of.len()];
+        for (h, spec) in self.host.iter().enumerate() {
             for (r, role) in spec.roles.iter().enumerate() {
                 let key = format!("host[{h}].roles[{r}]");
                 let id: ProcessId = role.parse().map_err(|e: String| (key.clone(), e))?;

@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, anyhow};
 use clap::{Parser, Subcommand};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -130,6 +130,30 @@ pub enum Command {
     /// start the roles placed here, bridge their topics to the other hosts over Zenoh,
     /// supervise them and clean up.
     Host(crate::host::HostArgs),
+    /// Write the credentials of a deployment: a certificate authority and one certificate per
+    /// host (for the address of its endpoint), so that every link is TLS with mutual
+    /// authentication and only this deployment's orchestrator can hand its hosts a run.
+    Keys(KeysArgs),
+}
+
+#[derive(Debug, Clone, clap::Args)]
+#[command(
+    after_help = "Then copy <OUT>/<host>/ to each host (e.g. scp -rp), and run
+  \
+    quadswarm host --listen quic/<address>:<port> --name <host> --keys <its folder>
+\
+    there, and here
+  quadswarm run <scenario> --deploy <FILE> --keys <OUT>/<first host>
+\
+    <OUT>/ca.key signs certificates: it never leaves this machine."
+)]
+pub struct KeysArgs {
+    /// The deployment file: its hosts' names and endpoints.
+    pub deploy: PathBuf,
+    /// Where to write them (must not exist, or be empty): `ca.crt`, `ca.key`, and a folder per
+    /// host with `ca.crt`, `cert.pem`, `key.pem`.
+    #[arg(short, long, value_name = "DIR", default_value = "keys")]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -147,6 +171,10 @@ pub struct RunArgs {
     /// "Across hosts"). Each other host runs `quadswarm host --listen <its endpoint>`.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["inproc", "threads"])]
     pub deploy: Option<PathBuf>,
+    /// The orchestrator's credentials for a deployment over quic/ endpoints: the folder
+    /// `quadswarm keys` wrote for the first host. Without it only loopback hosts are reached.
+    #[arg(long, value_name = "DIR", requires = "deploy")]
+    pub keys: Option<PathBuf>,
     /// Output folder (default: a new folder under runs/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -217,6 +245,7 @@ impl Default for RunArgs {
             inproc: false,
             threads: false,
             deploy: None,
+            keys: None,
             out: None,
             quiet: false,
             outputs: crate::output::Output::EVERY.to_vec(),
@@ -331,6 +360,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Clean => clean(),
+        Command::Keys(args) => keys(&args),
         Command::List => list(),
         Command::Check { config, set } => {
             let (s, _) = load(Some(&config), &set)?;
@@ -426,7 +456,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         })
     } else {
         let deploy = match &args.deploy {
-            Some(file) => Some(load_deploy(file, &scenario)?),
+            Some(file) => Some(load_deploy(file, &scenario, args.keys.as_deref())?),
             None => None,
         };
         let opts = crate::processes::ProcessOptions {
@@ -527,6 +557,48 @@ fn list() -> Result<ExitCode> {
 }
 
 /// `quadswarm clean`: removes every run whose owner is gone, and says what it removed.
+fn keys(args: &KeysArgs) -> Result<ExitCode> {
+    use quadswarm_runtime::zenoh::credentials::{Identity, endpoint_address, issue};
+    let d = quadswarm::deploy::Deployment::load(&args.deploy)?;
+    let who: Vec<Identity> = d
+        .host
+        .iter()
+        .enumerate()
+        .map(|(h, spec)| Identity {
+            name: spec.name.clone(),
+            orchestrator: h == 0,
+            address: spec
+                .endpoint
+                .as_deref()
+                .and_then(endpoint_address)
+                .map(str::to_owned),
+        })
+        .collect();
+    let folders = issue(&args.out, &who)?;
+    say(format_args!(
+        "{}: the deployment's authority (ca.key never leaves this machine)",
+        args.out.display()
+    ));
+    for ((h, spec), folder) in d.host.iter().enumerate().zip(&folders) {
+        match &spec.endpoint {
+            None => say(format_args!(
+                "{}: the orchestrator's (here): quadswarm run <scenario> --deploy {} --keys {}",
+                folder.display(),
+                args.deploy.display(),
+                folder.display()
+            )),
+            Some(e) => say(format_args!(
+                "{}: copy to host `{}` (host[{h}]), then there: quadswarm host --listen {} --name {} --keys <that folder>",
+                folder.display(),
+                spec.name,
+                e.replacen("tcp/", "quic/", 1),
+                spec.name
+            )),
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 fn clean() -> Result<ExitCode> {
     let removed = RunNamespace::cleanup_stale().context("cleaning up stale runs")?;
     if removed.is_empty() {
@@ -846,14 +918,39 @@ pub struct BenchArgs {
     /// host runs `quadswarm host`.
     #[arg(long, value_name = "FILE", conflicts_with = "sweep")]
     pub deploy: Option<PathBuf>,
+    /// The orchestrator's credentials for `--deploy` (as `run --keys`).
+    #[arg(long, value_name = "DIR", requires = "deploy")]
+    pub keys: Option<PathBuf>,
 }
 
-/// The deployment file of `--deploy`, checked against the scenario.
-fn load_deploy(file: &Path, scenario: &Scenario) -> Result<crate::processes::DeployOptions> {
+/// The deployment file of `--deploy`, checked against the scenario, and the credentials of
+/// `--keys`, checked against its endpoints (TLS with them, plain TCP only on loopback).
+fn load_deploy(
+    file: &Path,
+    scenario: &Scenario,
+    keys: Option<&Path>,
+) -> Result<crate::processes::DeployOptions> {
     let placement = quadswarm::deploy::Deployment::load_placement(file, scenario.uavs())?;
+    let credentials = match keys {
+        Some(dir) => Some(quadswarm_runtime::zenoh::Credentials::load(dir).context("--keys")?),
+        None => None,
+    };
+    for h in 1..placement.hosts().len() {
+        if let Some(e) = placement.endpoint(h) {
+            quadswarm_runtime::zenoh::session::check_endpoint(e, credentials.is_some()).map_err(
+                |reason| {
+                    anyhow!(
+                        "{}: key `host[{h}].endpoint`: `{e}`: {reason}",
+                        file.display()
+                    )
+                },
+            )?;
+        }
+    }
     Ok(crate::processes::DeployOptions {
         file: std::fs::canonicalize(file).unwrap_or_else(|_| file.to_owned()),
         placement,
+        credentials,
     })
 }
 
@@ -912,7 +1009,7 @@ fn bench(args: &BenchArgs) -> Result<ExitCode> {
     let config = std::fs::canonicalize(&config).unwrap_or(config);
     let opts = crate::bench::BenchOptions {
         deploy: match &args.deploy {
-            Some(file) => Some(load_deploy(file, &scenario)?),
+            Some(file) => Some(load_deploy(file, &scenario, args.keys.as_deref())?),
             None => None,
         },
         ..opts

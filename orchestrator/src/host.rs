@@ -9,13 +9,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
+use std::fs::DirBuilder;
+use std::os::unix::fs::DirBuilderExt;
+
 use anyhow::{Context, Result, anyhow, bail};
-use quadswarm::Scenario;
-use quadswarm::deploy::Deployment;
+use quadswarm::deploy::check_host_name;
 use quadswarm::wiring::ProcessId;
 use quadswarm_runtime::iceoryx::RunNamespace;
-use quadswarm_runtime::zenoh::control::{HostEvent, Job, alive_key, end_key, event_key, job_key};
-use quadswarm_runtime::zenoh::{Bridge, session};
+use quadswarm_runtime::zenoh::control::{
+    CheckedJob, HostEvent, Job, JobRefusal, alive_key, end_key, event_key, job_key,
+};
+use quadswarm_runtime::zenoh::{Bridge, Credentials, Security, session};
 use zenoh::Wait;
 use zenoh::sample::SampleKind;
 
@@ -23,28 +27,26 @@ use crate::processes::{describe_exit, spawn};
 
 #[derive(Debug, Clone, clap::Args)]
 pub struct HostArgs {
-    /// Where to listen for the orchestrator and the other hosts (a Zenoh endpoint, e.g.
-    /// tcp/10.0.0.2:7447): the `endpoint` of this host in the deployment.
+    /// Where to listen for the orchestrator and the other hosts (a Zenoh endpoint): the
+    /// `endpoint` of this host in the deployment. `quic/<address>:<port>` with `--keys`;
+    /// plain `tcp/` only on loopback (127.0.0.1, ::1), where nobody else can reach it.
     #[arg(long)]
     pub listen: String,
     /// This host's name in the deployment (default: the machine's host name).
     #[arg(long)]
     pub name: Option<String>,
+    /// This host's credentials: the folder `quadswarm keys` wrote for it (ca.crt, cert.pem,
+    /// key.pem). Only the orchestrator holding the same deployment's credentials can then
+    /// open a session with this host and hand it a run.
+    #[arg(long, value_name = "DIR")]
+    pub keys: Option<PathBuf>,
     /// Serve one run, then exit (its exit code says whether the host's part went well).
     #[arg(long)]
     pub once: bool,
     /// Where to keep each run's files and role logs (default: /tmp/quadswarm-host/<name>).
+    /// Nothing is written outside it; its folders are owner-only (0700).
     #[arg(long)]
     pub dir: Option<PathBuf>,
-}
-
-/// The role processes of a host's run id: the orchestrator's, marked with the host.
-pub fn host_run_id(run_id: &str, host: usize) -> String {
-    if host == 0 {
-        run_id.to_owned()
-    } else {
-        format!("{run_id}-h{host}")
-    }
 }
 
 pub fn run(args: HostArgs) -> Result<()> {
@@ -52,32 +54,83 @@ pub fn run(args: HostArgs) -> Result<()> {
         Some(n) => n.clone(),
         None => hostname(),
     };
+    check_host_name(&name).map_err(|reason| anyhow!("--name {name:?}: {reason}"))?;
+    let credentials = match &args.keys {
+        Some(dir) => Some(Credentials::load(dir).context("--keys")?),
+        None => None,
+    };
+    session::check_endpoint(&args.listen, credentials.is_some())
+        .map_err(|e| anyhow!("--listen {}: {e}", args.listen))?;
     let dir = args
         .dir
         .clone()
         .unwrap_or_else(|| PathBuf::from("/tmp/quadswarm-host").join(&name));
-    let session = session::open("peer", std::slice::from_ref(&args.listen), &[])
+    DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(&dir)
+        .with_context(|| format!("cannot create the host's folder {}", dir.display()))?;
+    let security = match &credentials {
+        Some(credentials) => Security::Tls {
+            credentials,
+            host: Some(&name),
+        },
+        None => Security::Loopback,
+    };
+    let session = session::open("peer", std::slice::from_ref(&args.listen), &[], security)
         .map_err(|e| anyhow!("cannot listen on {}: {e}", args.listen))?;
-    let (tx, jobs) = mpsc::channel::<Job>();
+    let who = format!("host `{name}`");
+    let w = who.clone();
+    // Who is connected, with the certificate each link presented: the peers a refusal names.
+    let _links = session
+        .info()
+        .link_events_listener()
+        .callback(move |event| {
+            let link = event.link();
+            let what = match event.kind() {
+                SampleKind::Put => "opened",
+                SampleKind::Delete => "closed",
+            };
+            tracing::info!(peer = %describe_link(link), "{w}: a link {what}");
+        })
+        .wait()
+        .map_err(|e| anyhow!("{e}"))?;
+    let (tx, jobs) = mpsc::channel::<CheckedJob>();
+    let (s, d, n) = (session.clone(), dir.clone(), name.clone());
     let _queryable = session
         .declare_queryable(job_key(&name))
         .callback(move |query| {
-            let job = query
+            let bytes = query
                 .payload()
                 .map(|p| p.to_bytes().into_owned())
-                .and_then(|b| serde_json::from_slice::<Job>(&b).ok());
-            let answer = match job {
-                Some(job) => match tx.send(job) {
+                .unwrap_or_default();
+            let answer = match admit(&bytes, &n, &d) {
+                Ok(job) => match tx.send(job) {
                     Ok(()) => "accepted".to_string(),
-                    Err(_) => "the host is shutting down".to_string(),
+                    Err(_) => "refused: the host is shutting down".to_string(),
                 },
-                None => "not a job".to_string(),
+                Err(refusal) => {
+                    let peers = connected_peers(&s);
+                    tracing::warn!(%peers, "host `{n}` refused a job: {refusal}");
+                    crate::cli::say(format_args!(
+                        "host `{n}`: refused a job from {peers}: {refusal}"
+                    ));
+                    format!("refused: {refusal}")
+                }
             };
             let _ = query.reply(query.key_expr().clone(), answer).wait();
         })
         .wait()
         .map_err(|e| anyhow!("{e}"))?;
-    crate::cli::say(format_args!("host `{name}`: listening on {}", args.listen));
+    crate::cli::say(format_args!(
+        "{who}: listening on {}{}",
+        args.listen,
+        if credentials.is_some() {
+            " (QUIC with TLS 1.3, certificates of this deployment only)"
+        } else {
+            " (loopback, no credentials)"
+        }
+    ));
     // Ctrl-C or SIGTERM: stop the run's roles, clean up, then exit.
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();
@@ -97,10 +150,10 @@ pub fn run(args: HostArgs) -> Result<()> {
                 Err(mpsc::RecvTimeoutError::Disconnected) => bail!("the job queue closed"),
             }
         };
-        let run_id = job.run_id.clone();
+        let run_id = job.job.run_id.clone();
         let result = serve(&session, &job, &dir, &interrupted);
         if let Err(e) = &result {
-            crate::cli::say(format_args!("host `{name}`: run {run_id}: {e:#}"));
+            crate::cli::say(format_args!("{who}: run {run_id}: {e:#}"));
             let _ = publish(
                 &session,
                 &run_id,
@@ -110,12 +163,48 @@ pub fn run(args: HostArgs) -> Result<()> {
                 },
             );
         } else {
-            crate::cli::say(format_args!("host `{name}`: run {run_id} done"));
+            crate::cli::say(format_args!("{who}: run {run_id} done"));
         }
         if args.once {
             session::close_in_background(&session);
             return result;
         }
+    }
+}
+
+/// A job's bytes, checked before anything is written: [`Job::check`], and a run id this host
+/// has not served yet (its folder would be reused).
+fn admit(bytes: &[u8], this: &str, dir: &Path) -> Result<CheckedJob, JobRefusal> {
+    let job = Job::check(bytes, this)?;
+    if dir.join(&job.job.run_id).exists() {
+        return Err(JobRefusal::RunId {
+            run_id: job.job.run_id.clone(),
+            reason: "this host already has a run of that id".into(),
+        });
+    }
+    Ok(job)
+}
+
+/// A link as a log names it: the peer's address and the certificate it presented.
+fn describe_link(link: &zenoh::session::Link) -> String {
+    match link.auth_identifier() {
+        Some(cn) => format!("{} (certificate `{cn}`)", link.dst()),
+        None => format!("{} (no certificate)", link.dst()),
+    }
+}
+
+/// Every peer connected now (a query does not say which of them sent it).
+fn connected_peers(session: &zenoh::Session) -> String {
+    let peers: Vec<String> = session
+        .info()
+        .links()
+        .wait()
+        .map(|l| describe_link(&l))
+        .collect();
+    if peers.is_empty() {
+        "no connected peer".into()
+    } else {
+        peers.join(", ")
     }
 }
 
@@ -130,19 +219,30 @@ fn publish(session: &zenoh::Session, run_id: &str, e: &HostEvent) -> Result<()> 
 }
 
 /// One run: bridge, roles, supervision, cleanup (the cleanup whatever happens).
-fn serve(session: &zenoh::Session, job: &Job, dir: &Path, interrupted: &AtomicBool) -> Result<()> {
+fn serve(
+    session: &zenoh::Session,
+    checked: &CheckedJob,
+    dir: &Path,
+    interrupted: &AtomicBool,
+) -> Result<()> {
+    let job = &checked.job;
     let run_dir = dir.join(&job.run_id);
-    std::fs::create_dir_all(run_dir.join("logs"))
+    DirBuilder::new()
+        .mode(0o700)
+        .create(&run_dir)
+        .and_then(|()| DirBuilder::new().mode(0o700).create(run_dir.join("logs")))
         .with_context(|| format!("cannot create {}", run_dir.display()))?;
     let (config, deploy) = (run_dir.join("scenario.toml"), run_dir.join("deploy.toml"));
-    std::fs::write(&config, &job.scenario)?;
-    std::fs::write(&deploy, &job.deployment)?;
-    let scenario = Scenario::load(&config)?;
-    let placement = Deployment::load_placement(&deploy, scenario.uavs())?;
-    let h = placement
-        .host_named(&job.host)
-        .with_context(|| format!("the deployment has no host `{}`", job.host))?;
-    let ns = RunNamespace::new(host_run_id(&job.run_id, h))?;
+    std::fs::write(&config, &job.scenario)
+        .with_context(|| format!("cannot write {}", config.display()))?;
+    std::fs::write(&deploy, &job.deployment)
+        .with_context(|| format!("cannot write {}", deploy.display()))?;
+    let (scenario, placement, h, ns) = (
+        &checked.scenario,
+        &checked.placement,
+        checked.host,
+        &checked.namespace,
+    );
     let owner = ns.claim()?;
     let _alive = session
         .liveliness()
@@ -181,7 +281,7 @@ fn serve(session: &zenoh::Session, job: &Job, dir: &Path, interrupted: &AtomicBo
             &job.run_id,
             &ns,
             &scenario.graph,
-            &placement,
+            placement,
             h,
         )?);
         bridge.wait_matched()?;

@@ -9,7 +9,7 @@ use quadswarm::CommGraph;
 use quadswarm::deploy::Placement;
 use quadswarm_runtime::iceoryx::RunNamespace;
 use quadswarm_runtime::zenoh::control::{HostEvent, Job, alive_key, end_key, event_key, job_key};
-use quadswarm_runtime::zenoh::{Bridge, session};
+use quadswarm_runtime::zenoh::{Bridge, Credentials, Security, session};
 use zenoh::Wait;
 use zenoh::sample::SampleKind;
 
@@ -35,12 +35,25 @@ pub struct Remote {
 
 impl Remote {
     /// Opens the orchestrator's session (a router: hosts reach each other through it as well
-    /// as directly), connected to every other host of `placement`.
-    pub fn connect(placement: &Placement, run_id: &str) -> Result<Self> {
+    /// as directly), connected to every other host of `placement`, over TLS with
+    /// `credentials` (the deployment's, [`quadswarm_runtime::zenoh::credentials`]) or, on
+    /// loopback, without.
+    pub fn connect(
+        placement: &Placement,
+        run_id: &str,
+        credentials: Option<&Credentials>,
+    ) -> Result<Self> {
         let endpoints: Vec<String> = (1..placement.hosts().len())
             .filter_map(|h| placement.endpoint(h).map(str::to_owned))
             .collect();
-        let session = session::open("router", &[], &endpoints)
+        let security = match credentials {
+            Some(credentials) => Security::Tls {
+                credentials,
+                host: None,
+            },
+            None => Security::Loopback,
+        };
+        let session = session::open("router", &[], &endpoints, security)
             .map_err(|e| anyhow!("cannot open the Zenoh session to {endpoints:?}: {e}"))?;
         let token = session
             .liveliness()
@@ -140,6 +153,7 @@ impl Remote {
                         tracing::info!(host = %name, "job accepted");
                         return Ok(());
                     }
+                    let answer = answer.strip_prefix("refused: ").unwrap_or(&answer);
                     bail!("host `{name}` at {endpoint} refused the run: {answer}");
                 }
             }

@@ -50,6 +50,8 @@ pub struct ProcessOptions {
 pub struct DeployOptions {
     pub file: PathBuf,
     pub placement: Placement,
+    /// The orchestrator's credentials (`--keys`); None on loopback.
+    pub credentials: Option<quadswarm_runtime::zenoh::Credentials>,
 }
 
 impl ProcessOptions {
@@ -226,7 +228,8 @@ impl ProcessSwarm {
             let text = |p: &Path| {
                 std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))
             };
-            let mut remote = Remote::connect(&d.placement, swarm.ns.run_id())?;
+            let mut remote =
+                Remote::connect(&d.placement, swarm.ns.run_id(), d.credentials.as_ref())?;
             remote.start(
                 &swarm.ns,
                 &scenario.graph,

@@ -2,7 +2,8 @@
 //! topics between hosts over Zenoh through one bridge per host.
 //!
 //! * On loopback (always): two hosts on 127.0.0.1, byte-identical to the in-process run.
-//! * Across network namespaces (`.ci/netns.sh up` made them; CI runs as root): paper5 with
+//! * Across network namespaces (`.ci/netns.sh up` made them; CI runs as root), over QUIC with
+//!   the certificates `quadswarm keys` writes: paper5 with
 //!   its agents on three hosts converges and equals the in-process run byte for byte; a host
 //!   killed and a link cut are detected, named and cleaned up on every host. Without the
 //!   namespaces these tests say why and pass, unless `QS_NETNS=1` (as `.ci/run` sets) makes
@@ -35,12 +36,12 @@ name = "ground"
 
 [[host]]
 name = "air1"
-endpoint = "tcp/10.77.0.2:7447"
+endpoint = "quic/10.77.0.2:7447"
 roles = ["agent:2", "plant:2", "agent:3", "plant:3"]
 
 [[host]]
 name = "air2"
-endpoint = "tcp/10.77.0.3:7447"
+endpoint = "quic/10.77.0.3:7447"
 roles = ["agent:4", "plant:4", "agent:5", "plant:5"]
 "#;
 
@@ -75,28 +76,37 @@ fn command(ns: Option<&str>, args: &[&str]) -> Command {
     c
 }
 
-/// A `quadswarm host --once` serving one run, its log in `dir`.
-fn spawn_host(ns: Option<&str>, name: &str, listen: &str, dir: &Path) -> Child {
+/// A `quadswarm host --once` serving one run, its log in `dir`; `keys` is the folder of
+/// `quadswarm keys` that holds every host's credentials.
+fn spawn_host(
+    ns: Option<&str>,
+    name: &str,
+    listen: &str,
+    dir: &Path,
+    keys: Option<&Path>,
+) -> Child {
     std::fs::create_dir_all(dir).expect("mkdir");
     let log = std::fs::File::create(dir.join(format!("host-{name}.log"))).expect("log");
     let d = dir.join(format!("host-{name}"));
-    command(
-        ns,
-        &[
-            "host",
-            "--listen",
-            listen,
-            "--name",
-            name,
-            "--once",
-            "--dir",
-            &d.display().to_string(),
-        ],
-    )
-    .stdout(log.try_clone().expect("log"))
-    .stderr(log)
-    .spawn()
-    .expect("quadswarm host starts")
+    let mut args = vec![
+        "host".to_string(),
+        "--listen".into(),
+        listen.into(),
+        "--name".into(),
+        name.into(),
+        "--once".into(),
+        "--dir".into(),
+        d.display().to_string(),
+    ];
+    if let Some(k) = keys {
+        args.extend(["--keys".into(), k.join(name).display().to_string()]);
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    command(ns, &args)
+        .stdout(log.try_clone().expect("log"))
+        .stderr(log)
+        .spawn()
+        .expect("quadswarm host starts")
 }
 
 fn write_deploy(dir: &Path, text: &str) -> PathBuf {
@@ -106,9 +116,29 @@ fn write_deploy(dir: &Path, text: &str) -> PathBuf {
     p
 }
 
-/// `quadswarm run CONFIG --deploy DEPLOY --out OUT --quiet` in namespace `ns`.
-fn deployed(ns: Option<&str>, config: &Path, deploy: &Path, out: &Path) -> Command {
-    command(
+/// `quadswarm keys DEPLOY -o DIR/keys`: the credentials of every host of the deployment.
+fn make_keys(dir: &Path, deploy: &Path) -> PathBuf {
+    let keys = dir.join("keys");
+    let r = quadswarm(&[
+        "keys",
+        &deploy.display().to_string(),
+        "-o",
+        &keys.display().to_string(),
+    ]);
+    assert_eq!(r.status.code(), Some(0), "{}", text(&r.stderr));
+    keys
+}
+
+/// `quadswarm run CONFIG --deploy DEPLOY --out OUT --quiet` in namespace `ns`, with the
+/// first host's credentials of `keys`.
+fn deployed(
+    ns: Option<&str>,
+    config: &Path,
+    deploy: &Path,
+    out: &Path,
+    keys: Option<&Path>,
+) -> Command {
+    let mut c = command(
         ns,
         &[
             "run",
@@ -119,18 +149,31 @@ fn deployed(ns: Option<&str>, config: &Path, deploy: &Path, out: &Path) -> Comma
             &out.display().to_string(),
             "--quiet",
         ],
-    )
+    );
+    if let Some(k) = keys {
+        c.arg("--keys").arg(k.join(HOSTS[0].0));
+    }
+    c
 }
 
-fn run_deployed(ns: Option<&str>, config: &Path, deploy: &Path, out: &Path) -> Output {
-    deployed(ns, config, deploy, out).output().expect("run")
+fn run_deployed(
+    ns: Option<&str>,
+    config: &Path,
+    deploy: &Path,
+    out: &Path,
+    keys: Option<&Path>,
+) -> Output {
+    deployed(ns, config, deploy, out, keys)
+        .output()
+        .expect("run")
 }
 
-/// `quadswarm host --once` in namespaces qs-air1 and qs-air2, as NETNS_DEPLOY places them.
-fn spawn_netns_hosts(dir: &Path) -> Vec<Child> {
+/// `quadswarm host --once` in namespaces qs-air1 and qs-air2, as NETNS_DEPLOY places them,
+/// with their credentials in `keys`.
+fn spawn_netns_hosts(dir: &Path, keys: &Path) -> Vec<Child> {
     HOSTS[1..]
         .iter()
-        .map(|(h, ip)| spawn_host(Some(h), h, &format!("tcp/{ip}:7447"), dir))
+        .map(|(h, ip)| spawn_host(Some(h), h, &format!("quic/{ip}:7447"), dir, Some(keys)))
         .collect()
 }
 
@@ -195,9 +238,9 @@ fn assert_loopback_equals_inproc(dir: &Path, config: &Path, port: u16, roles: &s
              roles = [{roles}]\n"
         ),
     );
-    let mut host = spawn_host(None, "air", &endpoint, dir);
+    let mut host = spawn_host(None, "air", &endpoint, dir, None);
     let out = dir.join("deployed");
-    let r = run_deployed(None, config, &deploy, &out);
+    let r = run_deployed(None, config, &deploy, &out, None);
     let host_ok = wait_host(&mut host, Duration::from_secs(20));
     assert!(r.status.code().is_some(), "{}", text(&r.stderr));
     assert_eq!(host_ok, Some(true), "the host's part went well");
@@ -273,7 +316,7 @@ fn a_host_that_is_not_there_is_named_with_its_endpoint() {
          roles = [\"agent:2\"]\n",
     );
     let out = dir.join("o");
-    let r = run_deployed(None, &config, &deploy, &out);
+    let r = run_deployed(None, &config, &deploy, &out, None);
     let err = text(&r.stderr);
     assert_ne!(r.status.code(), Some(0));
     assert!(
@@ -291,9 +334,10 @@ fn paper5_across_three_namespaces_converges_and_equals_the_in_process_run() {
     let dir = out_dir("hosts-netns");
     let config = repo().join("configs/paper5.toml");
     let deploy = write_deploy(&dir, NETNS_DEPLOY);
-    let mut hosts = spawn_netns_hosts(&dir);
+    let keys = make_keys(&dir, &deploy);
+    let mut hosts = spawn_netns_hosts(&dir, &keys);
     let out = dir.join("deployed");
-    let r = run_deployed(Some("ground"), &config, &deploy, &out);
+    let r = run_deployed(Some("ground"), &config, &deploy, &out, Some(&keys));
     for h in &mut hosts {
         assert_eq!(wait_host(h, Duration::from_secs(20)), Some(true));
     }
@@ -314,9 +358,10 @@ fn faulty_run(tag: &str, fault: impl FnOnce(&mut [Child])) -> (Output, String, P
     let dir = out_dir(tag);
     let config = shortened("configs/paper5.toml", 30.0, &dir);
     let deploy = write_deploy(&dir, NETNS_DEPLOY);
-    let mut hosts = spawn_netns_hosts(&dir);
+    let keys = make_keys(&dir, &deploy);
+    let mut hosts = spawn_netns_hosts(&dir, &keys);
     let out = dir.join("deployed");
-    let run = deployed(Some("ground"), &config, &deploy, &out)
+    let run = deployed(Some("ground"), &config, &deploy, &out, Some(&keys))
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -356,8 +401,9 @@ fn a_killed_host_is_named_and_every_host_cleans_up() {
     let mut again = spawn_host(
         Some("air1"),
         "air1",
-        "tcp/10.77.0.2:7447",
+        "quic/10.77.0.2:7447",
         &dir.join("again"),
+        Some(&dir.join("keys")),
     );
     std::thread::sleep(Duration::from_secs(1));
     let _ = again.kill();

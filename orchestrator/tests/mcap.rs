@@ -12,6 +12,8 @@
 //! `python3`, or without its `venv` module, the Python checks are skipped with the reason
 //! printed, unless `QS_PYTHON=1` (as `.ci/run` sets) makes that a failure.
 
+mod common;
+
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -431,93 +433,13 @@ fn check_view(by_topic: &BTreeMap<String, Vec<Msg>>, scenario: &Scenario) {
 /// says why there is none (the Python checks are then skipped, unless `QS_PYTHON=1`).
 fn python() -> Result<&'static Path, &'static str> {
     static PYTHON: OnceLock<Result<PathBuf, String>> = OnceLock::new();
-    match PYTHON.get_or_init(find_or_make_python) {
-        Ok(p) => Ok(p.as_path()),
-        Err(why) => {
-            assert!(
-                std::env::var("QS_PYTHON").as_deref() != Ok("1"),
-                "{why} (QS_PYTHON=1: the Python checks must run)"
-            );
-            Err(why.as_str())
-        }
-    }
-}
-
-/// Whether `python` imports what `mcap_check.py` needs.
-fn has_packages(python: &Path) -> bool {
-    Command::new(python)
-        .args([
-            "-c",
+    common::python_or_skip(PYTHON.get_or_init(|| {
+        common::python_with(
+            "python",
+            &["mcap>=1.1,<2", "jsonschema>=4.18,<5"],
             "import mcap.reader, jsonschema.validators; jsonschema.Draft202012Validator",
-        ])
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
-/// The system's `python3` if it has the packages; otherwise the virtual environment under
-/// `target/tmp/`, made (python3 -m venv) and filled (pip) if missing. A failed pip install
-/// (PyPI out of reach) is a failure, not a skip: python3 is there and says it can install.
-fn find_or_make_python() -> Result<PathBuf, String> {
-    let system = PathBuf::from("python3");
-    match Command::new(&system).arg("--version").output() {
-        Ok(o) if o.status.success() => {}
-        _ => return Err("python3 is not on PATH".into()),
-    }
-    if has_packages(&system) {
-        return Ok(system);
-    }
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("python");
-    let venv_python = dir.join("bin/python");
-    if has_packages(&venv_python) {
-        return Ok(venv_python);
-    }
-    // Built beside and renamed into place, so that a concurrent test run never sees half a
-    // venv (a venv may be moved: `python -m` finds its packages relative to itself).
-    let building = dir.with_file_name(format!("python.{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&building);
-    let o = Command::new(&system)
-        .args(["-m", "venv"])
-        .arg(&building)
-        .output()
-        .map_err(|e| format!("python3 -m venv did not run: {e}"))?;
-    if !o.status.success() {
-        return Err(format!(
-            "python3 cannot make a virtual environment (Debian: apt-get install python3-venv): {}",
-            String::from_utf8_lossy(&o.stderr).trim()
-        ));
-    }
-    eprintln!(
-        "installing the Python packages mcap and jsonschema into {}",
-        dir.display()
-    );
-    let o = Command::new(building.join("bin/python"))
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-            "mcap>=1.1,<2",
-            "jsonschema>=4.18,<5",
-        ])
-        .output()
-        .expect("the venv's python runs");
-    assert!(
-        o.status.success(),
-        "pip could not install mcap and jsonschema into {} (is PyPI reachable?): {}",
-        building.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    if std::fs::rename(&building, &dir).is_err() {
-        // Another run put its own there first; use that one.
-        let _ = std::fs::remove_dir_all(&building);
-    }
-    assert!(
-        has_packages(&venv_python),
-        "{} lacks the packages",
-        dir.display()
-    );
-    Ok(venv_python)
+        )
+    }))
 }
 
 /// Reads `run.mcap` with the Python reader (`tests/mcap_check.py`), which also validates every

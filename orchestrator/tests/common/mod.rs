@@ -204,3 +204,87 @@ pub fn assert_process_equals_inproc(config: &Path, tag: &str, min_ticks: u64) ->
     }
     summary
 }
+
+/// A Python 3 that imports `probe`: the system's `python3` if it does, otherwise the virtual
+/// environment `target/tmp/<venv>`, made (python3 -m venv) and filled with `packages` (pip)
+/// if missing. `Err` says why there is none. A failed pip install (PyPI out of reach) is a
+/// failure, not a skip: python3 is there and says it can install.
+pub fn python_with(venv: &str, packages: &[&str], probe: &str) -> Result<PathBuf, String> {
+    let imports = |python: &Path| {
+        Command::new(python)
+            .args(["-c", probe])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    let system = PathBuf::from("python3");
+    match Command::new(&system).arg("--version").output() {
+        Ok(o) if o.status.success() => {}
+        _ => return Err("python3 is not on PATH".into()),
+    }
+    if imports(&system) {
+        return Ok(system);
+    }
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(venv);
+    let venv_python = dir.join("bin/python");
+    if imports(&venv_python) {
+        return Ok(venv_python);
+    }
+    // Built beside and renamed into place, so that a concurrent test run never sees half a
+    // venv (a venv may be moved: `python -m` finds its packages relative to itself).
+    let building = dir.with_file_name(format!("{venv}.{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&building);
+    let o = Command::new(&system)
+        .args(["-m", "venv"])
+        .arg(&building)
+        .output()
+        .map_err(|e| format!("python3 -m venv did not run: {e}"))?;
+    if !o.status.success() {
+        return Err(format!(
+            "python3 cannot make a virtual environment (Debian: apt-get install python3-venv): {}",
+            String::from_utf8_lossy(&o.stderr).trim()
+        ));
+    }
+    eprintln!("installing {packages:?} into {}", dir.display());
+    let o = Command::new(building.join("bin/python"))
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+        ])
+        .args(packages)
+        .output()
+        .expect("the venv's python runs");
+    assert!(
+        o.status.success(),
+        "pip could not install {packages:?} into {} (is PyPI reachable?): {}",
+        building.display(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    if std::fs::rename(&building, &dir).is_err() {
+        // Another run put its own there first; use that one.
+        let _ = std::fs::remove_dir_all(&building);
+    }
+    assert!(
+        imports(&venv_python),
+        "{} lacks {packages:?}",
+        dir.display()
+    );
+    Ok(venv_python)
+}
+
+/// The Python of [`python_with`], or why there is none; with `QS_PYTHON=1` (as `.ci/run`
+/// sets) having none is a failure instead of a skip.
+pub fn python_or_skip(found: &Result<PathBuf, String>) -> Result<&Path, &str> {
+    match found {
+        Ok(p) => Ok(p.as_path()),
+        Err(why) => {
+            assert!(
+                std::env::var("QS_PYTHON").as_deref() != Ok("1"),
+                "{why} (QS_PYTHON=1: the Python checks must run)"
+            );
+            Err(why.as_str())
+        }
+    }
+}

@@ -138,6 +138,13 @@ impl Endpoint {
                 run_id: ns.run_id().to_owned(),
                 source: Box::new(e),
             })?;
+        // Another user's process may not even read the run's node counter.
+        if let Err(e) = ns.restrict_shared_memory() {
+            tracing::warn!(
+                process = process_name,
+                "cannot make the run's shared memory owner-only: {e}"
+            );
+        }
         let inbox = inbox_name(process_name);
         let inbox_service =
             open_event(&node, process_name, &inbox, &sizing, &limits, process_name)?;

@@ -37,7 +37,9 @@ pub use service::SemaphoreIpc;
 
 /// The iceoryx2 service variant of every process of a run (service.rs).
 pub(crate) type Svc = SemaphoreIpc;
-pub use namespace::{CleanupReport, MAX_RUN_ID_LEN, ROOT_BASE, RunNamespace, RunOwner};
+pub use namespace::{
+    CleanupReport, MAX_RUN_ID_LEN, ROOT_BASE, RunNamespace, RunOwner, check_run_id,
+};
 pub use sizing::{PortLimits, RunLimits, ServiceSizing};
 
 use crate::transport::{self, Publish, Result, Subscribe, WaitOutcome, WaitStrategy};

@@ -69,6 +69,23 @@ impl CleanupReport {
     }
 }
 
+/// Why `run_id` is not one (1 to [`MAX_RUN_ID_LEN`] characters from `[A-Za-z0-9-]`).
+pub fn check_run_id(run_id: &str) -> std::result::Result<(), String> {
+    if run_id.is_empty() || run_id.len() > MAX_RUN_ID_LEN {
+        return Err(format!(
+            "must be 1 to {MAX_RUN_ID_LEN} characters long ({} here)",
+            run_id.chars().count()
+        ));
+    }
+    match run_id
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '-'))
+    {
+        Some(c) => Err(format!("character {c:?} is not in [A-Za-z0-9-]")),
+        None => Ok(()),
+    }
+}
+
 impl RunNamespace {
     /// Validates `run_id` and builds the namespace. Nothing is created on disk.
     pub fn new(run_id: impl Into<String>) -> Result<Self> {
@@ -77,17 +94,7 @@ impl RunNamespace {
             run_id: run_id.clone(),
             reason,
         };
-        if run_id.is_empty() || run_id.len() > MAX_RUN_ID_LEN {
-            return Err(invalid(format!(
-                "must be 1 to {MAX_RUN_ID_LEN} characters long"
-            )));
-        }
-        if let Some(c) = run_id
-            .chars()
-            .find(|c| !(c.is_ascii_alphanumeric() || *c == '-'))
-        {
-            return Err(invalid(format!("character {c:?} is not in [A-Za-z0-9-]")));
-        }
+        check_run_id(&run_id).map_err(invalid)?;
         let ns = Self {
             run_id: run_id.clone(),
         };
@@ -219,13 +226,19 @@ impl RunNamespace {
     /// Creates the root directory and takes the owner lock: call it before any process of
     /// the run creates a node, and keep the guard until every process of the run has exited.
     pub fn claim(&self) -> io::Result<RunOwner> {
+        use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
         let root = self.root_path();
         std::fs::create_dir_all(&root).map_err(|e| with_path(e, &root))?;
+        // Owner-only, like the run's shared memory (iceoryx2 makes its segments 0600): no
+        // other user lists the run's sockets and service files.
+        std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o700))
+            .map_err(|e| with_path(e, &root))?;
         let path = root.join(OWNER_LOCK);
         let file = std::fs::OpenOptions::new()
             .create(true)
             .truncate(false)
             .write(true)
+            .mode(0o600)
             .open(&path)
             .map_err(|e| with_path(e, &path))?;
         file.try_lock().map_err(|e| {
@@ -279,6 +292,27 @@ impl RunNamespace {
             }
         }
         Ok(removed)
+    }
+
+    /// Makes every shared memory segment of the run owner-only (0600). iceoryx2 makes its
+    /// segments 0600 except one: the management segment of a prefix (`*.global_mgmt`, a node
+    /// counter), which it opens to every user (0666) so that processes of any user can share
+    /// a prefix. A run's processes are all one user's, so it is closed here, by each process
+    /// as soon as its node exists (the first node creates it). Returns how many it changed.
+    pub fn restrict_shared_memory(&self) -> io::Result<usize> {
+        use std::os::unix::fs::PermissionsExt;
+        let mut changed = 0;
+        for path in self.shm_files()? {
+            let Ok(meta) = std::fs::metadata(&path) else {
+                continue; // removed meanwhile
+            };
+            if meta.permissions().mode() & 0o077 != 0 {
+                std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600))
+                    .map_err(|e| with_path(e, &path))?;
+                changed += 1;
+            }
+        }
+        Ok(changed)
     }
 
     fn shm_files(&self) -> io::Result<Vec<PathBuf>> {

@@ -59,12 +59,12 @@ pub enum BridgeError {
 
 /// The key a topic crosses on to host `to`.
 pub fn key(run_id: &str, to: &str, topic: Topic) -> String {
-    format!("qs/{run_id}/to/{to}/{topic}")
+    super::control::run_key(run_id, &format!("to/{to}/{topic}"))
 }
 
 /// Where the bridge of host `host` answers once its subscribers are declared.
 pub fn bridge_key(run_id: &str, host: &str) -> String {
-    format!("qs/{run_id}/bridge/{host}")
+    super::control::run_key(run_id, &format!("bridge/{host}"))
 }
 
 /// How often the bridge's threads look at the stop flag.

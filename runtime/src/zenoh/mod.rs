@@ -16,6 +16,9 @@
 
 pub mod bridge;
 pub mod control;
+pub mod credentials;
 pub mod session;
 
 pub use bridge::{Bridge, BridgeError};
+pub use credentials::{CredentialError, Credentials};
+pub use session::Security;
