@@ -159,9 +159,14 @@ impl Remote {
             }
             std::thread::sleep(Duration::from_millis(50));
         }
+        let keys = if endpoint.starts_with("quic/") {
+            " with this deployment's --keys (a certificate of another authority gets no session)"
+        } else {
+            ""
+        };
         bail!(
             "host `{name}` at {endpoint} did not answer in {} s: is `quadswarm host --listen \
-             {endpoint} --name {name}` running there?",
+             {endpoint} --name {name}` running there{keys}?",
             JOB_TIMEOUT.as_secs()
         )
     }
