@@ -425,8 +425,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         .out
         .clone()
         .unwrap_or_else(|| crate::output::default_out_dir(&scenario.spec.name));
-    std::fs::create_dir_all(&out)
-        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    crate::output::create_out_dir(&out)?;
     let config_copy = out.join("scenario.toml");
     std::fs::write(&config_copy, &text)
         .with_context(|| format!("cannot write {}", config_copy.display()))?;
@@ -963,8 +962,7 @@ fn bench(args: &BenchArgs) -> Result<ExitCode> {
         .out
         .clone()
         .unwrap_or_else(crate::bench::default_out_dir);
-    std::fs::create_dir_all(&out)
-        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    crate::output::create_out_dir(&out)?;
     let show = !args.quiet && !args.json && std::io::IsTerminal::is_terminal(&std::io::stderr());
     // Ctrl-C: the swarm stops at once and its shared memory is removed (exit 130).
     let interrupted = Arc::new(AtomicBool::new(false));
@@ -1037,8 +1035,7 @@ fn battery(args: &BatteryArgs) -> Result<ExitCode> {
         .clone()
         .unwrap_or_else(|| crate::output::default_out_dir("battery"));
     // The folder first: a battery that cannot write its table should not run for minutes.
-    std::fs::create_dir_all(&out)
-        .with_context(|| format!("cannot create the output folder {}", out.display()))?;
+    crate::output::create_out_dir(&out)?;
     let interrupted = Arc::new(AtomicBool::new(false));
     let flag = interrupted.clone();
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed));

@@ -279,7 +279,7 @@ fn serve(
         let bridge = bridge.insert(Bridge::start(
             session,
             &job.run_id,
-            &ns,
+            ns,
             &scenario.graph,
             placement,
             h,

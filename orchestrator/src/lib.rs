@@ -12,6 +12,7 @@ pub mod frame;
 pub mod host;
 pub mod hosts;
 pub mod inproc;
+pub mod kept;
 pub mod monitor;
 pub mod output;
 pub mod plot;

@@ -164,6 +164,11 @@ impl SwarmMonitor {
         }
     }
 
+    /// The ticks observed so far.
+    pub fn ticks_run(&self) -> u64 {
+        self.ticks_run
+    }
+
     /// The formation error vector of UAV `i` in this frame.
     pub fn error(&self, frame: &SwarmFrame, i: usize) -> [f64; 3] {
         let f = self.formation.at(i, frame.t).f;

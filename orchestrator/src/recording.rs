@@ -37,6 +37,11 @@
 //! view) with message and
 //! chunk indexes and a summary, so Foxglove can seek in it; a metadata record `quadswarm` holds
 //! the scenario name, `dt`, `every`, the number of UAVs and `start_ns`.
+//!
+//! A file whose writing fails (a full disk) is cut after its last whole record, which frees
+//! the part-written chunk's room, and closed there with a data end and a footer: an MCAP file
+//! without summary section or index, which readers read from the start, holding every message
+//! of the chunks written whole ([`McapRecorder::close`]).
 
 pub mod attitude;
 pub mod channels;
@@ -45,17 +50,18 @@ pub mod scene;
 pub mod view;
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufWriter;
-use std::path::Path;
+use std::fs::{File, OpenOptions};
+use std::io::{self, BufReader, BufWriter, Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
-use mcap::records::{MessageHeader, Metadata};
+use mcap::records::{MessageHeader, Metadata, op};
 use quadswarm::Scenario;
 use serde::Serialize;
 
 use crate::frame::SwarmFrame;
+use crate::kept::{Kept, State, When, WriteFailed, up_to};
 use channels::{COMMAND, CONTROLLER, Channel, Message, REFERENCE, STATE, Stamp};
 use view::View;
 
@@ -71,6 +77,11 @@ pub const SCHEMA_ENCODING: &str = "jsonschema";
 /// Writes `run.mcap` tick by tick.
 pub struct McapRecorder {
     writer: mcap::Writer<BufWriter<File>>,
+    path: PathBuf,
+    /// A write has failed: nothing more is written, and the file is cut at [`Self::close`].
+    failed: bool,
+    /// The last tick recorded, and its time.
+    last: Option<(u64, f64)>,
     every: u64,
     dt: f64,
     /// Unix time (ns) of tick 0.
@@ -164,6 +175,9 @@ impl McapRecorder {
         let view = View::create(&mut writer, scenario)?;
         Ok(Self {
             writer,
+            path,
+            failed: false,
+            last: None,
             every: scenario.spec.output.every,
             dt: scenario.dt(),
             start_ns,
@@ -181,10 +195,27 @@ impl McapRecorder {
     }
 
     /// Records the frame if it is one of the kept ticks.
-    pub fn record(&mut self, frame: &SwarmFrame) -> Result<()> {
-        if !frame.tick.is_multiple_of(self.every) {
+    pub fn record(&mut self, frame: &SwarmFrame) -> Result<(), WriteFailed> {
+        if self.failed || !frame.tick.is_multiple_of(self.every) {
             return Ok(());
         }
+        match self.write_tick(frame) {
+            Ok(()) => {
+                self.last = Some((frame.tick, frame.t));
+                Ok(())
+            }
+            Err(e) => {
+                self.failed = true;
+                let when = When::Tick {
+                    tick: frame.tick,
+                    t: frame.t,
+                };
+                Err(WriteFailed::new(&self.path, when, e.as_ref()))
+            }
+        }
+    }
+
+    fn write_tick(&mut self, frame: &SwarmFrame) -> Result<()> {
         let time = self.log_time(frame.tick);
         let stamp = Stamp {
             tick: frame.tick,
@@ -209,15 +240,193 @@ impl McapRecorder {
     }
 
     /// Writes the last chunk, the indexes and the summary, and flushes the file.
-    pub fn finish(mut self) -> Result<()> {
-        self.writer.finish().context("cannot finish run.mcap")?;
-        self.writer
-            .into_inner()
-            .into_inner()
-            .map_err(|e| e.into_error())
-            .context("cannot write run.mcap")?;
-        Ok(())
+    pub fn finish(self) -> Result<()> {
+        match self.close(None) {
+            (_, Some(failed)) => Err(failed.into()),
+            (kept, None) if kept.state == State::Complete => Ok(()),
+            (kept, None) => anyhow::bail!("{kept}"),
+        }
     }
+
+    /// Finishes the file if no write has failed and it can; otherwise cuts it after its last
+    /// whole record and closes it there (see the module's docs). Says what the file holds; the
+    /// error is a failure while finishing it (one while recording was told at its tick).
+    pub fn close(self, after_tick: Option<u64>) -> (Kept, Option<WriteFailed>) {
+        let Self {
+            mut writer,
+            path,
+            failed,
+            last,
+            every,
+            dt,
+            start_ns,
+            ..
+        } = self;
+        let mut failure = None;
+        let when = When::Closing { after_tick };
+        // What is still buffered after a failure would land after the cut: it is dropped
+        // unwritten.
+        if failed {
+            drop(writer.into_inner().into_parts());
+        } else if let Err(e) = writer.finish() {
+            failure = Some(WriteFailed::new(&path, when, &e));
+            drop(writer.into_inner().into_parts());
+        } else {
+            match writer.into_inner().into_inner() {
+                Ok(_) => {
+                    let detail = format!(
+                        "every recorded tick{}, with its summary section and index",
+                        up_to(last)
+                    );
+                    return (Kept::new(FILE_NAME, State::Complete, last, detail), None);
+                }
+                Err(e) => {
+                    let (error, buffered) = e.into_parts();
+                    failure = Some(WriteFailed::new(&path, when, &error));
+                    drop(buffered.into_parts());
+                }
+            }
+        }
+        let tick_of = |log_time: u64| {
+            let k = (log_time.saturating_sub(start_ns) as f64 / (dt * 1e9)).round() as u64;
+            (k, k as f64 * dt)
+        };
+        let detail_and_last = match cut_and_close(&path) {
+            Ok(cut) => {
+                // The last whole chunk may end inside the messages of its last tick.
+                let kept = if cut.data_end {
+                    last
+                } else {
+                    cut.last_chunk_end
+                        .map(tick_of)
+                        .and_then(|(k, _)| k.checked_sub(every))
+                        .map(|k| (k, k as f64 * dt))
+                };
+                let detail = match (kept, cut.closed) {
+                    (None, _) if cut.magic => {
+                        "no message reached the disk in a whole chunk".to_string()
+                    }
+                    (None, _) => "empty: not even its header reached the disk".to_string(),
+                    (Some(_), true) => format!(
+                        "every message{} (the part-written chunk after them was cut off); \
+                         closed without its summary section and index, so readers read it \
+                         from the start",
+                        up_to(kept)
+                    ),
+                    (Some(_), false) => format!(
+                        "every message{} in whole chunks, but there was no room to close the \
+                         file: readers that stream it from the start read them, then fail at \
+                         its end",
+                        up_to(kept)
+                    ),
+                };
+                (detail, kept)
+            }
+            Err(e) => (
+                format!("it ends in a part-written chunk, and could not be cut there: {e}"),
+                None,
+            ),
+        };
+        let (detail, kept) = detail_and_last;
+        (
+            Kept::new(FILE_NAME, State::Truncated, kept, detail),
+            failure,
+        )
+    }
+}
+
+/// What [`cut_and_close`] left.
+struct Cut {
+    /// The file starts with the MCAP magic (else it is now empty).
+    magic: bool,
+    /// The log time of the last message of the last whole chunk.
+    last_chunk_end: Option<u64>,
+    /// The data section was whole (the failure came in the summary section).
+    data_end: bool,
+    /// A data end (if missing), a footer and the closing magic were written after the cut.
+    closed: bool,
+}
+
+/// Cuts the MCAP file at `path` after its last whole record and closes it there with a data
+/// end record (CRC 0: not computed, as the specification allows), a footer that says there is
+/// no summary section, and the magic. The records are walked by their headers (opcode and
+/// length), reading only the times at the start of each chunk, so this is quick however large
+/// the file. A chunk still being written has the writer's placeholder length (all ones).
+fn cut_and_close(path: &Path) -> io::Result<Cut> {
+    let mut file = OpenOptions::new().read(true).write(true).open(path)?;
+    let len = file.metadata()?.len();
+    let mut r = BufReader::new(&file);
+    let mut magic = [0u8; 8];
+    if len < magic.len() as u64 || r.read_exact(&mut magic).is_err() || magic != mcap::MAGIC {
+        drop(r);
+        file.set_len(0)?;
+        return Ok(Cut {
+            magic: false,
+            last_chunk_end: None,
+            data_end: false,
+            closed: false,
+        });
+    }
+    let mut pos = magic.len() as u64;
+    let mut last_chunk_end = None;
+    let mut data_end = false;
+    let mut head = [0u8; 9];
+    while pos + head.len() as u64 <= len {
+        r.read_exact(&mut head)?;
+        let body = u64::from_le_bytes(head[1..].try_into().expect("8 bytes"));
+        let Some(end) = (pos + head.len() as u64)
+            .checked_add(body)
+            .filter(|&end| end <= len)
+        else {
+            break;
+        };
+        let mut skip = body;
+        if head[0] == op::CHUNK {
+            // message_start_time, message_end_time.
+            let mut times = [0u8; 16];
+            if body < times.len() as u64 {
+                break;
+            }
+            r.read_exact(&mut times)?;
+            last_chunk_end = Some(u64::from_le_bytes(times[8..].try_into().expect("8 bytes")));
+            skip -= times.len() as u64;
+        }
+        // `end <= len`, so it fits.
+        r.seek_relative(skip as i64)?;
+        pos = end;
+        if head[0] == op::DATA_END {
+            data_end = true;
+            break;
+        }
+    }
+    drop(r);
+    file.set_len(pos)?;
+    let mut tail = Vec::with_capacity(64);
+    if !data_end {
+        tail.push(op::DATA_END);
+        tail.extend(4u64.to_le_bytes());
+        tail.extend(0u32.to_le_bytes());
+    }
+    // summary_start, summary_offset_start (0: none), summary_crc.
+    tail.push(op::FOOTER);
+    tail.extend(20u64.to_le_bytes());
+    tail.extend([0u8; 20]);
+    tail.extend(mcap::MAGIC);
+    file.seek(SeekFrom::Start(pos))?;
+    let closed = match file.write_all(&tail).and_then(|()| file.flush()) {
+        Ok(()) => true,
+        Err(_) => {
+            // A part of the close would be a record cut short: ends at a whole one instead.
+            file.set_len(pos)?;
+            false
+        }
+    };
+    Ok(Cut {
+        magic: true,
+        last_chunk_end,
+        data_end,
+        closed,
+    })
 }
 
 /// Writes `msg` as JSON on the channel `channel_id`, logged and published at `time`.
@@ -280,5 +489,108 @@ impl Out<'_> {
             self.time,
             &msg,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::inproc::InProcessSwarm;
+    use crate::runtime::{FrameBuffers, SwarmRuntime};
+
+    /// The tick of every message `bytes` holds, read as a stream from the start; the error,
+    /// if the stream does not end cleanly.
+    fn ticks_in(bytes: &[u8]) -> (Vec<u64>, Option<String>) {
+        let mut ticks = Vec::new();
+        let stream = match mcap::MessageStream::new(bytes) {
+            Ok(s) => s,
+            Err(e) => return (ticks, Some(e.to_string())),
+        };
+        for m in stream {
+            match m {
+                Ok(m) => {
+                    let v: serde_json::Value = serde_json::from_slice(&m.data).expect("JSON");
+                    if let Some(k) = v["tick"].as_u64() {
+                        ticks.push(k);
+                    }
+                }
+                Err(e) => return (ticks, Some(e.to_string())),
+            }
+        }
+        (ticks, None)
+    }
+
+    /// A file cut anywhere in its data section (as by a full disk) is cut back after its last
+    /// whole chunk and closed: a stream reader then reads it to its end without an error, and
+    /// it holds every message up to the tick `close` would report.
+    #[test]
+    fn a_file_cut_short_is_closed_after_its_last_whole_chunk() {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/paper5.toml");
+        let text = std::fs::read_to_string(&file).expect("paper5");
+        let sets = ["duration=3".to_owned(), "check.settle_time=2".to_owned()];
+        let text = quadswarm::config::overrides::apply(&text, &file, &sets).expect("--set");
+        let scenario = Scenario::from_toml(&text, &file).expect("a scenario");
+        let dir = std::env::temp_dir().join(format!("qs-mcap-cut-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut swarm = InProcessSwarm::new(&scenario);
+        let mut mcap = McapRecorder::create(&dir, &scenario).expect("run.mcap");
+        let (start_ns, every) = (mcap.start_ns, scenario.spec.output.every);
+        let mut buf = FrameBuffers::default();
+        for tick in 0..scenario.ticks {
+            swarm.tick(tick, &mut buf).expect("a tick");
+            let frame = SwarmFrame {
+                tick,
+                t: scenario.time(tick),
+                states: &buf.states,
+                reference: &buf.reference,
+                commands: &buf.commands,
+                telemetry: &buf.telemetry,
+            };
+            mcap.record(&frame).expect("recorded");
+        }
+        mcap.finish().expect("finished");
+        let whole = std::fs::read(dir.join(FILE_NAME)).expect("run.mcap");
+        let (all, end) = ticks_in(&whole);
+        assert_eq!(end, None);
+        assert_eq!(all.last(), Some(&2990));
+        let cut_path = dir.join("cut.mcap");
+        let mut chunks_seen = 0;
+        for fraction in [0.001, 0.2, 0.45, 0.7, 0.9] {
+            let at = (whole.len() as f64 * fraction) as usize;
+            std::fs::write(&cut_path, &whole[..at]).expect("a cut copy");
+            let cut = cut_and_close(&cut_path).expect("cut and closed");
+            assert!(cut.magic && cut.closed && !cut.data_end, "cut at {at}");
+            let closed = std::fs::read(&cut_path).expect("the closed copy");
+            assert!(
+                closed.len() <= at + 64,
+                "cut at {at}: grew to {}",
+                closed.len()
+            );
+            assert!(closed.ends_with(mcap::MAGIC));
+            let (ticks, end) = ticks_in(&closed);
+            assert_eq!(
+                end, None,
+                "cut at {at}: the closed file does not end cleanly"
+            );
+            assert!(all.starts_with(&ticks), "cut at {at}: not a prefix");
+            let Some(chunk_end) = cut.last_chunk_end else {
+                assert!(ticks.is_empty(), "cut at {at}");
+                continue;
+            };
+            chunks_seen += 1;
+            // What close() reports: the chunk's last tick less one recorded tick.
+            let last = ((chunk_end - start_ns) as f64 / 1e6).round() as u64;
+            let whole_up_to = last - every;
+            let count = |k: u64, v: &[u64]| v.iter().filter(|&&x| x == k).count();
+            assert_eq!(ticks.iter().max(), Some(&last), "cut at {at}");
+            for k in (0..=whole_up_to).step_by(every as usize) {
+                assert_eq!(count(k, &ticks), count(k, &all), "cut at {at}: tick {k}");
+            }
+        }
+        assert!(
+            chunks_seen >= 3,
+            "only {chunks_seen} cuts after a whole chunk"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

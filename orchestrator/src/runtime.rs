@@ -11,8 +11,9 @@ use quadswarm::Scenario;
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
 
 use crate::frame::SwarmFrame;
+use crate::kept::{Kept, OutputFailed, State, WriteFailed};
 use crate::monitor::{Summary, SwarmMonitor};
-use crate::output::{Outputs, RunRecorder};
+use crate::output::{Outputs, RunFacts, RunRecorder};
 use crate::plot::FigureRecorder;
 use crate::recording::McapRecorder;
 
@@ -78,8 +79,15 @@ pub fn drive(
 }
 
 /// [`drive`] writing the chosen `outputs`, also stopping once `interrupted` is set (Ctrl-C).
-/// The outputs of the ticks run are written however the run ends. The outer error is a
-/// failure to write them.
+/// The outputs of the ticks run are written however the run ends.
+///
+/// A file that cannot be written (a full disk) stops the run at that tick, as Ctrl-C does:
+/// the other files are closed as far as they can be, the one that failed is cut after what
+/// reached the disk whole, `summary.json` (whose room was taken at the start) says `incomplete`,
+/// why and what each file holds, and the result is an [`OutputFailed`] that says the same.
+/// The caller then stops the swarm, by dropping it, as after any other failure. The outer
+/// error is a failure before the first tick (a file that cannot be created) or one to write
+/// `summary.json` at the end of a run whose files were all written.
 pub fn drive_until(
     scenario: &Scenario,
     runtime: &mut dyn SwarmRuntime,
@@ -89,7 +97,7 @@ pub fn drive_until(
     interrupted: &AtomicBool,
 ) -> Result<Driven> {
     let mut monitor = SwarmMonitor::new(scenario);
-    let mut recorder = RunRecorder::with_csv(out_dir, scenario, outputs.csv)?;
+    let mut recorder = RunRecorder::with_csv(out_dir, scenario, outputs.csv, runtime.mode())?;
     let mut mcap = if outputs.mcap {
         Some(McapRecorder::create(out_dir, scenario)?)
     } else {
@@ -106,7 +114,7 @@ pub fn drive_until(
         "ticks",
     ));
     let start = Instant::now();
-    let result = run_ticks(
+    let ticked = run_ticks(
         scenario,
         runtime,
         &mut monitor,
@@ -129,25 +137,84 @@ pub fn drive_until(
             }
             Ok(())
         },
-    )?;
+    );
     progress.finish_and_clear();
-    let completed = result.is_ok();
-    let summary = monitor.finish(completed);
+    let (ran, mut failure) = match ticked {
+        Ok(ran) => (ran, None),
+        Err(e) => (Ok(()), Some(e.downcast::<WriteFailed>()?)),
+    };
+    let after_tick = monitor.ticks_run().checked_sub(1);
+    let mut kept = Vec::new();
+    // The MCAP file first: cutting a part-written chunk off frees room for the CSV's buffer.
+    if let Some(mcap) = mcap {
+        let (k, closing) = mcap.close(after_tick);
+        kept.push(k);
+        failure = failure.or(closing);
+    }
+    if let Some((k, closing)) = recorder.close_csv(after_tick) {
+        kept.insert(0, k);
+        failure = failure.or(closing);
+    }
+    let stopped_by_ctrl_c = matches!(&ran, Err(e) if e.downcast_ref::<Interrupted>().is_some());
+    // The figures are not drawn after a failed write (the disk is full) nor after Ctrl-C (the
+    // CLI gives the prompt back at once).
+    if outputs.plots && (failure.is_some() || stopped_by_ctrl_c) {
+        let why = if failure.is_some() {
+            "after a file could not be written"
+        } else {
+            "after Ctrl-C"
+        };
+        let later = if outputs.csv {
+            format!(
+                "`quadswarm plot {}` draws them from timeseries.csv",
+                out_dir.display()
+            )
+        } else {
+            "there is no timeseries.csv to draw them from".to_string()
+        };
+        kept.push(Kept::new(
+            "plots",
+            State::NotWritten,
+            None,
+            format!("the figures are not drawn {why}; {later}"),
+        ));
+    }
+    let summary = monitor.finish(ran.is_ok() && failure.is_none());
     let wall = start.elapsed().as_secs_f64();
-    recorder.set_run(crate::output::RunFacts {
+    recorder.set_run(RunFacts {
         mode: runtime.mode(),
         wall_time_s: wall,
+        reason: match (&failure, &ran) {
+            (Some(failed), _) => Some(failed.headline()),
+            (None, Err(e)) => Some(format!("{e:#}")),
+            (None, Ok(())) => None,
+        },
+        outputs: kept.clone(),
     });
-    recorder.finish(&summary)?;
-    if let Some(mcap) = mcap {
-        mcap.finish()?;
-    }
+    let written = recorder.write_summary(&summary);
+    let Some(failed) = failure else {
+        written?;
+        return Ok(Driven {
+            result: ran.map(|()| RunResult {
+                summary,
+                wall_seconds: start.elapsed().as_secs_f64(),
+            }),
+            figures,
+        });
+    };
+    let said = match written {
+        Ok(_) => "written: outcome incomplete, with the reason and this list".to_string(),
+        Err(e) => format!("NOT written: {e}"),
+    };
     Ok(Driven {
-        result: result.map(|()| RunResult {
-            summary,
-            wall_seconds: start.elapsed().as_secs_f64(),
-        }),
-        figures,
+        result: Err(OutputFailed {
+            failed,
+            kept,
+            summary: said,
+            dir: out_dir.to_path_buf(),
+        }
+        .into()),
+        figures: None,
     })
 }
 

@@ -5,17 +5,22 @@
 
 use serde::Serialize;
 
+use crate::kept::Kept;
 use crate::monitor::{Divergence, Outcome, Summary, UavSummary};
 
 /// Bumped whenever a field changes meaning or goes; new fields keep it.
 pub const SCHEMA_VERSION: u32 = 1;
 
 /// What the run was, beyond the monitor's figures.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct RunFacts {
     /// `inproc`, `threads`, `processes` or `hosts`.
     pub mode: &'static str,
     pub wall_time_s: f64,
+    /// Why the run is incomplete (Ctrl-C, a failed process, a file that could not be written).
+    pub reason: Option<String>,
+    /// What each output file holds.
+    pub outputs: Vec<Kept>,
 }
 
 #[derive(Debug, Serialize)]
@@ -26,6 +31,8 @@ pub struct SummaryFile<'a> {
     pub mode: &'static str,
     pub scenario: &'a str,
     pub outcome: Outcome,
+    /// Why an incomplete run stopped (`null` for any other outcome).
+    pub reason: Option<&'a str>,
     pub ticks_run: u64,
     pub simulated_time: f64,
     pub wall_time_s: f64,
@@ -38,6 +45,9 @@ pub struct SummaryFile<'a> {
     pub divergence: Option<&'a Divergence>,
     /// Why the leader's path cannot be flown by this swarm (empty if it can).
     pub infeasible: &'a [String],
+    /// What each output file written tick by tick holds (and the figures, when they will not
+    /// be drawn).
+    pub outputs: &'a [Kept],
     pub uavs: Vec<UavFile>,
 }
 
@@ -63,7 +73,7 @@ pub struct UavFile {
 }
 
 impl<'a> SummaryFile<'a> {
-    pub fn new(s: &'a Summary, run: RunFacts) -> Self {
+    pub fn new(s: &'a Summary, run: &'a RunFacts) -> Self {
         let (start, end) = s.window;
         let mid = 0.5 * (start + end);
         let t = s.simulated_time;
@@ -75,6 +85,10 @@ impl<'a> SummaryFile<'a> {
             mode: run.mode,
             scenario: &s.scenario,
             outcome: s.outcome,
+            reason: run
+                .reason
+                .as_deref()
+                .filter(|_| s.outcome == Outcome::Incomplete),
             ticks_run: s.ticks_run,
             simulated_time: t,
             wall_time_s: run.wall_time_s,
@@ -85,6 +99,7 @@ impl<'a> SummaryFile<'a> {
             lemma1_min_eigenvalue: s.lemma1_min_eigenvalue,
             divergence: s.divergence.as_ref(),
             infeasible: &s.infeasible,
+            outputs: &run.outputs,
             uavs: s
                 .uavs
                 .iter()

@@ -302,7 +302,7 @@ fn a_host_refuses_everyone_but_its_orchestrator_then_flies_a_real_run() {
     let modes = owner_only_while_it_runs(&out, &dir.join("host"));
     let r = run.wait_with_output().expect("the run ends");
     assert_eq!(r.status.code(), Some(0), "converged: {}", text(&r.stderr));
-    assert!(modes.shm > 0 && modes.dirs >= 3, "seen: {modes:?}");
+    assert!(modes.shm > 0 && modes.dirs >= 4, "seen: {modes:?}");
     let inproc = dir.join("inproc");
     let i = quadswarm(&[
         "run",
@@ -345,7 +345,8 @@ struct Seen {
 }
 
 /// While the run of `out` flies: every shared memory segment of it, on both hosts, is 0600
-/// and its folders (each host's iceoryx2 root, the host's run folder) are 0700.
+/// and its folders (each host's iceoryx2 root, the host's run folder, the output folder) are
+/// 0700.
 fn owner_only_while_it_runs(out: &Path, host_dir: &Path) -> Seen {
     use std::os::unix::fs::MetadataExt;
     let start = Instant::now();
@@ -379,6 +380,7 @@ fn owner_only_while_it_runs(out: &Path, host_dir: &Path) -> Seen {
             PathBuf::from(format!("/tmp/quadswarm/{id}")),
             PathBuf::from(format!("/tmp/quadswarm/{id}-h1")),
             host_dir.join(&id),
+            out.to_path_buf(),
         ] {
             if let Ok(m) = std::fs::metadata(&d) {
                 assert_eq!(m.mode() & 0o777, 0o700, "{}", d.display());
