@@ -538,14 +538,7 @@ mod tests {
         let mut buf = FrameBuffers::default();
         for tick in 0..scenario.ticks {
             swarm.tick(tick, &mut buf).expect("a tick");
-            let frame = SwarmFrame {
-                tick,
-                t: scenario.time(tick),
-                states: &buf.states,
-                reference: &buf.reference,
-                commands: &buf.commands,
-                telemetry: &buf.telemetry,
-            };
+            let frame = buf.frame(tick, scenario.time(tick));
             mcap.record(&frame).expect("recorded");
         }
         mcap.finish().expect("finished");

@@ -26,6 +26,20 @@ pub struct FrameBuffers {
     pub telemetry: Vec<ControllerTelemetry>,
 }
 
+impl FrameBuffers {
+    /// Tick `tick` (at `t` s) as the outputs see it.
+    pub fn frame(&self, tick: u64, t: f64) -> SwarmFrame<'_> {
+        SwarmFrame {
+            tick,
+            t,
+            states: &self.states,
+            reference: &self.reference,
+            commands: &self.commands,
+            telemetry: &self.telemetry,
+        }
+    }
+}
+
 /// The run was stopped by Ctrl-C (or SIGTERM); the CLI exits with 130.
 #[derive(Debug, Clone, Copy, thiserror::Error)]
 #[error("interrupted (Ctrl-C)")]
@@ -241,14 +255,7 @@ pub fn run_ticks(
         if let Err(e) = runtime.tick(tick, &mut buf) {
             return Ok(Err(e));
         }
-        let frame = SwarmFrame {
-            tick,
-            t: scenario.time(tick),
-            states: &buf.states,
-            reference: &buf.reference,
-            commands: &buf.commands,
-            telemetry: &buf.telemetry,
-        };
+        let frame = buf.frame(tick, scenario.time(tick));
         each_frame(&frame, monitor)?;
         if monitor.observe(&frame).is_some() {
             break;

@@ -280,14 +280,10 @@ fn a_generated_swarm_across_two_hosts_gives_the_in_process_bytes() {
     assert_loopback_equals_inproc(&dir, &config, port, roles);
 }
 
-#[test]
-fn a_deployment_that_does_not_fit_is_refused_naming_file_and_key() {
-    let dir = out_dir("hosts-bad");
-    let deploy = write_deploy(
-        &dir,
-        "[[host]]\nname = \"ground\"\n[[host]]\nname = \"air\"\nendpoint = \"tcp/127.0.0.1:1\"\n\
-         roles = [\"agent:9\"]\n",
-    );
+/// `quadswarm run configs/paper5.toml --deploy <text>`, which must fail: its stderr.
+fn refused_deployment(tag: &str, deployment: &str) -> String {
+    let dir = out_dir(tag);
+    let deploy = write_deploy(&dir, deployment);
     let r = quadswarm(&[
         "run",
         "configs/paper5.toml",
@@ -298,12 +294,37 @@ fn a_deployment_that_does_not_fit_is_refused_naming_file_and_key() {
         "--quiet",
     ]);
     let err = text(&r.stderr);
-    assert_ne!(r.status.code(), Some(0));
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    err
+}
+
+#[test]
+fn a_deployment_that_does_not_fit_is_refused_naming_file_and_key() {
+    let err = refused_deployment(
+        "hosts-bad",
+        "[[host]]\nname = \"ground\"\n[[host]]\nname = \"air\"\nendpoint = \"tcp/127.0.0.1:1\"\n\
+         roles = [\"agent:9\"]\n",
+    );
     assert!(
         err.contains("deploy.toml") && err.contains("host[1].roles[0]"),
         "{err}"
     );
     assert!(err.contains("agent:9") || err.contains("agent-9"), "{err}");
+}
+
+/// Plain TCP to a network address would let anyone on the network drive the host: refused
+/// before any run, naming the key and what to use instead.
+#[test]
+fn a_plain_tcp_endpoint_beyond_loopback_is_refused_naming_file_and_key() {
+    let err = refused_deployment(
+        "hosts-tcp",
+        "[[host]]\nname = \"ground\"\n[[host]]\nname = \"air\"\nendpoint = \"tcp/192.0.2.10:7447\"\n\
+         roles = [\"agent:2\"]\n",
+    );
+    assert!(
+        err.contains("deploy.toml") && err.contains("host[1].endpoint") && err.contains("quic/"),
+        "{err}"
+    );
 }
 
 #[test]

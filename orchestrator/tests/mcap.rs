@@ -22,7 +22,6 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use quadswarm::Scenario;
 use quadswarm::scenario::Formation;
-use quadswarm_orchestrator::frame::SwarmFrame;
 use quadswarm_orchestrator::inproc::InProcessSwarm;
 use quadswarm_orchestrator::monitor::SwarmMonitor;
 use quadswarm_orchestrator::output::RunRecorder;
@@ -73,14 +72,7 @@ fn run_library(scenario: &Scenario, out: &Path) {
     let mut buf = FrameBuffers::default();
     for tick in 0..scenario.ticks {
         swarm.tick(tick, &mut buf).expect("a tick");
-        let frame = SwarmFrame {
-            tick,
-            t: scenario.time(tick),
-            states: &buf.states,
-            reference: &buf.reference,
-            commands: &buf.commands,
-            telemetry: &buf.telemetry,
-        };
+        let frame = buf.frame(tick, scenario.time(tick));
         csv.record(&frame, &monitor).expect("a CSV row");
         mcap.record(&frame).expect("MCAP messages");
         assert!(monitor.observe(&frame).is_none(), "diverged at tick {tick}");

@@ -393,7 +393,7 @@ fn owner_only_while_it_runs(out: &Path, host_dir: &Path) -> Seen {
 }
 
 #[test]
-fn plain_tcp_beyond_loopback_and_quic_without_keys_are_refused() {
+fn a_host_without_keys_listens_on_loopback_only_and_keys_are_never_overwritten() {
     let dir = out_dir("secure-refusals");
     std::fs::create_dir_all(&dir).expect("mkdir");
     // A host that would listen where the network reaches it, without credentials.
@@ -414,29 +414,8 @@ fn plain_tcp_beyond_loopback_and_quic_without_keys_are_refused() {
     );
     let r = quadswarm(&["host", "--listen", "quic/127.0.0.1:7447", "--name", "air1"]);
     assert!(text(&r.stderr).contains("--keys"), "{}", text(&r.stderr));
-    // A deployment that reaches a host over plain TCP beyond loopback: refused before any run.
     let deploy = dir.join("deploy.toml");
-    std::fs::write(
-        &deploy,
-        "[[host]]\nname = \"ground\"\n[[host]]\nname = \"air\"\nendpoint = \"tcp/192.0.2.10:7447\"\n\
-         roles = [\"agent:2\"]\n",
-    )
-    .expect("write");
-    let r = quadswarm(&[
-        "run",
-        "configs/paper5.toml",
-        "--deploy",
-        &deploy.display().to_string(),
-        "--out",
-        &dir.join("o").display().to_string(),
-        "--quiet",
-    ]);
-    let err = text(&r.stderr);
-    assert_eq!(r.status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("deploy.toml") && err.contains("host[1].endpoint"),
-        "{err}"
-    );
+    std::fs::write(&deploy, "[[host]]\nname = \"ground\"\n").expect("write");
     // Credentials are never written over.
     let keys = dir.join("keys");
     std::fs::create_dir_all(&keys).expect("mkdir");
