@@ -131,7 +131,7 @@ pub enum Command {
     /// supervise them and clean up.
     Host(crate::host::HostArgs),
     /// Write the credentials of a deployment: a certificate authority and one certificate per
-    /// host (for the address of its endpoint), so that every link is TLS with mutual
+    /// host (for the address of its endpoint), so that every link is QUIC with mutual TLS 1.3
     /// authentication and only this deployment's orchestrator can hand its hosts a run.
     Keys(KeysArgs),
 }
