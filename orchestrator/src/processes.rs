@@ -118,6 +118,10 @@ const STOPPED_AFTER: Duration = Duration::from_millis(500);
 
 /// How long a role may take to stop after the stop message before it is killed.
 const STOP_GRACE: Duration = Duration::from_millis(400);
+/// How long the swarm may still wait on a tick after a role's process exited with success
+/// before that exit is the reason: a role that published its last tick is never waited for
+/// this long.
+const EXITED_GRACE: Duration = Duration::from_secs(2);
 
 /// The start-up barrier's patience: spawning and joining 2N + 1 processes on a loaded
 /// machine takes far longer than any tick.
@@ -129,11 +133,16 @@ fn startup_limit(watchdog: Duration, uavs: usize) -> Duration {
 struct Role {
     id: ProcessId,
     child: Option<Child>,
-    /// From its `ready` message (also for a process started by hand).
+    /// From its `ready` message (also for a process started by hand): the role's own process,
+    /// which under `--wrap` is not `child` (the wrapper) but one of its descendants.
     pid: Option<u32>,
     log: PathBuf,
     /// The host it runs on, if not this one (its pid is not ours to look at).
     host: Option<String>,
+    /// The process group of what was spawned (the wrapper and the role under it).
+    group: Option<u32>,
+    /// When its spawned process exited with success, and how.
+    exited: Option<(Instant, String)>,
 }
 
 /// The running swarm. Dropping it stops every child and removes the run's shared memory.
@@ -270,6 +279,8 @@ impl ProcessSwarm {
                     pid: None,
                     log,
                     host: Some(placement.hosts()[host].clone()),
+                    group: None,
+                    exited: None,
                 });
                 continue;
             }
@@ -287,10 +298,12 @@ impl ProcessSwarm {
             };
             swarm.sup.roles.push(Role {
                 id,
+                group: child.as_ref().map(Child::id),
                 child,
                 pid: None,
                 log,
                 host: None,
+                exited: None,
             });
         }
         // Every command line, complete: any process can be started by hand from it.
@@ -370,6 +383,23 @@ impl ProcessSwarm {
                 role.pid = *pid;
             }
             sup.check_children()?;
+            if let Some(role) = sup
+                .roles
+                .iter()
+                .find(|r| r.pid.is_none() && r.exited.is_some())
+            {
+                let status = role.exited.as_ref().map_or("", |(_, s)| s.as_str());
+                let what = match sup.opts.wrap.iter().find(|(id, _)| *id == role.id) {
+                    Some((_, words)) => {
+                        format!("the wrapper of {} (`{}`)", role.id, words.join(" "))
+                    }
+                    None => role.id.to_string(),
+                };
+                bail!(
+                    "start-up: {what} {status} before {} joined the swarm",
+                    role.id
+                );
+            }
             let missing = || {
                 let m: Vec<String> = sup
                     .roles
@@ -422,8 +452,11 @@ impl Supervisor {
                 && let Some(status) = child.try_wait()?
             {
                 role.child = None;
-                // A role exits with success only once it has published its last tick.
+                // A role exits with success only once it has published its last tick; a
+                // wrapper (a debugger's batch commands ending) may exit so at any time, which
+                // `check_exited` tells apart.
                 if status.success() {
+                    role.exited = Some((Instant::now(), describe_exit(status)));
                     continue;
                 }
                 let tail = log_tail(&role.log, 10);
@@ -433,6 +466,42 @@ impl Supervisor {
                     describe_exit(status),
                     role.log.display()
                 );
+            }
+        }
+        Ok(())
+    }
+
+    /// Fails if a role's spawned process exited with success but the swarm still waits: it
+    /// has been waiting `waited` on one tick, for longer than [`EXITED_GRACE`] after the exit
+    /// (a role that has published its last tick is not waited for). Under `--wrap` that is the
+    /// wrapper ending (gdb's batch commands done), which takes the role with it.
+    fn check_exited(&self, tick: u64, waited: Duration) -> Result<()> {
+        if waited < EXITED_GRACE {
+            return Ok(());
+        }
+        for role in &self.roles {
+            let Some((when, status)) = &role.exited else {
+                continue;
+            };
+            if when.elapsed() < EXITED_GRACE {
+                continue;
+            }
+            let alive = role.pid.and_then(ProcState::read);
+            let it = match alive {
+                Some(s) => format!("{} is still there ({s})", role.id),
+                None => format!("{} is gone", role.id),
+            };
+            match self.opts.wrap.iter().find(|(id, _)| *id == role.id) {
+                Some((_, words)) => bail!(
+                    "the wrapper of {} (`{}`) {status} while the swarm was at tick {tick}, and \
+                     {it}: the swarm cannot go on without it",
+                    role.id,
+                    words.join(" ")
+                ),
+                None => bail!(
+                    "{} {status} while the swarm was at tick {tick}, before the run's end",
+                    role.id
+                ),
             }
         }
         Ok(())
@@ -466,6 +535,16 @@ impl Supervisor {
                 None => tracing::warn!(process = %role.id, "could not be reaped"),
             }
         }
+        // What a wrapper left behind (the role under a debugger that exited): its group goes.
+        for role in &self.roles {
+            if let Some(group) = role.group
+                && self.opts.wrap.iter().any(|(id, _)| *id == role.id)
+                && let Ok(group) = i32::try_from(group)
+            {
+                // SAFETY: kill has no memory preconditions; the group is the one we spawned.
+                unsafe { libc::kill(-group, libc::SIGKILL) };
+            }
+        }
     }
 
     /// A process name, marked if the user runs it by hand.
@@ -496,9 +575,11 @@ impl Supervisor {
             })
     }
 
+    /// The role's own process: the one that said it is ready (under `--wrap` not the
+    /// wrapper), else what was spawned.
     fn pid_of(&self, id: ProcessId) -> Option<u32> {
         let role = self.roles.iter().find(|r| r.id == id && r.host.is_none())?;
-        role.child.as_ref().map(Child::id).or(role.pid)
+        role.pid.or(role.child.as_ref().map(Child::id))
     }
 
     /// Who holds tick `k`: the roots of the wait (stall.rs), what `/proc` says of each, and
@@ -609,6 +690,7 @@ impl Supervisor {
         }
         self.last_supervision = Instant::now();
         self.check_children()?;
+        self.check_exited(k, watchdog.start.elapsed())?;
         if watchdog.start.elapsed() >= STOPPED_AFTER.min(watchdog.limit) {
             let progress = progress();
             let what = || self.stall_report(k, &progress);

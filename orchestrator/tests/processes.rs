@@ -2,7 +2,7 @@
 
 mod common;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use common::{
@@ -275,4 +275,106 @@ fn wrapped_process_runs_under_its_prefix() {
     );
     assert_cleaned_up(&d);
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// A wrapper script (`sh -c`): starts the role in the background, stops it a second later as
+/// a debugger at a breakpoint would, then `then` (`exit 0`: the wrapper ends, `wait`: stays).
+fn stopping_wrapper(dir: &Path, then: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).expect("mkdir");
+    let p = dir.join("wrapper.sh");
+    std::fs::write(
+        &p,
+        format!("#!/bin/sh\n\"$@\" &\nsleep 1\nkill -STOP $!\n{then}\n"),
+    )
+    .expect("write");
+    std::fs::set_permissions(&p, std::os::unix::fs::PermissionsExt::from_mode(0o755))
+        .expect("chmod");
+    p
+}
+
+/// Under `--wrap`, the stall report names the role's own process and its state (here
+/// stopped), not the wrapper's.
+#[test]
+fn a_wrapped_role_that_stops_is_named_with_its_own_state() {
+    let d = out_dir("wrap-stopped");
+    let wrapper = stopping_wrapper(&d, "wait");
+    let mut run = std::process::Command::new(common::BIN)
+        .current_dir(common::repo())
+        .args([
+            "run",
+            "configs/paper5.toml",
+            "--quiet",
+            "--outputs",
+            "none",
+            "--out",
+        ])
+        .arg(d.join("out"))
+        .arg("--wrap")
+        .arg(format!("agent:3={}", wrapper.display()))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run");
+    // Patient under a wrapper: it reports every few seconds instead of failing.
+    std::thread::sleep(std::time::Duration::from_secs(6));
+    // SAFETY: kill has no memory preconditions.
+    unsafe { libc::kill(run.id() as i32, libc::SIGINT) };
+    let r = run.wait_with_output().expect("the run ends");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("agent-3 holds tick") && err.contains("stopped (SIGSTOP"),
+        "{err}"
+    );
+    assert!(!err.contains("its state is unknown"), "{err}");
+    assert_eq!(r.status.code(), Some(130), "{err}");
+    assert_cleaned_up(&d.join("out"));
+}
+
+/// A wrapper that exits (gdb's batch commands done) ends the run at once, naming it; what it
+/// left of the role goes too.
+#[test]
+fn a_wrapper_that_exits_ends_the_run_naming_it() {
+    let d = out_dir("wrap-exits");
+    let wrapper = stopping_wrapper(&d, "exit 0");
+    let r = quadswarm(&[
+        "run",
+        "configs/paper5.toml",
+        "--quiet",
+        "--outputs",
+        "none",
+        "--out",
+        &d.join("out").display().to_string(),
+        "--wrap",
+        &format!("agent:3={}", wrapper.display()),
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("the wrapper of agent-3") && err.contains("exited with code 0"),
+        "{err}"
+    );
+    assert!(err.contains("agent-3 is still there (stopped"), "{err}");
+    assert_cleaned_up(&d.join("out"));
+    let id = common::run_id(&d.join("out"));
+    let pg = std::process::Command::new("pgrep")
+        .args(["-f", "--", &format!("--run-id {id} ")])
+        .output()
+        .expect("pgrep");
+    assert!(
+        pg.stdout.is_empty(),
+        "left: {}",
+        String::from_utf8_lossy(&pg.stdout)
+    );
+    // A wrapper that never runs the role: refused at start-up.
+    let r = quadswarm(&[
+        "run",
+        "configs/paper5.toml",
+        "--quiet",
+        "--out",
+        &d.join("out2").display().to_string(),
+        "--wrap",
+        "agent:3=true",
+    ]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("before agent-3 joined"), "{err}");
 }
