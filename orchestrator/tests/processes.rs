@@ -298,7 +298,7 @@ fn stopping_wrapper(dir: &Path, then: &str) -> PathBuf {
 fn a_wrapped_role_that_stops_is_named_with_its_own_state() {
     let d = out_dir("wrap-stopped");
     let wrapper = stopping_wrapper(&d, "wait");
-    let mut run = std::process::Command::new(common::BIN)
+    let run = std::process::Command::new(common::BIN)
         .current_dir(common::repo())
         .args([
             "run",
