@@ -111,7 +111,6 @@ pub fn run(args: HostArgs) -> Result<()> {
                 },
                 Err(refusal) => {
                     let peers = connected_peers(&s);
-                    tracing::warn!(%peers, "host `{n}` refused a job: {refusal}");
                     crate::cli::say(format_args!(
                         "host `{n}`: refused a job from {peers}: {refusal}"
                     ));
