@@ -69,7 +69,7 @@ pub fn open(
 /// QUIC) needs them; plain `tcp/` is for loopback only (anyone who reaches a network port
 /// could otherwise drive the host and read the run) and takes none. Zenoh's `tls/` (TLS over
 /// TCP) is not offered: in zenoh 1.10.2 its link reads and writes one rustls connection from
-/// two tasks at once (upstream issue 2557), and under a run's two-way traffic it closed the
+/// two tasks at once (eclipse-zenoh/zenoh#2557), and under a run's two-way traffic it closed the
 /// link within a second ("TX task failed: handshake not complete", measured on loopback),
 /// while QUIC's streams carry both directions apart.
 pub fn check_endpoint(endpoint: &str, with_credentials: bool) -> Result<(), String> {
