@@ -29,6 +29,8 @@ use crate::error::{Result, TransportError};
 pub const ROOT_BASE: &str = "/tmp/quadswarm";
 /// Where Linux keeps POSIX shared memory.
 const SHM_DIR: &str = "/dev/shm";
+/// How iceoryx2 0.10 ends the name of a prefix's management segment (its node counter).
+const GLOBAL_MGMT_SUFFIX: &str = ".global_mgmt";
 /// The lock file of a run's owner, in its root directory.
 const OWNER_LOCK: &str = "owner.lock";
 /// A run with no owner lock (made by something other than the orchestrator) counts as stale
@@ -294,7 +296,7 @@ impl RunNamespace {
         Ok(removed)
     }
 
-    /// Makes every shared memory segment of the run owner-only (0600). iceoryx2 makes its
+    /// Makes the run's shared memory owner-only (0600) where iceoryx2 does not: it makes its
     /// segments 0600 except one: the management segment of a prefix (`*.global_mgmt`, a node
     /// counter), which it opens to every user (0666) so that processes of any user can share
     /// a prefix. A run's processes are all one user's, so it is closed here, by each process
@@ -302,7 +304,12 @@ impl RunNamespace {
     pub fn restrict_shared_memory(&self) -> io::Result<usize> {
         use std::os::unix::fs::PermissionsExt;
         let mut changed = 0;
+        // Only the management segment is looked at: the others are 0600 already, and a large
+        // swarm has thousands of them for every process to stat at its start.
         for path in self.shm_files()? {
+            if !path.to_string_lossy().ends_with(GLOBAL_MGMT_SUFFIX) {
+                continue;
+            }
             let Ok(meta) = std::fs::metadata(&path) else {
                 continue; // removed meanwhile
             };
