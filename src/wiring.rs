@@ -59,6 +59,15 @@ impl ProcessId {
         }
     }
 
+    /// The user's spelling, as the command line takes it: `agent:3`, `plant:2`, `leader`.
+    pub fn spec(self) -> String {
+        match self {
+            ProcessId::Leader => LEADER.to_string(),
+            ProcessId::Plant(i) => format!("plant:{i}"),
+            ProcessId::Agent(i) => format!("agent:{i}"),
+        }
+    }
+
     /// Whether this process exists in a swarm of `uavs`.
     pub fn exists_in(self, uavs: usize) -> bool {
         self.uav().is_none_or(|i| (1..=uavs).contains(&i))

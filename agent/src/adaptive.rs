@@ -1,9 +1,11 @@
 //! One adaptive parameter estimate with the paper's update law plus the optional remedies
 //! (sigma-modification leakage and projection onto a box).
 
+use serde::{Deserialize, Serialize};
+
 /// An estimate `x` updated by explicit Euler: `x' = rate * regressor - sigma * x`, then
 /// projected onto `[lower, upper]` (docs/model.md §9.1: one Euler step per tick).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AdaptiveEstimate {
     pub value: f64,
     rate: f64,

@@ -2,6 +2,7 @@
 
 use quadswarm::config::{Gains, Remedies};
 use quadswarm::math::smooth_sign;
+use serde::{Deserialize, Serialize};
 
 use crate::adaptive::AdaptiveEstimate;
 use crate::estimators::{CommandFilter, DisturbanceObserver};
@@ -33,7 +34,7 @@ pub struct AttitudeOutput {
 }
 
 /// `AttitudeController` of agent `i`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct AttitudeController {
     k_m: f64,
     k_n: f64,

@@ -1,11 +1,13 @@
 //! Distributed estimators and disturbance observers of the agent.
 
 use quadswarm::math::sgn;
+use serde::{Deserialize, Serialize};
+use serde_big_array::BigArray;
 
 /// The distributed estimator of (31): `x_i' = -eps1 s_i - eps2 sgn(s_i)` with
 /// `s_i = sum_j a_ij (x_i - x_j) + d_i (x_i - x_0)`. Used for the desired yaw `psi_0` (31) and,
 /// as a remedy, for each axis of the leader's velocity `n'`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SignConsensusEstimator {
     pub value: f64,
     eps1: f64,
@@ -39,7 +41,7 @@ impl SignConsensusEstimator {
 /// IEEE TIE 2000): `w_hat = z + L y`, `z' = -L (known + w_hat)`, hence `w_hat' = L (w - w_hat)`,
 /// a first-order lag of the true disturbance without differentiating `y`. Uses no vehicle
 /// parameter. `z` starts so that `w_hat = 0` at the first measurement.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DisturbanceObserver {
     bandwidth: f64,
     z: Option<[f64; 3]>,
@@ -69,7 +71,7 @@ impl DisturbanceObserver {
 
 /// A second-order command filter `x_c'' = omega^2 (x - x_c) - 2 zeta omega x_c'` (Farrell et
 /// al., IEEE TAC 2009): gives a smooth reference and its rate for backstepping.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CommandFilter {
     omega: f64,
     zeta: f64,
@@ -117,7 +119,7 @@ impl CommandFilter {
 /// estimate follows `n_hat_i' = nu_i + c (mean_j n_hat_j - n_hat_i)`, with `nu_i` its estimate
 /// of `n'`. It is software only, so `c` can be far faster than the vehicles; its slowest mode
 /// is `c` times the smallest eigenvalue of the graph's normalised grounded Laplacian.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LeaderPositionObserver {
     gain: f64,
     /// `None` until the first tick, which starts it at the agent's own `h_i - F_i`.
@@ -173,7 +175,7 @@ impl LeaderPositionObserver {
 /// `y_hat' = known + w_hat + 3 omega e`, `w_hat' = w1_hat + 3 omega^2 e`, `w1_hat' = omega^3 e`,
 /// `e = y - y_hat` (all three poles at `-omega`). The rate `w_hat' = w1_hat + 3 omega^2 e` is
 /// what `d alpha/dt` needs once `alpha` (11) contains `-w_hat`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RampDisturbanceObserver {
     bandwidth: f64,
     /// `(y_hat, w_hat, w1_hat)` per axis; `None` until the first measurement.
@@ -245,17 +247,45 @@ impl RampDisturbanceObserver {
 /// The same chain on `N = 1` axis observes the desired yaw `psi_0` and its rates (`velocity`
 /// is then `psi_i0`, `acceleration` its rate): the yaw-observer remedy, in place of the sign
 /// estimator (31).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LeaderMotionObserver<const N: usize = 3> {
     gain: f64,
     /// `nu_i`, the estimate of `n'`.
+    #[serde(with = "BigArray")]
     pub velocity: [f64; N],
     /// `a_i`, the estimate of `n''`.
+    #[serde(with = "BigArray")]
     pub acceleration: [f64; N],
     /// `j_i`, the estimate of `n'''`.
+    #[serde(with = "BigArray")]
     pub jerk: [f64; N],
     /// A leader-linked agent's `n''` of the tick before, for its backward difference.
+    #[serde(with = "optional_array")]
     previous: Option<[f64; N]>,
+}
+
+/// serde for an `Option<[f64; N]>` of any `N` (serde itself covers only fixed lengths, and
+/// [`BigArray`] only a bare array), in the form of an `Option` of a fixed-length array.
+mod optional_array {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+    use serde_big_array::BigArray;
+
+    #[derive(Serialize, Deserialize)]
+    #[serde(transparent)]
+    struct Array<const N: usize>(#[serde(with = "BigArray")] [f64; N]);
+
+    pub fn serialize<S: Serializer, const N: usize>(
+        x: &Option<[f64; N]>,
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
+        x.map(Array).serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>, const N: usize>(
+        d: D,
+    ) -> Result<Option<[f64; N]>, D::Error> {
+        Ok(Option::<Array<N>>::deserialize(d)?.map(|a| a.0))
+    }
 }
 
 /// One agent's shared estimates `(nu_i, a_i, j_i)`.

@@ -28,7 +28,7 @@ use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, S
 use quadswarm::scenario::{DeltaSchedule, Formation};
 
 /// Everything agent `i` knows about the scenario: no vehicle parameter is in here.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct AgentConfig {
     /// 0-based index; the paper's id is `index + 1`.
     pub index: usize,
@@ -105,7 +105,7 @@ pub struct AgentOutput {
 }
 
 /// The controller of one UAV.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Agent {
     cfg: AgentConfig,
     position: FormationController,

@@ -4,6 +4,7 @@ use quadswarm::config::{AlphaDerivative, Gains, Remedies};
 use quadswarm::math::smooth_sign;
 use quadswarm::messages::{Reference, SharedData};
 use quadswarm::scenario::FormationPoint;
+use serde::{Deserialize, Serialize};
 
 use crate::adaptive::AdaptiveEstimate;
 use crate::estimators::{
@@ -38,7 +39,7 @@ pub struct PositionOutput {
 
 /// `FormationController` of agent `i`: virtual control (11), control law (16), adaptive laws
 /// (13), (19), plus the remedies that act on the position loop.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FormationController {
     gains: Gains,
     remedies: Remedies,
@@ -61,9 +62,13 @@ pub struct FormationController {
     consensus_scale: f64,
     /// Weight of `h_i - F_i - n_hat_i` in `chi` (the leader-position observer remedy), else 0.
     tracking: f64,
-    /// The neighbours' leader-position estimates, kept to avoid an allocation per tick.
+    /// The neighbours' leader-position estimates, kept to avoid an allocation per tick. Not in
+    /// a snapshot: cleared before every use, so a restored empty one computes the same.
+    #[serde(skip)]
     n_hat_buf: Vec<[f64; 3]>,
-    /// `(h_j, F_j)` of the axis being computed, kept to avoid an allocation per tick.
+    /// `(h_j, F_j)` of the axis being computed, kept to avoid an allocation per tick. Not in a
+    /// snapshot: cleared before every use, so a restored empty one computes the same.
+    #[serde(skip)]
     neighbour_buf: Vec<(f64, f64)>,
 }
 

@@ -4,9 +4,10 @@
 use quadswarm::Scenario;
 use quadswarm::messages::Reference;
 use quadswarm::scenario::DesiredTrajectory;
+use serde::{Deserialize, Serialize};
 
 /// `VirtualLeader`: the reference generator of section 4.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct VirtualLeader {
     trajectory: DesiredTrajectory,
     dt: f64,

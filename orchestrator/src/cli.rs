@@ -134,6 +134,12 @@ pub enum Command {
     /// host (for the address of its endpoint), so that every link is QUIC with mutual TLS 1.3
     /// authentication and only this deployment's orchestrator can hand its hosts a run.
     Keys(KeysArgs),
+    /// Replay one role of a recorded run (`run --replayable`) alone, fed from the recording
+    /// with exactly what it read in the run, and compare everything it sends with what it
+    /// sent, bit for bit: `identical`, or the first tick and field that differ. No other
+    /// process and no shared memory are needed; `--from-tick` starts at a keyframe, `--wrap`
+    /// under a debugger, `--set` runs a what-if, open loop.
+    Replay(crate::replay::ReplayArgs),
 }
 
 #[derive(Debug, Clone, clap::Args)]
@@ -191,6 +197,10 @@ pub struct RunArgs {
         default_value = "csv,mcap,plots"
     )]
     pub outputs: Vec<crate::output::Output>,
+    /// Also write replay.mcap: every message of every tick and keyframes of every role, for
+    /// `quadswarm replay` (about 40x run.mcap's size; README, "Debugging one process").
+    #[arg(long)]
+    pub replayable: bool,
     /// How the processes wait for messages: block (sleep in the kernel), spin (poll and yield
     /// the CPU, never sleep) or spin:<duration> (poll and yield that long, then sleep). The
     /// default is the fastest measured here (BENCHMARKS.md).
@@ -249,6 +259,7 @@ impl Default for RunArgs {
             out: None,
             quiet: false,
             outputs: crate::output::Output::EVERY.to_vec(),
+            replayable: false,
             wait: DEFAULT_WAIT.parse().unwrap_or_default(),
             watchdog: DEFAULT_WATCHDOG,
             external: Vec::new(),
@@ -361,6 +372,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
         }
         Command::Clean => clean(),
         Command::Keys(args) => keys(&args),
+        Command::Replay(args) => crate::replay::run(&args),
         Command::List => list(),
         Command::Check { config, set } => {
             let (s, _) = load(Some(&config), &set)?;
@@ -421,6 +433,13 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             .exit(),
     };
     let (scenario, text) = load(args.config.as_ref(), &args.set)?;
+    let outputs = crate::output::Outputs {
+        replay: args.replayable.then(|| crate::replay::ReplaySource {
+            scenario_text: text.clone(),
+            faults: args.inject.clone(),
+        }),
+        ..outputs
+    };
     let out = args
         .out
         .clone()
@@ -440,7 +459,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             anyhow::bail!("--inject {f} for {id}: only nan faults exist in process");
         }
         let mut swarm = crate::inproc::InProcessSwarm::with_faults(&scenario, &args.inject)?;
-        crate::runtime::drive_until(&scenario, &mut swarm, &out, outputs, show, &interrupted)
+        crate::runtime::drive_until(&scenario, &mut swarm, &out, &outputs, show, &interrupted)
     } else if args.threads {
         let watchdog = Duration::from_secs_f64(args.watchdog.max(0.1));
         crate::threads::ThreadSwarm::start(
@@ -451,7 +470,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             interrupted.clone(),
         )
         .and_then(|mut swarm| {
-            crate::runtime::drive_until(&scenario, &mut swarm, &out, outputs, show, &interrupted)
+            crate::runtime::drive_until(&scenario, &mut swarm, &out, &outputs, show, &interrupted)
         })
     } else {
         let deploy = match &args.deploy {
@@ -478,7 +497,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             interrupted.clone(),
         )
         .and_then(|mut swarm| {
-            crate::runtime::drive_until(&scenario, &mut swarm, &out, outputs, show, &interrupted)
+            crate::runtime::drive_until(&scenario, &mut swarm, &out, &outputs, show, &interrupted)
         })
     };
     let (result, figures) = match driven {

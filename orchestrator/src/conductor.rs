@@ -21,7 +21,8 @@ use crate::stall::TickProgress;
 /// The orchestrator's ports. Drop it before the run's resources are removed.
 pub struct Conductor<E: Endpoint> {
     states: Vec<TickInlet<E, PlantState>>,
-    /// Read only to find who holds a stalled tick (stall.rs); sends to it wake nobody.
+    /// To find who holds a stalled tick (stall.rs) and for `replay.mcap`; sends to it wake
+    /// nobody.
     shared: Vec<TickInlet<E, SharedData>>,
     commands: Vec<TickInlet<E, Command>>,
     telemetry: Vec<TickInlet<E, ControllerTelemetry>>,
@@ -193,7 +194,9 @@ impl<E: Endpoint> Conductor<E> {
         out.states.clear();
         out.states
             .extend(got.states.iter_mut().filter_map(Option::take));
-        got.shared.iter_mut().for_each(|s| *s = None);
+        out.shared.clear();
+        out.shared
+            .extend(got.shared.iter_mut().filter_map(Option::take));
         out.commands.clear();
         out.commands
             .extend(got.commands.iter_mut().filter_map(Option::take));

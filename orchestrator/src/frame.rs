@@ -1,6 +1,6 @@
 //! One tick of the whole swarm as the orchestrator sees it, whichever runtime produced it.
 
-use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
+use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
 
 /// Everything published during tick `k`.
 #[derive(Debug, Clone, Copy)]
@@ -9,6 +9,8 @@ pub struct SwarmFrame<'a> {
     pub t: f64,
     pub states: &'a [PlantState],
     pub reference: &'a Reference,
+    /// What each agent sent its neighbours (`replay.mcap` records it; nothing else reads it).
+    pub shared: &'a [SharedData],
     pub commands: &'a [Command],
     pub telemetry: &'a [ControllerTelemetry],
 }

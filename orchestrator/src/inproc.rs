@@ -102,6 +102,8 @@ impl SwarmRuntime for InProcessSwarm {
                 .zip(&out.states)
                 .map(|(a, s)| a.shared_data(s)),
         );
+        out.shared.clear();
+        out.shared.extend_from_slice(&self.shared);
         out.commands.clear();
         out.telemetry.clear();
         let agents = self.agents.iter_mut().zip(&out.states).zip(&self.inputs);

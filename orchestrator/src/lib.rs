@@ -19,6 +19,7 @@ pub mod plot;
 pub mod processes;
 pub mod progress;
 pub mod recording;
+pub mod replay;
 pub mod report;
 pub mod roles;
 pub mod runtime;

@@ -69,11 +69,13 @@ impl Output {
 
 /// Which of the optional files a run writes. `summary.json` and `scenario.toml` are always
 /// written: they are the verdict and how to reproduce it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Outputs {
     pub csv: bool,
     pub mcap: bool,
     pub plots: bool,
+    /// `replay.mcap` (`run --replayable`), with what it records besides the ticks.
+    pub replay: Option<crate::replay::ReplaySource>,
 }
 
 impl Outputs {
@@ -81,6 +83,7 @@ impl Outputs {
         csv: true,
         mcap: true,
         plots: true,
+        replay: None,
     };
 
     /// The files named in `--outputs`; `none` alone means none of them.
@@ -93,12 +96,14 @@ impl Outputs {
                 csv: false,
                 mcap: false,
                 plots: false,
+                replay: None,
             });
         }
         Ok(Self {
             csv: list.contains(&Output::Csv),
             mcap: list.contains(&Output::Mcap),
             plots: list.contains(&Output::Plots),
+            replay: None,
         })
     }
 }

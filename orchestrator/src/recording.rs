@@ -336,15 +336,15 @@ impl McapRecorder {
 }
 
 /// What [`cut_and_close`] left.
-struct Cut {
+pub(crate) struct Cut {
     /// The file starts with the MCAP magic (else it is now empty).
-    magic: bool,
+    pub magic: bool,
     /// The log time of the last message of the last whole chunk.
-    last_chunk_end: Option<u64>,
+    pub last_chunk_end: Option<u64>,
     /// The data section was whole (the failure came in the summary section).
-    data_end: bool,
+    pub data_end: bool,
     /// A data end (if missing), a footer and the closing magic were written after the cut.
-    closed: bool,
+    pub closed: bool,
 }
 
 /// Cuts the MCAP file at `path` after its last whole record and closes it there with a data
@@ -352,7 +352,7 @@ struct Cut {
 /// no summary section, and the magic. The records are walked by their headers (opcode and
 /// length), reading only the times at the start of each chunk, so this is quick however large
 /// the file. A chunk still being written has the writer's placeholder length (all ones).
-fn cut_and_close(path: &Path) -> io::Result<Cut> {
+pub(crate) fn cut_and_close(path: &Path) -> io::Result<Cut> {
     let mut file = OpenOptions::new().read(true).write(true).open(path)?;
     let len = file.metadata()?.len();
     let mut r = BufReader::new(&file);

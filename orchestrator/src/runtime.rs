@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::Result;
 use indicatif::ProgressBar;
 use quadswarm::Scenario;
-use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
+use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
 
 use crate::frame::SwarmFrame;
 use crate::kept::{Kept, OutputFailed, State, WriteFailed};
@@ -16,12 +16,14 @@ use crate::monitor::{Summary, SwarmMonitor};
 use crate::output::{Outputs, RunFacts, RunRecorder};
 use crate::plot::FigureRecorder;
 use crate::recording::McapRecorder;
+use crate::replay::ReplayRecorder;
 
 /// Reusable per-tick buffers filled by a runtime.
 #[derive(Debug, Default)]
 pub struct FrameBuffers {
     pub states: Vec<PlantState>,
     pub reference: Reference,
+    pub shared: Vec<SharedData>,
     pub commands: Vec<Command>,
     pub telemetry: Vec<ControllerTelemetry>,
 }
@@ -34,6 +36,7 @@ impl FrameBuffers {
             t,
             states: &self.states,
             reference: &self.reference,
+            shared: &self.shared,
             commands: &self.commands,
             telemetry: &self.telemetry,
         }
@@ -85,7 +88,7 @@ pub fn drive(
         scenario,
         runtime,
         out_dir,
-        outputs,
+        &outputs,
         show_progress,
         &interrupted,
     )?
@@ -106,7 +109,7 @@ pub fn drive_until(
     scenario: &Scenario,
     runtime: &mut dyn SwarmRuntime,
     out_dir: &Path,
-    outputs: Outputs,
+    outputs: &Outputs,
     show_progress: bool,
     interrupted: &AtomicBool,
 ) -> Result<Driven> {
@@ -116,6 +119,10 @@ pub fn drive_until(
         Some(McapRecorder::create(out_dir, scenario)?)
     } else {
         None
+    };
+    let mut replay = match &outputs.replay {
+        Some(source) => Some(ReplayRecorder::create(out_dir, scenario, source)?),
+        None => None,
     };
     let mut figures = outputs.plots.then(|| FigureRecorder::new(scenario));
     let progress = if show_progress {
@@ -138,6 +145,9 @@ pub fn drive_until(
             if let Some(mcap) = &mut mcap {
                 mcap.record(frame)?;
             }
+            if let Some(replay) = &mut replay {
+                replay.record(frame)?;
+            }
             if let Some(figures) = &mut figures {
                 figures.record(frame, monitor);
             }
@@ -159,7 +169,12 @@ pub fn drive_until(
     };
     let after_tick = monitor.ticks_run().checked_sub(1);
     let mut kept = Vec::new();
-    // The MCAP file first: cutting a part-written chunk off frees room for the CSV's buffer.
+    // The MCAP files first: cutting a part-written chunk off frees room for the CSV's buffer.
+    if let Some(replay) = replay {
+        let (k, closing) = replay.close(after_tick);
+        kept.push(k);
+        failure = failure.or(closing);
+    }
     if let Some(mcap) = mcap {
         let (k, closing) = mcap.close(after_tick);
         kept.push(k);

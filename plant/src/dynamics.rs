@@ -1,10 +1,11 @@
 use quadswarm::config::VehicleParams;
 use quadswarm::scenario::DisturbanceSample;
+use serde::{Deserialize, Serialize};
 
 use crate::RotorOutput;
 
 /// The 12 continuous states of one quadrotor.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct RigidBodyState {
     pub position: [f64; 3],
     pub velocity: [f64; 3],

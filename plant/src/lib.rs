@@ -11,9 +11,10 @@ pub use mixer::{Mixer, RotorOutput};
 use quadswarm::config::VehicleParams;
 use quadswarm::messages::{Command, PlantState};
 use quadswarm::scenario::Disturbance;
+use serde::{Deserialize, Serialize};
 
 /// One quadrotor: state, true parameters, mixer, disturbance model.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct QuadrotorPlant {
     uav: u32,
     params: VehicleParams,

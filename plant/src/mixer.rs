@@ -1,5 +1,6 @@
 use quadswarm::config::{MixerKind, VehicleParams};
 use quadswarm::messages::Command;
+use serde::{Deserialize, Serialize};
 
 /// What the rotors produce after clamping: speeds and the resulting `(U_s, U_p, U_q, U_r)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -16,7 +17,7 @@ pub struct RotorOutput {
 
 /// The vehicle's mixer (docs/model.md §7): solves for the squared rotor speeds with the true
 /// parameters and clamps each to `[W_min^2, W_max^2]`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Mixer {
     mass: f64,
     inertia: [f64; 3],

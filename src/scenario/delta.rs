@@ -1,7 +1,9 @@
+use serde::{Deserialize, Serialize};
+
 use crate::config::DeltaSection;
 
 /// `delta(t) = max(delta0 exp(-rate t), floor)`, the width of the robust terms (11), (16).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DeltaSchedule {
     delta0: f64,
     rate: f64,

@@ -1,3 +1,5 @@
+use serde::{Deserialize, Serialize};
+
 use crate::config::DisturbanceKind;
 
 /// The four disturbances of (3) and (29) at one time, the same on every axis.
@@ -14,7 +16,7 @@ pub struct DisturbanceSample {
 }
 
 /// The disturbance model; only the plant evaluates it (the controller never sees it).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Disturbance {
     kind: DisturbanceKind,
     scale: [f64; 4],

@@ -1,3 +1,5 @@
+use serde::{Deserialize, Serialize};
+
 use crate::config::FormationSection;
 
 /// `F_i(t)` with its first two derivatives.
@@ -10,7 +12,7 @@ pub struct FormationPoint {
 
 /// The formation of section 4: a rotating circle
 /// `F_i(t) = r [cos(2 pi i / N + phase + rate t), sin(..), 0]` plus a fixed offset per UAV.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Formation {
     spec: FormationSection,
     uavs: usize,

@@ -1,11 +1,47 @@
+use serde::{Deserialize, Serialize};
+
 use crate::config::{PathSpec, TrajectorySection, YawSpec};
 use crate::messages::Reference;
 
 /// The desired trajectory `n(t)` with its first two derivatives, and the desired yaw `psi_0(t)`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct DesiredTrajectory {
+    #[serde(with = "PathSnapshot")]
     path: PathSpec,
     yaw: YawSpec,
+}
+
+/// [`PathSpec`] as a snapshot stores it: externally tagged. The file's internally tagged form
+/// (`kind = ".."`) can only be read back from a self-describing format, which postcard is not.
+/// serde's remote derive matches every variant and field of [`PathSpec`], so the two cannot
+/// drift apart: a variant added there fails to compile here until it is added too.
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "PathSpec", rename_all = "snake_case")]
+enum PathSnapshot {
+    Polynomial {
+        x: Vec<f64>,
+        y: Vec<f64>,
+        z: Vec<f64>,
+    },
+    Hover {
+        position: [f64; 3],
+    },
+    Circle {
+        center: [f64; 3],
+        radius: f64,
+        omega: f64,
+    },
+    Helix {
+        center: [f64; 3],
+        radius: f64,
+        omega: f64,
+        climb_rate: f64,
+    },
+    Lemniscate {
+        center: [f64; 3],
+        radius: f64,
+        omega: f64,
+    },
 }
 
 impl DesiredTrajectory {

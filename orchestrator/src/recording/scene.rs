@@ -417,6 +417,7 @@ mod tests {
             t: scenario.time(tick),
             states,
             reference,
+            shared: &[],
             commands: &[],
             telemetry: &[],
         }

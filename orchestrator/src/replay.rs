@@ -1,0 +1,414 @@
+//! `quadswarm replay`: one role of a recorded run, run alone from its recording, with what it
+//! sends compared with what it sent in the run, bit for bit.
+//!
+//! `quadswarm run --replayable` writes `replay.mcap` beside the other outputs: an
+//! [MCAP](https://mcap.dev) file with every message of every tick of the run, whatever the
+//! runtime (in process, threads, processes, hosts: the orchestrator receives every topic).
+//!
+//! | channel | message | written by |
+//! |---|---|---|
+//! | `reference` | `quadswarm::Reference` | the leader |
+//! | `state/<i>` | `quadswarm::PlantState` | plant `i` |
+//! | `shared/<i>` | `quadswarm::SharedData` | agent `i`, to its neighbours |
+//! | `command/<i>` | `quadswarm::Command` | agent `i`, to plant `i` |
+//! | `telemetry/<i>` | `quadswarm::ControllerTelemetry` | agent `i` |
+//! | `keyframe/<role>` | the role's whole state (`agent-3`, `plant-2`, `leader`) | the recorder |
+//!
+//! Channels are the lockstep protocol's service names; message encoding `postcard` (the
+//! message's fields in declaration order; every `f64` as its 8 bytes, so a NaN keeps its
+//! bits), no schema, the Rust type in the channel's metadata (`type`). Log and publish time
+//! are the **tick** (not nanoseconds: this file is for replay; `run.mcap` is the one to view).
+//! The send-time stamp of each message (`sent_ns`, wall clock) is recorded as 0. A metadata
+//! record `quadswarm.replay` comes first: the layout `version`, the run's `scenario` (the TOML
+//! text, so a recording replays without its folder), the NaN `faults` injected, the
+//! `keyframe_interval`; `quadswarm.replay.end` comes last: the `last_tick` and the recorder's
+//! own replay verdict (`replayed`).
+//!
+//! **Keyframes**: every second of simulated time (`keyframe_interval` ticks) each role's whole
+//! state (its pure logic's value, postcard) before that tick. The orchestrator cannot see
+//! inside another process, so it keeps a replica of every role, stepped on the recorded
+//! messages exactly as `replay` steps one, and compares what each sends with what the role
+//! sent at every tick. Its keyframes are therefore the role's state as long as the role
+//! replays identically; a role that does not is named (in the log and in `replayed`), and has
+//! no keyframes after the tick it first differed, so that a replay from a later tick is
+//! refused rather than wrong.
+//!
+//! A replay reads only the channels of its role, from the first chunk that holds its
+//! keyframe, checks each chunk's CRC before reading its messages, and each message's encoding
+//! and tick: a damaged file is named with the channel and tick where it stops making sense.
+
+pub mod compare;
+pub mod format;
+pub mod read;
+pub mod record;
+pub mod replica;
+pub mod tick;
+pub mod whatif;
+pub mod whatif_figure;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use quadswarm::Scenario;
+use quadswarm::wiring::{ProcessId, Topic};
+
+use compare::Difference;
+use format::Sent;
+use read::{Item, Recording};
+use replica::Replica;
+use tick::TickMessages;
+
+pub use record::{ReplayRecorder, ReplaySource};
+
+/// `quadswarm replay RUN ROLE...`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ReplayArgs {
+    /// The run's output folder (or its replay.mcap), recorded with `run --replayable`.
+    pub run: PathBuf,
+    /// The roles to replay: agent:<id>, plant:<id>, leader, or all.
+    #[arg(required = true, value_name = "ROLE")]
+    pub roles: Vec<String>,
+    /// Start at this tick, from the role's keyframe at or before it (one every second of
+    /// simulated time): the ticks from the keyframe on are replayed and compared.
+    #[arg(long, default_value_t = 0, value_name = "K")]
+    pub from_tick: u64,
+    /// Stop after this tick (default: the last one recorded).
+    #[arg(long, value_name = "K")]
+    pub to_tick: Option<u64>,
+    /// Run the replay under a tool, e.g. 'rust-gdb --args' or 'valgrind': this command is
+    /// started again under it, for one role.
+    #[arg(long, value_name = "PREFIX")]
+    pub wrap: Option<String>,
+    /// What-if, open loop: change one value of the recorded scenario (a dotted key and a TOML
+    /// value, e.g. gains.k_h=2; repeatable), replay the role with it against the same
+    /// recorded inputs, and plot what it sends against what the run recorded.
+    #[arg(long, value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Where the what-if writes its figure and CSV (default: <RUN>/whatif-<role>/).
+    #[arg(long, value_name = "DIR", requires = "set")]
+    pub out: Option<PathBuf>,
+}
+
+/// How one role's replay went.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    pub role: ProcessId,
+    /// The first tick replayed: 0, or the keyframe's.
+    pub first: u64,
+    /// The last tick replayed and compared (`None`: the recording had none from `first`).
+    pub last: Option<u64>,
+    /// The first difference from the recording, if any (the replay stops there).
+    pub difference: Option<Difference>,
+    /// The first value the role sent that is not finite: tick and `topic.field`.
+    pub non_finite: Option<(u64, String)>,
+    /// From the start to the first tick replayed (opening the file, finding the keyframe).
+    pub startup: Duration,
+    pub total: Duration,
+}
+
+/// What a replay does with each tick besides comparing.
+pub trait Observer {
+    /// Tick `k`: what the replica sent (in its outputs' order), and the tick as recorded.
+    fn tick(&mut self, k: u64, outputs: &[Topic], sent: &[Sent], recorded: &TickMessages);
+}
+
+impl Observer for () {
+    fn tick(&mut self, _: u64, _: &[Topic], _: &[Sent], _: &TickMessages) {}
+}
+
+/// Replays role `id` of `recording` with `scenario` (the recorded one, or a what-if), from
+/// the keyframe at or before `from` (tick 0 from the start) up to `to`. With `compare` it stops
+/// at the first difference; without (a what-if) it runs to the end.
+pub fn replay_role(
+    recording: &Recording,
+    scenario: &Scenario,
+    id: ProcessId,
+    from: u64,
+    to: Option<u64>,
+    compare: bool,
+    observer: &mut dyn Observer,
+) -> Result<Outcome> {
+    let started = Instant::now();
+    if !id.exists_in(scenario.uavs()) {
+        bail!(
+            "{id}: the recorded swarm has UAVs 1..={}",
+            scenario.uavs()
+        );
+    }
+    let replica = Replica::new(scenario, id, &recording.faults);
+    let start = from / recording.interval * recording.interval;
+    let (inputs, outputs) = (replica.inputs(), replica.outputs());
+    let mut channels: Vec<String> = channels_of(&inputs, &outputs);
+    if start > 0 {
+        channels.push(format::keyframe_topic(id));
+    }
+    let mut run = Stepper {
+        recording,
+        replica,
+        restored: start == 0,
+        start,
+        to,
+        compare,
+        inputs,
+        outputs,
+        sent: Vec::new(),
+        started,
+        outcome: Outcome {
+            role: id,
+            first: start,
+            last: None,
+            difference: None,
+            non_finite: None,
+            startup: Duration::ZERO,
+            total: Duration::ZERO,
+        },
+    };
+    let mut messages = TickMessages::new(scenario.uavs());
+    let mut current: Option<u64> = None;
+    let mut go_on = true;
+    recording.read::<anyhow::Error>(&channels, start, |item| {
+        match item {
+            Item::Keyframe(_, k, bytes) => {
+                if k == run.start && !run.restored {
+                    run.replica.restore(bytes)?;
+                    run.restored = true;
+                }
+            }
+            Item::Message(m) => {
+                let k = m.tick();
+                if current != Some(k) {
+                    if let Some(c) = current {
+                        go_on = run.step(c, &messages, observer)?;
+                        if !go_on {
+                            return Ok(false);
+                        }
+                    }
+                    messages.reset(k);
+                    current = Some(k);
+                }
+                if !messages.insert(m) {
+                    bail!(
+                        "{}: tick {k} has a second message on one of {:?}",
+                        recording.path.display(),
+                        channels_of(&run.inputs, &run.outputs)
+                    );
+                }
+            }
+        }
+        Ok(true)
+    })?;
+    if go_on && let Some(c) = current {
+        run.step(c, &messages, observer)?;
+    }
+    run.outcome.total = started.elapsed();
+    Ok(run.outcome)
+}
+
+/// A replay under way.
+struct Stepper<'r> {
+    recording: &'r Recording,
+    replica: Replica,
+    /// The replica holds the state it should start from (its keyframe's, or tick 0's).
+    restored: bool,
+    start: u64,
+    to: Option<u64>,
+    compare: bool,
+    inputs: Vec<Topic>,
+    outputs: Vec<Topic>,
+    sent: Vec<Sent>,
+    started: Instant,
+    outcome: Outcome,
+}
+
+impl Stepper<'_> {
+    /// Replays tick `k` from its recorded `messages`; false once the replay should stop.
+    fn step(
+        &mut self,
+        k: u64,
+        messages: &TickMessages,
+        observer: &mut dyn Observer,
+    ) -> Result<bool> {
+        let (path, id) = (self.recording.path.display(), self.replica.id());
+        if !self.restored {
+            let why = self
+                .recording
+                .end
+                .as_ref()
+                .map_or(String::new(), |(_, r)| format!(" (the recorder's replay: {r})"));
+            bail!(
+                "{path}: no keyframe of {id} at tick {}{why}: replay it from an earlier tick",
+                self.start
+            );
+        }
+        let expected = self.outcome.last.map_or(self.start, |l| l + 1);
+        if k != expected {
+            bail!(
+                "{path}: no message of tick {expected} on {:?} (the next is of tick {k})",
+                channels_of(&self.inputs, &self.outputs)
+            );
+        }
+        if self.outcome.last.is_none() {
+            self.outcome.startup = self.started.elapsed();
+        }
+        for &t in &self.inputs {
+            // A plant's command is read after it reports: its last tick may lack it.
+            if messages.get(t).is_none() && !matches!(t, Topic::Command(_)) {
+                bail!("{path}: channel `{t}` has no message at tick {k}");
+            }
+        }
+        self.replica.tick(k, messages, &mut self.sent)?;
+        self.outcome.last = Some(k);
+        observer.tick(k, &self.outputs, &self.sent, messages);
+        for (&topic, s) in self.outputs.iter().zip(&self.sent) {
+            if self.outcome.non_finite.is_none()
+                && let Some(field) = compare::first_non_finite(s)
+            {
+                self.outcome.non_finite = Some((k, format!("{topic}.{field}")));
+            }
+            if !self.compare {
+                continue;
+            }
+            let Some(recorded) = messages.get(topic) else {
+                bail!("{path}: channel `{topic}` has no message at tick {k}");
+            };
+            if !recorded.same_bits(s) {
+                self.outcome.difference = Some(Difference::between(k, topic, s, &recorded));
+                return Ok(false);
+            }
+        }
+        Ok(self.to.is_none_or(|to| k < to))
+    }
+}
+
+fn channels_of(inputs: &[Topic], outputs: &[Topic]) -> Vec<String> {
+    inputs.iter().chain(outputs).map(Topic::to_string).collect()
+}
+
+/// The roles named on the command line (`all`: every role, in spawn order).
+fn roles(specs: &[String], uavs: usize) -> Result<Vec<ProcessId>> {
+    let mut out = Vec::new();
+    for s in specs {
+        if s == "all" {
+            out.extend(ProcessId::all(uavs));
+            continue;
+        }
+        let id: ProcessId = s.parse().map_err(|e: String| anyhow::anyhow!(e))?;
+        if !id.exists_in(uavs) {
+            bail!("{s}: the recorded swarm has UAVs 1..={uavs}");
+        }
+        out.push(id);
+    }
+    Ok(out)
+}
+
+/// `quadswarm replay`.
+pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
+    if let Some(prefix) = &args.wrap {
+        return run_wrapped(args, prefix);
+    }
+    let recording = Recording::open(&args.run)?;
+    if let Some(to) = args.to_tick
+        && to < args.from_tick
+    {
+        bail!("--to-tick {to} is before --from-tick {}", args.from_tick);
+    }
+    let ids = roles(&args.roles, recording.scenario.uavs())?;
+    if !args.set.is_empty() {
+        return whatif::run(&recording, &ids, args);
+    }
+    if args.from_tick > 0 && !recording.indexed() {
+        eprintln!(
+            "{} has no index (it was cut short): reading it from the start",
+            recording.path.display()
+        );
+    }
+    let mut all_identical = true;
+    for id in ids {
+        let o = replay_role(
+            &recording,
+            &recording.scenario,
+            id,
+            args.from_tick,
+            args.to_tick,
+            true,
+            &mut (),
+        )?;
+        all_identical &= o.difference.is_none();
+        println!("{}", describe(&o, &recording));
+    }
+    Ok(crate::exit::code(if all_identical {
+        crate::exit::OK
+    } else {
+        crate::exit::REPLAY_DIFFERS
+    }))
+}
+
+/// One line (or two) on how a replay went.
+pub fn describe(o: &Outcome, recording: &Recording) -> String {
+    let from = if o.first == 0 {
+        "from tick 0".to_string()
+    } else {
+        format!("from its keyframe at tick {}", o.first)
+    };
+    let timing = format!(
+        "{:.2} s, the first tick after {:.3} s",
+        o.total.as_secs_f64(),
+        o.startup.as_secs_f64()
+    );
+    let mut s = match (&o.difference, o.last) {
+        (Some(d), _) => format!("{}: DIFFERS {from}: {d} ({timing})", o.role),
+        (None, Some(last)) => format!(
+            "{}: identical {from} to tick {last}: {} ticks, everything it sent bit for bit \
+             ({timing})",
+            o.role,
+            last + 1 - o.first
+        ),
+        (None, None) => format!("{}: nothing recorded {from}", o.role),
+    };
+    if let Some((k, field)) = &o.non_finite {
+        s.push_str(&format!("\n  first value not finite: {field} at tick {k}"));
+    }
+    if let Some((Some(last), _)) = &recording.end
+        && o.last == Some(*last)
+        && *last + 1 < recording.scenario.ticks
+    {
+        s.push_str(&format!(
+            "\n  the recording ends at tick {last} of {}: the run stopped there",
+            recording.scenario.ticks
+        ));
+    }
+    s
+}
+
+/// `replay --wrap PREFIX`: this command again, for one role, under the tool.
+fn run_wrapped(args: &ReplayArgs, prefix: &str) -> Result<ExitCode> {
+    let words = shlex::split(prefix).with_context(|| format!("--wrap `{prefix}`: unbalanced quotes"))?;
+    let Some((tool, tool_args)) = words.split_first() else {
+        bail!("--wrap: the prefix is empty");
+    };
+    if args.roles.len() != 1 || args.roles[0] == "all" {
+        bail!("--wrap runs one role under the tool: name one (e.g. agent:3)");
+    }
+    let exe = std::env::current_exe().context("cannot find this executable")?;
+    let mut cmd = std::process::Command::new(tool);
+    cmd.args(tool_args).arg(exe).arg("replay").arg(&args.run);
+    cmd.args(&args.roles);
+    cmd.arg("--from-tick").arg(args.from_tick.to_string());
+    if let Some(to) = args.to_tick {
+        cmd.arg("--to-tick").arg(to.to_string());
+    }
+    for s in &args.set {
+        cmd.arg("--set").arg(s);
+    }
+    if let Some(out) = &args.out {
+        cmd.arg("--out").arg(out);
+    }
+    let status = cmd
+        .status()
+        .with_context(|| format!("--wrap: cannot start `{tool}`"))?;
+    Ok(crate::exit::code(status.code().map_or(crate::exit::ERROR, |c| {
+        u8::try_from(c).unwrap_or(crate::exit::ERROR)
+    })))
+}
