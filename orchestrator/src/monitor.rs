@@ -183,6 +183,11 @@ impl SwarmMonitor {
     }
 
     /// Feeds one tick; returns the divergence if this tick crossed a bound.
+    /// The divergence that stopped the run, if one did.
+    pub fn divergence(&self) -> Option<&Divergence> {
+        self.divergence.as_ref()
+    }
+
     pub fn observe(&mut self, frame: &SwarmFrame) -> Option<&Divergence> {
         let t = frame.t;
         self.ticks_run = frame.tick + 1;

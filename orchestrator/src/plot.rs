@@ -30,7 +30,7 @@
 
 mod data;
 pub mod decimate;
-mod draw;
+pub(crate) mod draw;
 mod figures;
 
 use std::path::{Path, PathBuf};

@@ -132,10 +132,7 @@ pub fn replay_role(
 ) -> Result<Outcome> {
     let started = Instant::now();
     if !id.exists_in(scenario.uavs()) {
-        bail!(
-            "{id}: the recorded swarm has UAVs 1..={}",
-            scenario.uavs()
-        );
+        bail!("{id}: the recorded swarm has UAVs 1..={}", scenario.uavs());
     }
     let replica = Replica::new(scenario, id, &recording.faults);
     let start = from / recording.interval * recording.interval;
@@ -232,11 +229,9 @@ impl Stepper<'_> {
     ) -> Result<bool> {
         let (path, id) = (self.recording.path.display(), self.replica.id());
         if !self.restored {
-            let why = self
-                .recording
-                .end
-                .as_ref()
-                .map_or(String::new(), |(_, r)| format!(" (the recorder's replay: {r})"));
+            let why = self.recording.end.as_ref().map_or(String::new(), |e| {
+                format!(" (the recorder's replay: {})", e.replayed)
+            });
             bail!(
                 "{path}: no keyframe of {id} at tick {}{why}: replay it from an earlier tick",
                 self.start
@@ -261,12 +256,10 @@ impl Stepper<'_> {
         self.replica.tick(k, messages, &mut self.sent)?;
         self.outcome.last = Some(k);
         observer.tick(k, &self.outputs, &self.sent, messages);
+        if self.outcome.non_finite.is_none() {
+            self.outcome.non_finite = first_non_finite(k, &self.outputs, &self.sent);
+        }
         for (&topic, s) in self.outputs.iter().zip(&self.sent) {
-            if self.outcome.non_finite.is_none()
-                && let Some(field) = compare::first_non_finite(s)
-            {
-                self.outcome.non_finite = Some((k, format!("{topic}.{field}")));
-            }
             if !self.compare {
                 continue;
             }
@@ -280,6 +273,24 @@ impl Stepper<'_> {
         }
         Ok(self.to.is_none_or(|to| k < to))
     }
+}
+
+/// The first value sent in tick `k` that is not finite, as `topic.field`, looking in the
+/// order the run's monitor does (states, then the controller's telemetry, then commands), so
+/// that it names what stopped the run.
+fn first_non_finite(k: u64, outputs: &[Topic], sent: &[Sent]) -> Option<(u64, String)> {
+    let rank = |t: &Topic| match t {
+        Topic::State(_) => 0,
+        Topic::Reference => 1,
+        Topic::Telemetry(_) => 2,
+        Topic::Command(_) => 3,
+        _ => 4,
+    };
+    let mut order: Vec<(&Topic, &Sent)> = outputs.iter().zip(sent).collect();
+    order.sort_by_key(|(t, _)| rank(t));
+    order
+        .into_iter()
+        .find_map(|(t, s)| Some((k, format!("{t}.{}", compare::first_non_finite(s)?))))
 }
 
 fn channels_of(inputs: &[Topic], outputs: &[Topic]) -> Vec<String> {
@@ -370,12 +381,18 @@ pub fn describe(o: &Outcome, recording: &Recording) -> String {
     if let Some((k, field)) = &o.non_finite {
         s.push_str(&format!("\n  first value not finite: {field} at tick {k}"));
     }
-    if let Some((Some(last), _)) = &recording.end
-        && o.last == Some(*last)
-        && *last + 1 < recording.scenario.ticks
+    if let Some(end) = &recording.end
+        && let Some(last) = end.last_tick
+        && o.last == Some(last)
+        && last + 1 < recording.scenario.ticks
     {
+        let why = if end.stopped.is_empty() {
+            String::new()
+        } else {
+            format!(": {}", end.stopped)
+        };
         s.push_str(&format!(
-            "\n  the recording ends at tick {last} of {}: the run stopped there",
+            "\n  the recording ends at tick {last} of {}, where the run stopped{why}",
             recording.scenario.ticks
         ));
     }
@@ -384,7 +401,8 @@ pub fn describe(o: &Outcome, recording: &Recording) -> String {
 
 /// `replay --wrap PREFIX`: this command again, for one role, under the tool.
 fn run_wrapped(args: &ReplayArgs, prefix: &str) -> Result<ExitCode> {
-    let words = shlex::split(prefix).with_context(|| format!("--wrap `{prefix}`: unbalanced quotes"))?;
+    let words =
+        shlex::split(prefix).with_context(|| format!("--wrap `{prefix}`: unbalanced quotes"))?;
     let Some((tool, tool_args)) = words.split_first() else {
         bail!("--wrap: the prefix is empty");
     };
@@ -408,7 +426,9 @@ fn run_wrapped(args: &ReplayArgs, prefix: &str) -> Result<ExitCode> {
     let status = cmd
         .status()
         .with_context(|| format!("--wrap: cannot start `{tool}`"))?;
-    Ok(crate::exit::code(status.code().map_or(crate::exit::ERROR, |c| {
-        u8::try_from(c).unwrap_or(crate::exit::ERROR)
-    })))
+    Ok(crate::exit::code(
+        status.code().map_or(crate::exit::ERROR, |c| {
+            u8::try_from(c).unwrap_or(crate::exit::ERROR)
+        }),
+    ))
 }

@@ -171,7 +171,8 @@ pub fn drive_until(
     let mut kept = Vec::new();
     // The MCAP files first: cutting a part-written chunk off frees room for the CSV's buffer.
     if let Some(replay) = replay {
-        let (k, closing) = replay.close(after_tick);
+        let stopped = monitor.divergence().map(|d| format!("DIVERGED: {d}"));
+        let (k, closing) = replay.close(after_tick, stopped.as_deref());
         kept.push(k);
         failure = failure.or(closing);
     }

@@ -52,7 +52,9 @@ fn show(v: &Value) -> String {
     match v {
         // serde_json writes a non-finite float as null.
         Value::Null => "NaN or infinite".to_string(),
-        Value::Number(n) => n.as_f64().map_or_else(|| n.to_string(), |x| format!("{x:e}")),
+        Value::Number(n) => n
+            .as_f64()
+            .map_or_else(|| n.to_string(), |x| format!("{x:e}")),
         other => other.to_string(),
     }
 }
@@ -130,9 +132,15 @@ mod tests {
         b.torque[2] = 3.0;
         let d = Difference::between(4, Topic::Command(2), &Sent::command(&a), &Sent::command(&b));
         assert_eq!(d.field, "torque[1]");
-        assert_eq!((d.replayed.as_str(), d.recorded.as_str()), ("2.5e-1", "5e-1"));
+        assert_eq!(
+            (d.replayed.as_str(), d.recorded.as_str()),
+            ("2.5e-1", "5e-1")
+        );
         assert_eq!(first_non_finite(&Sent::command(&a)), None);
         b.thrust = f64::NAN;
-        assert_eq!(first_non_finite(&Sent::command(&b)).as_deref(), Some("thrust"));
+        assert_eq!(
+            first_non_finite(&Sent::command(&b)).as_deref(),
+            Some("thrust")
+        );
     }
 }

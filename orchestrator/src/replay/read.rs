@@ -33,12 +33,12 @@ pub enum RecordingError {
         path: PathBuf,
         source: quadswarm::ConfigError,
     },
-    #[error("{path}: {what}, {after}: {source}")]
+    #[error("{path}: {what}, {after} ({error})")]
     Damaged {
         path: PathBuf,
         what: String,
         after: String,
-        source: mcap::McapError,
+        error: mcap::McapError,
     },
     #[error("{path}: channel `{channel}`, tick {tick}: {why}")]
     BadMessage {
@@ -57,6 +57,7 @@ pub enum Channel {
 }
 
 /// One message read: a topic's message or a role's keyframe, at its tick.
+#[allow(clippy::large_enum_variant)] // handed over once per message, never stored
 pub enum Item<'a> {
     Message(Sent),
     Keyframe(ProcessId, u64, &'a [u8]),
@@ -79,6 +80,16 @@ impl Position {
     }
 }
 
+/// What the closing metadata says.
+#[derive(Debug, Clone)]
+pub struct End {
+    pub last_tick: Option<u64>,
+    /// What the recorder's own replay of every role found: `identical`, or who differed.
+    pub replayed: String,
+    /// Why the run stopped early (its divergence), or empty.
+    pub stopped: String,
+}
+
 /// An opened `replay.mcap`.
 pub struct Recording {
     pub path: PathBuf,
@@ -86,9 +97,8 @@ pub struct Recording {
     pub scenario: Scenario,
     pub faults: Vec<(ProcessId, Fault)>,
     pub interval: u64,
-    /// The last tick recorded, and what the recorder's own replay of every role found (from
-    /// the closing metadata; `None` in a file cut short).
-    pub end: Option<(Option<u64>, String)>,
+    /// The closing metadata (`None` in a file cut short).
+    pub end: Option<End>,
     /// The index, if the file has its summary section (one cut short by a full disk has not).
     summary: Option<mcap::Summary>,
 }
@@ -114,6 +124,11 @@ impl Recording {
         };
         if !path.exists() {
             return Err(not("no such file"));
+        }
+        let mut magic = [0u8; 8];
+        let opened = File::open(&path).and_then(|mut f| f.read_exact(&mut magic));
+        if opened.is_err() || magic != mcap::MAGIC {
+            return Err(not("not an MCAP file"));
         }
         let summary = read_summary(&path);
         // The opening metadata is the file's first record.
@@ -194,7 +209,8 @@ impl Recording {
         if self.summary.is_some() && offset.is_none() {
             return Ok(());
         }
-        let mut known: HashMap<u16, Option<(Channel, String)>> = HashMap::new();
+        // Every channel by name; the wanted ones with what they carry.
+        let mut known: HashMap<u16, (String, Option<Channel>)> = HashMap::new();
         if let Some(s) = &self.summary {
             for (&id, c) in &s.channels {
                 known.insert(id, classify(&c.topic, channels));
@@ -215,14 +231,14 @@ impl Recording {
                         why: "a message on a channel the file never declared".into(),
                     }));
                 };
-                let Some((channel, name)) = entry else {
+                let tick = header.log_time;
+                position.last = Some((entry.0.clone(), tick));
+                let (name, Some(channel)) = entry else {
                     return Ok(true);
                 };
-                let tick = header.log_time;
                 if tick < from {
                     return Ok(true);
                 }
-                position.last = Some((name.clone(), tick));
                 let bad = |why: String| RecordingError::BadMessage {
                     path: path.clone(),
                     channel: name.clone(),
@@ -253,15 +269,17 @@ impl Recording {
     }
 }
 
-fn classify(topic: &str, wanted: &[String]) -> Option<(Channel, String)> {
-    if !wanted.iter().any(|w| w == topic) {
-        return None;
-    }
-    let channel = match format::parse_topic(topic) {
-        Some(t) => Channel::Topic(t),
-        None => Channel::Keyframe(format::parse_keyframe_topic(topic)?),
-    };
-    Some((channel, topic.to_string()))
+/// A channel's name, and what it carries if it is one of `wanted`.
+fn classify(topic: &str, wanted: &[String]) -> (String, Option<Channel>) {
+    let channel = wanted
+        .iter()
+        .any(|w| w == topic)
+        .then(|| match format::parse_topic(topic) {
+            Some(t) => Some(Channel::Topic(t)),
+            None => format::parse_keyframe_topic(topic).map(Channel::Keyframe),
+        })
+        .flatten();
+    (topic.to_string(), channel)
 }
 
 /// The file's summary section, if it has one that reads.
@@ -283,7 +301,7 @@ fn read_summary(path: &Path) -> Option<mcap::Summary> {
 }
 
 /// The closing metadata: the last tick, and the recorder's replay of every role.
-fn read_end(path: &Path, summary: &mcap::Summary) -> Option<(Option<u64>, String)> {
+fn read_end(path: &Path, summary: &mcap::Summary) -> Option<End> {
     let index = summary
         .metadata_indexes
         .iter()
@@ -297,7 +315,11 @@ fn read_end(path: &Path, summary: &mcap::Summary) -> Option<(Option<u64>, String
         return None;
     };
     let map: BTreeMap<String, String> = m.metadata;
-    Some((map.get("last_tick")?.parse().ok(), map.get("replayed")?.clone()))
+    Some(End {
+        last_tick: map.get("last_tick")?.parse().ok(),
+        replayed: map.get("replayed")?.clone(),
+        stopped: map.get("stopped").cloned().unwrap_or_default(),
+    })
 }
 
 /// Streams the records of the file at `path` from `offset` (a record's start; `None`: the
@@ -318,17 +340,19 @@ fn stream<E: From<RecordingError>>(
         .with_prevalidate_chunk_crcs(true);
     let mut reader = LinearReader::new_with_options(options);
     let mut position = Position::default();
-    let damaged = |position: &Position, what: &str, source| RecordingError::Damaged {
+    let damaged = |position: &Position, what: &str, error| RecordingError::Damaged {
         path: path.to_path_buf(),
         what: what.to_string(),
         after: position.after(),
-        source,
+        error,
     };
     while let Some(event) = reader.next_event() {
         let event = event.map_err(|e| {
             let what = match e {
                 mcap::McapError::UnexpectedEof => "the file is cut short",
-                mcap::McapError::BadChunkCrc { .. } => "a chunk is corrupt (its CRC does not match)",
+                mcap::McapError::BadChunkCrc { .. } => {
+                    "a chunk is corrupt (its CRC does not match)"
+                }
                 _ => "the file does not read",
             };
             E::from(damaged(&position, what, e))

@@ -43,6 +43,7 @@ pub struct ReplayRecorder {
     failed: bool,
     last: Option<(u64, f64)>,
     interval: u64,
+    dt: f64,
     channels: Vec<(Topic, u16)>,
     shadows: Vec<Shadow>,
     messages: TickMessages,
@@ -103,6 +104,7 @@ impl ReplayRecorder {
             failed: false,
             last: None,
             interval,
+            dt: scenario.dt(),
             channels,
             shadows,
             messages: TickMessages::new(scenario.uavs()),
@@ -186,13 +188,19 @@ impl ReplayRecorder {
 
     /// Finishes the file (or cuts it after its last whole chunk, after a failed write) and says
     /// what it holds; the error is a failure while finishing it.
-    pub fn close(self, after_tick: Option<u64>) -> (Kept, Option<WriteFailed>) {
+    /// `stopped` is why the run stopped early, if it did (a divergence).
+    pub fn close(
+        self,
+        after_tick: Option<u64>,
+        stopped: Option<&str>,
+    ) -> (Kept, Option<WriteFailed>) {
         let Self {
             mut writer,
             path,
             failed,
             last,
             shadows,
+            dt,
             ..
         } = self;
         let when = When::Closing { after_tick };
@@ -215,6 +223,7 @@ impl ReplayRecorder {
                         last.map_or_else(String::new, |(k, _)| k.to_string()),
                     ),
                     ("replayed".into(), verdict.clone()),
+                    ("stopped".into(), stopped.unwrap_or_default().to_string()),
                 ]),
             };
             let finished = writer
@@ -252,7 +261,7 @@ impl ReplayRecorder {
                 } else {
                     cut.last_chunk_end
                         .and_then(|k| k.checked_sub(1))
-                        .map(|k| (k, last.map_or(0.0, |(lk, lt)| lt / lk.max(1) as f64) * k as f64))
+                        .map(|k| (k, k as f64 * dt))
                 };
                 (
                     format!(
@@ -268,6 +277,9 @@ impl ReplayRecorder {
                 None,
             ),
         };
-        (Kept::new(FILE_NAME, State::Truncated, kept, detail), failure)
+        (
+            Kept::new(FILE_NAME, State::Truncated, kept, detail),
+            failure,
+        )
     }
 }

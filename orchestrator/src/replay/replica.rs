@@ -39,7 +39,7 @@ pub enum ReplicaError {
 #[derive(Debug, Clone)]
 enum Logic {
     Leader(VirtualLeader),
-    Plant(QuadrotorPlant),
+    Plant(Box<QuadrotorPlant>),
     Agent {
         agent: Box<Agent>,
         neighbours: Vec<usize>,
@@ -65,7 +65,9 @@ impl Replica {
         let wiring = Wiring::new(&scenario.graph);
         let logic = match id {
             ProcessId::Leader => Logic::Leader(VirtualLeader::new(scenario)),
-            ProcessId::Plant(i) => Logic::Plant(QuadrotorPlant::from_scenario(scenario, i - 1)),
+            ProcessId::Plant(i) => {
+                Logic::Plant(Box::new(QuadrotorPlant::from_scenario(scenario, i - 1)))
+            }
             ProcessId::Agent(i) => Logic::Agent {
                 agent: Box::new(Agent::new(AgentConfig::from_scenario(scenario, i - 1))),
                 neighbours: wiring.neighbours(i).collect(),
@@ -123,7 +125,12 @@ impl Replica {
     /// `k` (the run sends state 0 before tick 0 and state `k + 1` after integrating `k`: the
     /// same messages, each in the tick it belongs to), so its last tick may lack its command:
     /// it then only reports.
-    pub fn tick(&mut self, k: u64, got: &TickMessages, out: &mut Vec<Sent>) -> Result<(), ReplicaError> {
+    pub fn tick(
+        &mut self,
+        k: u64,
+        got: &TickMessages,
+        out: &mut Vec<Sent>,
+    ) -> Result<(), ReplicaError> {
         out.clear();
         let nan = Fault::nan_at(self.nan, k);
         let id = self.id;
@@ -191,7 +198,7 @@ impl Replica {
         };
         match &self.logic {
             Logic::Leader(l) => postcard::to_allocvec(l),
-            Logic::Plant(p) => postcard::to_allocvec(p),
+            Logic::Plant(p) => postcard::to_allocvec(p.as_ref()),
             Logic::Agent { agent, .. } => postcard::to_allocvec(agent.as_ref()),
         }
         .map_err(keyframe)
@@ -205,7 +212,7 @@ impl Replica {
         };
         match &mut self.logic {
             Logic::Leader(l) => *l = postcard::from_bytes(bytes).map_err(keyframe)?,
-            Logic::Plant(p) => *p = postcard::from_bytes(bytes).map_err(keyframe)?,
+            Logic::Plant(p) => **p = postcard::from_bytes(bytes).map_err(keyframe)?,
             Logic::Agent { agent, .. } => {
                 **agent = postcard::from_bytes(bytes).map_err(keyframe)?;
             }

@@ -90,14 +90,10 @@ impl Observer for Series {
 
 /// The what-if of each role in `ids`.
 pub fn run(recording: &Recording, ids: &[ProcessId], args: &ReplayArgs) -> Result<ExitCode> {
-    let text = quadswarm::config::overrides::apply(
-        &recording.scenario_text,
-        &recording.path,
-        &args.set,
-    )?;
+    let text =
+        quadswarm::config::overrides::apply(&recording.scenario_text, &recording.path, &args.set)?;
     let scenario = Scenario::from_toml(&text, &recording.path)?;
-    if scenario.uavs() != recording.scenario.uavs() || scenario.graph != recording.scenario.graph
-    {
+    if scenario.uavs() != recording.scenario.uavs() || scenario.graph != recording.scenario.graph {
         bail!(
             "--set {}: a what-if keeps the recorded swarm and graph (its inputs are the run's)",
             args.set.join(" --set ")
@@ -130,7 +126,11 @@ pub fn run(recording: &Recording, ids: &[ProcessId], args: &ReplayArgs) -> Resul
         )?;
         let dir = args.out.clone().unwrap_or_else(|| {
             let run = if recording.path.is_file() {
-                recording.path.parent().map(Path::to_path_buf).unwrap_or_default()
+                recording
+                    .path
+                    .parent()
+                    .map(Path::to_path_buf)
+                    .unwrap_or_default()
             } else {
                 recording.path.clone()
             };
@@ -160,8 +160,8 @@ pub fn run(recording: &Recording, ids: &[ProcessId], args: &ReplayArgs) -> Resul
 
 fn write_csv(dir: &Path, s: &Series) -> Result<PathBuf> {
     let path = dir.join("whatif.csv");
-    let file =
-        std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+    let file = std::fs::File::create(&path)
+        .with_context(|| format!("cannot create {}", path.display()))?;
     let mut w = std::io::BufWriter::new(file);
     let mut header = vec!["t".to_string()];
     for sig in &s.signals {
