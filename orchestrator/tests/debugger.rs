@@ -30,14 +30,117 @@ fn debugger_build() -> Result<PathBuf, String> {
     }
 }
 
-#[test]
-fn gdb_stops_an_agent_at_a_tick_shows_its_state_and_the_run_is_unchanged() {
+/// The line of the agent's step to break on: where the step's time `t` is known.
+fn step_line() -> usize {
+    let src = std::fs::read_to_string(repo().join("agent/src/lib.rs")).expect("agent/src/lib.rs");
+    src.lines()
+        .position(|l| l.trim() == "let formation = cfg.formation.at(cfg.index, t);")
+        .expect("the step's formation line")
+        + 1
+}
+
+/// gdb's commands: break in agent 3's step at `tick`, show its locals, the tick and k_h,
+/// then run on to the end.
+fn gdb_script(dir: &Path, tick: u64) -> PathBuf {
+    let script = dir.join("gdb.cmds");
+    std::fs::write(
+        &script,
+        format!(
+            "set pagination off\n\
+             break agent/src/lib.rs:{} if self.tick == {tick}\n\
+             run\n\
+             info locals\n\
+             print self.tick\n\
+             print self.position.gains.k_h\n\
+             delete\n\
+             continue\n",
+            step_line()
+        ),
+    )
+    .expect("write");
+    script
+}
+
+/// What gdb printed at the breakpoint: the step's time (a local), the tick and k_h (fields of
+/// the controller).
+fn assert_stopped_at(log: &str, config: &Path, tick: u64) {
+    assert!(
+        log.contains("Breakpoint 1, quadswarm_agent::Agent::step"),
+        "{log}"
+    );
+    assert!(
+        log.contains(&format!("\nt = {:?}\n", tick as f64 / 1000.0)),
+        "{log}"
+    );
+    assert!(log.contains(&format!("$1 = {tick}")), "{log}");
+    let k_h = std::fs::read_to_string(config)
+        .expect("config")
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("k_h = ")?.parse::<f64>().ok())
+        .expect("k_h in the scenario");
+    // gdb prints a double as Rust's Display does for these (1.0 as `1`).
+    assert!(log.contains(&format!("$2 = {k_h}")), "k_h = {k_h}: {log}");
+}
+
+/// gdb and the debugger build, or why the test cannot run.
+fn gdb_and_build() -> Result<PathBuf, String> {
     let gdb = std::process::Command::new("gdb").arg("--version").output();
     if !gdb.is_ok_and(|o| o.status.success()) {
-        eprintln!("skipped: gdb is not on this machine");
-        return;
+        return Err("gdb is not on this machine".into());
     }
-    let bin = match debugger_build() {
+    debugger_build()
+}
+
+#[test]
+fn gdb_stops_a_replayed_agent_at_a_tick_from_its_keyframe_and_the_replay_is_identical() {
+    let bin = match gdb_and_build() {
+        Ok(b) => b,
+        Err(why) => {
+            eprintln!("skipped: {why}");
+            return;
+        }
+    };
+    let dir = out_dir("gdb-replay");
+    let config = shortened("configs/paper5.toml", 4.0, &dir);
+    let run = dir.join("run");
+    let r = quadswarm(&[
+        "run",
+        &config.display().to_string(),
+        "--inproc",
+        "--quiet",
+        "--replayable",
+        "--outputs",
+        "none",
+        "--out",
+        &run.display().to_string(),
+    ]);
+    assert!(
+        matches!(r.status.code(), Some(0 | 3)),
+        "{}",
+        text(&r.stderr)
+    );
+    let script = gdb_script(&dir, 2500);
+    let out = std::process::Command::new(&bin)
+        .current_dir(repo())
+        .arg("replay")
+        .arg(&run)
+        .args(["agent:3", "--from-tick", "2400", "--wrap"])
+        .arg(format!("gdb -batch -x {} --args", script.display()))
+        .output()
+        .expect("replay");
+    let log = text(&out.stdout) + &text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{log}");
+    assert_stopped_at(&log, &config, 2500);
+    assert!(
+        log.contains("agent-3: identical from its keyframe at tick 2000 to tick 3999"),
+        "{log}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gdb_stops_an_agent_at_a_tick_shows_its_state_and_the_run_is_unchanged() {
+    let bin = match gdb_and_build() {
         Ok(b) => b,
         Err(why) => {
             eprintln!("skipped: {why}");
@@ -46,19 +149,7 @@ fn gdb_stops_an_agent_at_a_tick_shows_its_state_and_the_run_is_unchanged() {
     };
     let dir = out_dir("gdb");
     let config = shortened("configs/paper5.toml", 20.0, &dir);
-    let script = dir.join("gdb.cmds");
-    std::fs::write(
-        &script,
-        "set pagination off\n\
-         break agent/src/lib.rs:237 if self.tick == 500\n\
-         run\n\
-         info locals\n\
-         print self.tick\n\
-         print self.position.gains.k_h\n\
-         delete\n\
-         continue\n",
-    )
-    .expect("write");
+    let script = gdb_script(&dir, 500);
     let out = dir.join("under-gdb");
     let r = std::process::Command::new(&bin)
         .current_dir(repo())
@@ -72,21 +163,7 @@ fn gdb_stops_an_agent_at_a_tick_shows_its_state_and_the_run_is_unchanged() {
         .expect("run");
     assert_eq!(r.status.code(), Some(0), "{}", text(&r.stderr));
     let log = std::fs::read_to_string(out.join("logs/agent-3.log")).expect("agent-3's log");
-    // The breakpoint, a local of the step (its time, 500 ticks of 1 ms) and fields of the
-    // controller (the tick, the position loop's k_h of paper5).
-    assert!(
-        log.contains("Breakpoint 1, quadswarm_agent::Agent::step"),
-        "{log}"
-    );
-    assert!(log.contains("\nt = 0.5\n"), "{log}");
-    assert!(log.contains("$1 = 500"), "{log}");
-    let k_h = std::fs::read_to_string(&config)
-        .expect("config")
-        .lines()
-        .find_map(|l| l.trim().strip_prefix("k_h = ")?.parse::<f64>().ok())
-        .expect("k_h in the scenario");
-    // gdb prints a double as Rust's Display does for these (1.0 as `1`).
-    assert!(log.contains(&format!("$2 = {k_h}")), "k_h = {k_h}: {log}");
+    assert_stopped_at(&log, &config, 500);
     let inproc = dir.join("inproc");
     let i = quadswarm(&[
         "run",

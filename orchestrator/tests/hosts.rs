@@ -196,6 +196,7 @@ fn in_process(config: &Path, out: &Path) -> Vec<u8> {
         "run",
         &config.display().to_string(),
         "--inproc",
+        "--replayable",
         "--out",
         &out.display().to_string(),
         "--quiet",
@@ -227,8 +228,9 @@ fn assert_nothing_left(id: &str) {
 }
 
 /// Runs `config` with `roles` (a TOML list's items) on a second host `air` on loopback at
-/// `port`, the rest on the ground, and asserts that its `timeseries.csv` equals the in-process
-/// run's and that nothing of the run is left.
+/// `port`, the rest on the ground, and asserts that its `timeseries.csv` and its recording for
+/// replay equal the in-process run's, that every role replays identically from the recording
+/// made across hosts, and that nothing of the run is left.
 fn assert_loopback_equals_inproc(dir: &Path, config: &Path, port: u16, roles: &str) {
     let endpoint = format!("tcp/127.0.0.1:{port}");
     let deploy = write_deploy(
@@ -240,7 +242,10 @@ fn assert_loopback_equals_inproc(dir: &Path, config: &Path, port: u16, roles: &s
     );
     let mut host = spawn_host(None, "air", &endpoint, dir, None);
     let out = dir.join("deployed");
-    let r = run_deployed(None, config, &deploy, &out, None);
+    let r = deployed(None, config, &deploy, &out, None)
+        .arg("--replayable")
+        .output()
+        .expect("run");
     let host_ok = wait_host(&mut host, Duration::from_secs(20));
     assert!(r.status.code().is_some(), "{}", text(&r.stderr));
     assert_eq!(host_ok, Some(true), "the host's part went well");
@@ -250,6 +255,19 @@ fn assert_loopback_equals_inproc(dir: &Path, config: &Path, port: u16, roles: &s
         a == b,
         "{}: the run across two hosts differs from the in-process run",
         config.display()
+    );
+    let recording = |d: &Path| std::fs::read(d.join("replay.mcap")).expect("replay.mcap");
+    assert!(
+        recording(&out) == recording(&dir.join("inproc")),
+        "{}: the recording across two hosts differs from the in-process one",
+        config.display()
+    );
+    let replayed = quadswarm(&["replay", &out.display().to_string(), "all"]);
+    assert_eq!(replayed.status.code(), Some(0), "{}", text(&replayed.stderr));
+    let lines = text(&replayed.stdout);
+    assert!(
+        !lines.is_empty() && lines.lines().all(|l| l.contains(": identical from tick 0")),
+        "{lines}"
     );
     assert_cleaned_up(&out);
     assert_nothing_left(&run_id(&out));

@@ -7,7 +7,6 @@ use quadswarm::messages::{
     Command, ControllerTelemetry, Message, PlantState, Reference, SharedData, Stamped, Ticked,
 };
 use quadswarm::wiring::{ProcessId, Topic};
-use serde::Serialize;
 
 /// The file name inside the output folder.
 pub const FILE_NAME: &str = "replay.mcap";
@@ -103,6 +102,10 @@ pub fn parse_faults(text: &str) -> Result<Vec<(ProcessId, Fault)>, String> {
         .collect()
 }
 
+/// Bytes enough for the postcard encoding of any message (the largest, the telemetry, is
+/// under 400: its fields are at most 8 bytes each).
+pub const MAX_ENCODED: usize = 512;
+
 /// One message of one topic, as sent in the run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Sent {
@@ -159,20 +162,16 @@ impl Sent {
         }
     }
 
-    /// Appends the postcard encoding to `buf`.
-    pub fn encode(&self, buf: &mut Vec<u8>) -> Result<(), postcard::Error> {
-        fn put<T: Serialize>(m: &T, buf: &mut Vec<u8>) -> Result<(), postcard::Error> {
-            let bytes = postcard::to_extend(m, std::mem::take(buf))?;
-            *buf = bytes;
-            Ok(())
-        }
-        match self {
-            Sent::Reference(m) => put(m, buf),
-            Sent::State(m) => put(m, buf),
-            Sent::Shared(m) => put(m, buf),
-            Sent::Command(m) => put(m, buf),
-            Sent::Telemetry(m) => put(m, buf),
-        }
+    /// The postcard encoding, in `buf` (large enough for every message type); its bytes.
+    pub fn encode<'b>(&self, buf: &'b mut [u8; MAX_ENCODED]) -> Result<&'b [u8], postcard::Error> {
+        let out: &[u8] = match self {
+            Sent::Reference(m) => postcard::to_slice(m, buf)?,
+            Sent::State(m) => postcard::to_slice(m, buf)?,
+            Sent::Shared(m) => postcard::to_slice(m, buf)?,
+            Sent::Command(m) => postcard::to_slice(m, buf)?,
+            Sent::Telemetry(m) => postcard::to_slice(m, buf)?,
+        };
+        Ok(out)
     }
 
     /// The message of `topic` in `bytes`; every byte must be used.
@@ -199,8 +198,11 @@ impl Sent {
 
     /// Whether the two are the same bits (NaNs included, which `==` never is).
     pub fn same_bits(&self, other: &Sent) -> bool {
-        let (mut a, mut b) = (Vec::new(), Vec::new());
-        self.encode(&mut a).is_ok() && other.encode(&mut b).is_ok() && a == b
+        let (mut a, mut b) = ([0u8; MAX_ENCODED], [0u8; MAX_ENCODED]);
+        match (self.encode(&mut a), other.encode(&mut b)) {
+            (Ok(x), Ok(y)) => x == y,
+            _ => false,
+        }
     }
 
     /// The fields by name, for saying which one differs.
@@ -245,8 +247,8 @@ mod tests {
         s.position = [f64::NAN, -0.0, 1e-300];
         s.sent_ns = 99;
         let sent = Sent::state(&s);
-        let mut buf = Vec::new();
-        sent.encode(&mut buf).expect("encoded");
+        let mut space = [0u8; MAX_ENCODED];
+        let buf = sent.encode(&mut space).expect("encoded").to_vec();
         let back = Sent::decode(Topic::State(2), &buf).expect("decoded");
         assert!(back.same_bits(&sent));
         assert_ne!(back, sent, "NaN is not equal to itself, but its bits are");

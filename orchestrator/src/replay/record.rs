@@ -48,7 +48,7 @@ pub struct ReplayRecorder {
     shadows: Vec<Shadow>,
     messages: TickMessages,
     sent: Vec<Sent>,
-    buf: Vec<u8>,
+    buf: Box<[u8; format::MAX_ENCODED]>,
 }
 
 impl ReplayRecorder {
@@ -57,10 +57,11 @@ impl ReplayRecorder {
         let path = dir.join(FILE_NAME);
         let file =
             File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-        // As run.mcap: zstd level 1 in this thread, the same bytes on every machine.
+        // LZ4 in this thread (the same bytes on every machine): on paper5 it recorded in 3.98 s
+        // against zstd level 1's 5.10 s, for 11 % more bytes (383 MB against 345 MB), and
+        // reads back faster.
         let mut writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            .compression_level(1)
+            .compression(Some(mcap::Compression::Lz4))
             .compression_threads(0)
             .create(BufWriter::with_capacity(1 << 20, file))
             .with_context(|| format!("cannot write {}", path.display()))?;
@@ -109,7 +110,7 @@ impl ReplayRecorder {
             shadows,
             messages: TickMessages::new(scenario.uavs()),
             sent: Vec::new(),
-            buf: Vec::with_capacity(4096),
+            buf: Box::new([0; format::MAX_ENCODED]),
         })
     }
 
@@ -155,10 +156,8 @@ impl ReplayRecorder {
             let Some(m) = self.messages.get(topic) else {
                 continue;
             };
-            self.buf.clear();
-            m.encode(&mut self.buf)?;
-            self.writer
-                .write_to_known_channel(&header(channel), &self.buf)?;
+            let bytes = m.encode(&mut self.buf)?;
+            self.writer.write_to_known_channel(&header(channel), bytes)?;
         }
         for s in self.shadows.iter_mut().filter(|s| s.differs.is_none()) {
             let id = s.replica.id();
