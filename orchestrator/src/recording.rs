@@ -28,8 +28,9 @@
 //! so Foxglove shows the day of the run rather than 1970-01-01; the simulated time is still
 //! every message's `t`, and `log_time - start_ns` in nanoseconds.
 //!
-//! Not recorded: the agents' shared data (`SharedData`), which the orchestrator does not
-//! subscribe to, the formation error `h_i - F_i - n` (derived by the monitor; it is in
+//! Not recorded here: the agents' shared data (`SharedData`; `run --replayable` writes it, with
+//! every other message of every tick and keyframes of every role's state, into `replay.mcap`:
+//! [`crate::replay`]), the formation error `h_i - F_i - n` (derived by the monitor; it is in
 //! `timeseries.csv`), and controller state that is not in `ControllerTelemetry` (the
 //! leader-velocity estimate and the disturbance observers of the remedies).
 //!

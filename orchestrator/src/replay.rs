@@ -432,3 +432,86 @@ fn run_wrapped(args: &ReplayArgs, prefix: &str) -> Result<ExitCode> {
         }),
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::inproc::InProcessSwarm;
+    use crate::runtime::{FrameBuffers, SwarmRuntime};
+
+    fn scenario(sets: &[&str]) -> (Scenario, String) {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/paper5.toml");
+        let text = std::fs::read_to_string(&file).expect("paper5");
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let text = quadswarm::config::overrides::apply(&text, &file, &sets).expect("--set");
+        (Scenario::from_toml(&text, &file).expect("a scenario"), text)
+    }
+
+    /// A role fed the recorded inputs but with other settings sends something else: the
+    /// replay names the first tick, topic and field, with both values.
+    #[test]
+    fn a_role_that_sends_something_else_is_caught_at_its_first_difference() {
+        let (s, text) = scenario(&["duration=1.5", "check.settle_time=1"]);
+        let dir = std::env::temp_dir().join(format!("qs-replay-diff-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("mkdir");
+        let source = ReplaySource {
+            scenario_text: text,
+            faults: Vec::new(),
+        };
+        let mut recorder = ReplayRecorder::create(&dir, &s, &source).expect("replay.mcap");
+        let mut swarm = InProcessSwarm::new(&s);
+        let mut buf = FrameBuffers::default();
+        for tick in 0..s.ticks {
+            swarm.tick(tick, &mut buf).expect("a tick");
+            recorder
+                .record(&buf.frame(tick, s.time(tick)))
+                .expect("recorded");
+        }
+        let (kept, failed) = recorder.close(Some(s.ticks - 1), None);
+        assert!(failed.is_none(), "{kept}");
+        let recording = Recording::open(&dir).expect("opened");
+        let end = recording.end.clone().expect("the closing metadata");
+        assert_eq!(
+            (end.last_tick, end.replayed.as_str()),
+            (Some(1499), "identical")
+        );
+        let agent = ProcessId::Agent(3);
+        let same = replay_role(
+            &recording,
+            &recording.scenario,
+            agent,
+            0,
+            None,
+            true,
+            &mut (),
+        )
+        .expect("replayed");
+        assert_eq!((same.difference, same.last), (None, Some(1499)));
+        // From the keyframe of tick 1000, the same.
+        let late = replay_role(
+            &recording,
+            &recording.scenario,
+            agent,
+            1200,
+            None,
+            true,
+            &mut (),
+        )
+        .expect("replayed");
+        assert_eq!(
+            (late.first, late.difference, late.last),
+            (1000, None, Some(1499))
+        );
+        let (other, _) = scenario(&["duration=1.5", "check.settle_time=1", "gains.k_h=2"]);
+        let changed =
+            replay_role(&recording, &other, agent, 0, None, true, &mut ()).expect("replayed");
+        let d = changed.difference.expect("a difference");
+        // Its shared data does not depend on k_h; what the step computes does, from tick 0.
+        assert_eq!(d.tick, 0, "{d}");
+        assert!(matches!(d.topic, Topic::Command(3) | Topic::Telemetry(3)), "{d}");
+        assert!(!d.field.is_empty() && d.replayed != d.recorded, "{d}");
+        assert_eq!(changed.last, Some(0), "the replay stops at the difference");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

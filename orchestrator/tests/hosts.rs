@@ -263,7 +263,12 @@ fn assert_loopback_equals_inproc(dir: &Path, config: &Path, port: u16, roles: &s
         config.display()
     );
     let replayed = quadswarm(&["replay", &out.display().to_string(), "all"]);
-    assert_eq!(replayed.status.code(), Some(0), "{}", text(&replayed.stderr));
+    assert_eq!(
+        replayed.status.code(),
+        Some(0),
+        "{}",
+        text(&replayed.stderr)
+    );
     let lines = text(&replayed.stdout);
     assert!(
         !lines.is_empty() && lines.lines().all(|l| l.contains(": identical from tick 0")),

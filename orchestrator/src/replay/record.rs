@@ -157,7 +157,8 @@ impl ReplayRecorder {
                 continue;
             };
             let bytes = m.encode(&mut self.buf)?;
-            self.writer.write_to_known_channel(&header(channel), bytes)?;
+            self.writer
+                .write_to_known_channel(&header(channel), bytes)?;
         }
         for s in self.shadows.iter_mut().filter(|s| s.differs.is_none()) {
             let id = s.replica.id();
