@@ -103,6 +103,8 @@ pub struct Outcome {
     pub difference: Option<Difference>,
     /// The first value the role sent that is not finite: tick and `topic.field`.
     pub non_finite: Option<(u64, String)>,
+    /// The tick inside which a recording cut short ends (not replayed).
+    pub cut_inside: Option<u64>,
     /// From the start to the first tick replayed (opening the file, finding the keyframe).
     pub startup: Duration,
     pub total: Duration,
@@ -158,6 +160,7 @@ pub fn replay_role(
             last: None,
             difference: None,
             non_finite: None,
+            cut_inside: None,
             startup: Duration::ZERO,
             total: Duration::ZERO,
         },
@@ -197,7 +200,13 @@ pub fn replay_role(
         Ok(true)
     })?;
     if go_on && let Some(c) = current {
-        run.step(c, &messages, observer)?;
+        // A file cut short (a full disk) may end inside its last tick: that tick is not
+        // replayed, and the outcome says so.
+        if recording.end.is_none() && !run.complete(&messages) {
+            run.outcome.cut_inside = Some(c);
+        } else {
+            run.step(c, &messages, observer)?;
+        }
     }
     run.outcome.total = started.elapsed();
     Ok(run.outcome)
@@ -220,6 +229,14 @@ struct Stepper<'r> {
 }
 
 impl Stepper<'_> {
+    /// Whether `messages` hold every input and output of the role's tick.
+    fn complete(&self, messages: &TickMessages) -> bool {
+        self.inputs
+            .iter()
+            .chain(&self.outputs)
+            .all(|&t| messages.get(t).is_some())
+    }
+
     /// Replays tick `k` from its recorded `messages`; false once the replay should stop.
     fn step(
         &mut self,
@@ -381,6 +398,12 @@ pub fn describe(o: &Outcome, recording: &Recording) -> String {
     if let Some((k, field)) = &o.non_finite {
         s.push_str(&format!("\n  first value not finite: {field} at tick {k}"));
     }
+    if let Some(k) = o.cut_inside {
+        s.push_str(&format!(
+            "\n  the recording is cut short inside tick {k} (it has no closing record): replayed \
+             up to the tick before"
+        ));
+    }
     if let Some(end) = &recording.end
         && let Some(last) = end.last_tick
         && o.last == Some(last)
@@ -509,7 +532,10 @@ mod tests {
         let d = changed.difference.expect("a difference");
         // Its shared data does not depend on k_h; what the step computes does, from tick 0.
         assert_eq!(d.tick, 0, "{d}");
-        assert!(matches!(d.topic, Topic::Command(3) | Topic::Telemetry(3)), "{d}");
+        assert!(
+            matches!(d.topic, Topic::Command(3) | Topic::Telemetry(3)),
+            "{d}"
+        );
         assert!(!d.field.is_empty() && d.replayed != d.recorded, "{d}");
         assert_eq!(changed.last, Some(0), "the replay stops at the difference");
         let _ = std::fs::remove_dir_all(&dir);

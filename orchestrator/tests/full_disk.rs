@@ -359,3 +359,59 @@ fn an_out_on_a_read_only_mount_is_refused_before_any_process_starts() {
     refused(&disk.dir.join("run"), "Read-only file system (os error 30)");
     refused(&disk.dir, "Read-only file system (os error 30)");
 }
+
+/// replay.mcap fills the disk: the run names it and the tick, summary.json says what it
+/// holds, and every role replays identically from what was kept.
+#[test]
+fn a_recording_for_replay_cut_by_a_full_disk_still_replays_what_it_kept() {
+    let Some(disk) = tmpfs_or_skip("replay", "size=4m") else {
+        return;
+    };
+    let out = disk.dir.join("run");
+    let out_s = out.display().to_string();
+    let mut args = vec!["run", "--quiet", "--out", &out_s];
+    args.extend_from_slice(&SETS);
+    args.extend(["--outputs", "none", "--replayable"]);
+    let (pid, r) = run(&args, &[]);
+    let stderr = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains(&format!("cannot write {out_s}/replay.mcap at tick ")),
+        "{stderr}"
+    );
+    let summary = common::summary(&out);
+    schema::check(&schema::schema(), &summary, "summary").unwrap();
+    assert_eq!(summary["outcome"], "incomplete");
+    let replay_kept = kept(&summary, "replay.mcap");
+    assert_eq!(replay_kept["state"], "truncated", "{replay_kept}");
+    let last = replay_kept["last_tick"].as_u64().expect("a last tick");
+    assert!((500..10_000).contains(&last), "{replay_kept}");
+    let replayed = Command::new(BIN)
+        .args(["replay", &out_s, "all"])
+        .output()
+        .expect("replay");
+    let said = text(&replayed.stdout);
+    assert_eq!(
+        replayed.status.code(),
+        Some(0),
+        "{}",
+        text(&replayed.stderr)
+    );
+    let roles: Vec<&str> = said.lines().filter(|l| !l.starts_with(' ')).collect();
+    assert_eq!(roles.len(), 11, "{said}");
+    for l in roles {
+        // Every tick summary.json says is kept whole, replayed bit for bit.
+        let to: u64 = l
+            .split(" to tick ")
+            .nth(1)
+            .and_then(|r| r.split(':').next())
+            .and_then(|k| k.parse().ok())
+            .unwrap_or_else(|| panic!("{l}"));
+        assert!(
+            l.contains(": identical from tick 0 ") && to >= last,
+            "{l} (kept: {last})"
+        );
+    }
+    let left = leftovers_of(pid);
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
