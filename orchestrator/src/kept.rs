@@ -54,6 +54,49 @@ impl WriteFailed {
     }
 }
 
+/// A file written tick by tick: where it is, whether a write has failed (then nothing more is
+/// written, and it is cut at its close) and the last tick it took.
+#[derive(Debug)]
+pub struct TickFile {
+    pub path: PathBuf,
+    pub failed: bool,
+    pub last: Option<(u64, f64)>,
+}
+
+impl TickFile {
+    pub fn new(path: PathBuf) -> Self {
+        Self {
+            path,
+            failed: false,
+            last: None,
+        }
+    }
+
+    /// Takes the outcome of writing tick `tick` (at `t` s): a failure names the file and the
+    /// tick, and nothing more is to be written.
+    pub fn took(
+        &mut self,
+        tick: u64,
+        t: f64,
+        written: anyhow::Result<()>,
+    ) -> Result<(), WriteFailed> {
+        match written {
+            Ok(()) => {
+                self.last = Some((tick, t));
+                Ok(())
+            }
+            Err(e) => {
+                self.failed = true;
+                Err(WriteFailed::new(
+                    &self.path,
+                    When::Tick { tick, t },
+                    e.as_ref(),
+                ))
+            }
+        }
+    }
+}
+
 /// The I/O error at the root of `e` (a copy: the chain only lends it), or `e` itself.
 fn io_cause(e: &(dyn std::error::Error + 'static)) -> io::Error {
     let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(e);

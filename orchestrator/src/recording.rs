@@ -53,7 +53,7 @@ pub mod view;
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
 use std::io::{self, BufReader, BufWriter, Read, Seek, SeekFrom, Write};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result};
@@ -62,7 +62,7 @@ use quadswarm::Scenario;
 use serde::Serialize;
 
 use crate::frame::SwarmFrame;
-use crate::kept::{Kept, State, When, WriteFailed, up_to};
+use crate::kept::{Kept, State, TickFile, When, WriteFailed, up_to};
 use channels::{COMMAND, CONTROLLER, Channel, Message, REFERENCE, STATE, Stamp};
 use view::View;
 
@@ -78,11 +78,9 @@ pub const SCHEMA_ENCODING: &str = "jsonschema";
 /// Writes `run.mcap` tick by tick.
 pub struct McapRecorder {
     writer: mcap::Writer<BufWriter<File>>,
-    path: PathBuf,
-    /// A write has failed: nothing more is written, and the file is cut at [`Self::close`].
-    failed: bool,
-    /// The last tick recorded, and its time.
-    last: Option<(u64, f64)>,
+    /// Where it is, whether a write has failed (then it is cut at [`Self::close`]), and the
+    /// last tick recorded.
+    file: TickFile,
     every: u64,
     dt: f64,
     /// Unix time (ns) of tick 0.
@@ -176,9 +174,7 @@ impl McapRecorder {
         let view = View::create(&mut writer, scenario)?;
         Ok(Self {
             writer,
-            path,
-            failed: false,
-            last: None,
+            file: TickFile::new(path),
             every: scenario.spec.output.every,
             dt: scenario.dt(),
             start_ns,
@@ -197,23 +193,11 @@ impl McapRecorder {
 
     /// Records the frame if it is one of the kept ticks.
     pub fn record(&mut self, frame: &SwarmFrame) -> Result<(), WriteFailed> {
-        if self.failed || !frame.tick.is_multiple_of(self.every) {
+        if self.file.failed || !frame.tick.is_multiple_of(self.every) {
             return Ok(());
         }
-        match self.write_tick(frame) {
-            Ok(()) => {
-                self.last = Some((frame.tick, frame.t));
-                Ok(())
-            }
-            Err(e) => {
-                self.failed = true;
-                let when = When::Tick {
-                    tick: frame.tick,
-                    t: frame.t,
-                };
-                Err(WriteFailed::new(&self.path, when, e.as_ref()))
-            }
-        }
+        let written = self.write_tick(frame);
+        self.file.took(frame.tick, frame.t, written)
     }
 
     fn write_tick(&mut self, frame: &SwarmFrame) -> Result<()> {
@@ -254,40 +238,26 @@ impl McapRecorder {
     /// error is a failure while finishing it (one while recording was told at its tick).
     pub fn close(self, after_tick: Option<u64>) -> (Kept, Option<WriteFailed>) {
         let Self {
-            mut writer,
-            path,
-            failed,
-            last,
+            writer,
+            file: TickFile { path, failed, last },
             every,
             dt,
             start_ns,
             ..
         } = self;
-        let mut failure = None;
         let when = When::Closing { after_tick };
-        // What is still buffered after a failure would land after the cut: it is dropped
-        // unwritten.
-        if failed {
-            drop(writer.into_inner().into_parts());
-        } else if let Err(e) = writer.finish() {
-            failure = Some(WriteFailed::new(&path, when, &e));
-            drop(writer.into_inner().into_parts());
-        } else {
-            match writer.into_inner().into_inner() {
-                Ok(_) => {
-                    let detail = format!(
-                        "every recorded tick{}, with its summary section and index",
-                        up_to(last)
-                    );
-                    return (Kept::new(FILE_NAME, State::Complete, last, detail), None);
-                }
-                Err(e) => {
-                    let (error, buffered) = e.into_parts();
-                    failure = Some(WriteFailed::new(&path, when, &error));
-                    drop(buffered.into_parts());
-                }
+        let file = TickFile { path, failed, last };
+        let failure = match finish_file(writer, &file, when) {
+            Ok(()) => {
+                let detail = format!(
+                    "every recorded tick{}, with its summary section and index",
+                    up_to(last)
+                );
+                return (Kept::new(FILE_NAME, State::Complete, last, detail), None);
             }
-        }
+            Err(failure) => failure,
+        };
+        let path = file.path;
         let tick_of = |log_time: u64| {
             let k = (log_time.saturating_sub(start_ns) as f64 / (dt * 1e9)).round() as u64;
             (k, k as f64 * dt)
@@ -333,6 +303,35 @@ impl McapRecorder {
             Kept::new(FILE_NAME, State::Truncated, kept, detail),
             failure,
         )
+    }
+}
+
+/// Finishes the MCAP file of `writer` (its last chunk, indexes and summary, flushed) unless a
+/// write to it has failed. `Err` when it is to be cut instead ([`cut_and_close`]), with the
+/// failure to finish it if that is why; what is still buffered would land after the cut, so it
+/// is dropped unwritten.
+pub(crate) fn finish_file(
+    mut writer: mcap::Writer<BufWriter<File>>,
+    file: &TickFile,
+    when: When,
+) -> Result<(), Option<WriteFailed>> {
+    if file.failed {
+        drop(writer.into_inner().into_parts());
+        return Err(None);
+    }
+    if let Err(e) = writer.finish() {
+        let failed = WriteFailed::new(&file.path, when, &e);
+        drop(writer.into_inner().into_parts());
+        return Err(Some(failed));
+    }
+    match writer.into_inner().into_inner() {
+        Ok(_) => Ok(()),
+        Err(e) => {
+            let (error, buffered) = e.into_parts();
+            let failed = WriteFailed::new(&file.path, when, &error);
+            drop(buffered.into_parts());
+            Err(Some(failed))
+        }
     }
 }
 

@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context, Result};
 use mcap::records::{MessageHeader, Metadata};
@@ -17,8 +17,8 @@ use super::format::{self, FILE_NAME, MESSAGE_ENCODING, Sent};
 use super::replica::Replica;
 use super::tick::TickMessages;
 use crate::frame::SwarmFrame;
-use crate::kept::{Kept, State, When, WriteFailed, up_to};
-use crate::recording::cut_and_close;
+use crate::kept::{Kept, State, TickFile, When, WriteFailed, up_to};
+use crate::recording::{cut_and_close, finish_file};
 
 /// What a recording needs besides the ticks: the run's scenario as its folder keeps it, and
 /// its injected faults (a replay carries out the NaN ones again).
@@ -39,9 +39,7 @@ struct Shadow {
 /// Writes `replay.mcap` tick by tick.
 pub struct ReplayRecorder {
     writer: mcap::Writer<BufWriter<File>>,
-    path: PathBuf,
-    failed: bool,
-    last: Option<(u64, f64)>,
+    file: TickFile,
     interval: u64,
     dt: f64,
     channels: Vec<(Topic, u16)>,
@@ -101,9 +99,7 @@ impl ReplayRecorder {
         }
         Ok(Self {
             writer,
-            path,
-            failed: false,
-            last: None,
+            file: TickFile::new(path),
             interval,
             dt: scenario.dt(),
             channels,
@@ -117,23 +113,11 @@ impl ReplayRecorder {
     /// Records every message of the frame (and the keyframes due at its tick), then steps the
     /// replicas through it.
     pub fn record(&mut self, frame: &SwarmFrame) -> Result<(), WriteFailed> {
-        if self.failed {
+        if self.file.failed {
             return Ok(());
         }
-        match self.write_tick(frame) {
-            Ok(()) => {
-                self.last = Some((frame.tick, frame.t));
-                Ok(())
-            }
-            Err(e) => {
-                self.failed = true;
-                let when = When::Tick {
-                    tick: frame.tick,
-                    t: frame.t,
-                };
-                Err(WriteFailed::new(&self.path, when, e.as_ref()))
-            }
-        }
+        let written = self.write_tick(frame);
+        self.file.took(frame.tick, frame.t, written)
     }
 
     fn write_tick(&mut self, frame: &SwarmFrame) -> Result<()> {
@@ -196,9 +180,7 @@ impl ReplayRecorder {
     ) -> (Kept, Option<WriteFailed>) {
         let Self {
             mut writer,
-            path,
-            failed,
-            last,
+            file: TickFile { path, failed, last },
             shadows,
             dt,
             ..
@@ -213,46 +195,42 @@ impl ReplayRecorder {
         } else {
             differing.join("; ")
         };
-        let mut failure = None;
-        if !failed {
-            let end = Metadata {
-                name: format::END.into(),
-                metadata: BTreeMap::from([
-                    (
-                        "last_tick".into(),
-                        last.map_or_else(String::new, |(k, _)| k.to_string()),
-                    ),
-                    ("replayed".into(), verdict.clone()),
-                    ("stopped".into(), stopped.unwrap_or_default().to_string()),
-                ]),
-            };
-            let finished = writer
-                .write_metadata(&end)
-                .and_then(|()| writer.finish().map(|_| ()));
-            match finished {
-                Ok(()) => match writer.into_inner().into_inner() {
-                    Ok(_) => {
-                        let detail = format!(
-                            "every message of every tick{}, and keyframes; the recorder's \
-                             replay of every role: {verdict}",
-                            up_to(last)
-                        );
-                        return (Kept::new(FILE_NAME, State::Complete, last, detail), None);
-                    }
-                    Err(e) => {
-                        let (error, buffered) = e.into_parts();
-                        failure = Some(WriteFailed::new(&path, when, &error));
-                        drop(buffered.into_parts());
-                    }
-                },
-                Err(e) => {
-                    failure = Some(WriteFailed::new(&path, when, &e));
-                    drop(writer.into_inner().into_parts());
-                }
-            }
+        let end = Metadata {
+            name: format::END.into(),
+            metadata: BTreeMap::from([
+                (
+                    "last_tick".into(),
+                    last.map_or_else(String::new, |(k, _)| k.to_string()),
+                ),
+                ("replayed".into(), verdict.clone()),
+                ("stopped".into(), stopped.unwrap_or_default().to_string()),
+            ]),
+        };
+        let ended = if failed {
+            None
         } else {
-            drop(writer.into_inner().into_parts());
-        }
+            writer
+                .write_metadata(&end)
+                .err()
+                .map(|e| WriteFailed::new(&path, when, &e))
+        };
+        let file = TickFile {
+            path,
+            failed: failed || ended.is_some(),
+            last,
+        };
+        let failure = match finish_file(writer, &file, when) {
+            Ok(()) => {
+                let detail = format!(
+                    "every message of every tick{}, and keyframes; the recorder's replay of \
+                     every role: {verdict}",
+                    up_to(last)
+                );
+                return (Kept::new(FILE_NAME, State::Complete, last, detail), None);
+            }
+            Err(failure) => ended.or(failure),
+        };
+        let path = file.path;
         let (detail, kept) = match cut_and_close(&path) {
             Ok(cut) => {
                 // Log times are ticks; the last whole chunk may end inside its last tick.
