@@ -1,4 +1,4 @@
-//! Cost of one controller tick, [`Agent::step`], with realistic inputs (issue 10).
+//! Cost of one controller tick, [`Agent::step`], with realistic inputs.
 //!
 //! A tick of the swarm is compared with what its parts cost: this is the compute part of an
 //! agent's tick (the transport part is `quadswarm_runtime::iceoryx::pingpong`). The inputs

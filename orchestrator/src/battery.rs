@@ -1,5 +1,5 @@
 //! `quadswarm battery`: many seeded, generated scenarios run in process, and a table of how
-//! they end (GitHub issue 8).
+//! they end: the battery, whose targets say whether the controller holds beyond paper5.
 //!
 //! A controller remedy tuned on paper5 may only fit paper5. The battery judges one on swarms
 //! nobody tuned for: [`scenarios`] draws every case's swarm from one seed (graph, size, leader
@@ -56,9 +56,9 @@ pub const SPEED_BUCKETS: [[f64; 2]; 4] = [[0.1, 0.5], [0.5, 1.0], [1.0, 2.0], [2
 /// The leader-acceleration bands of the tables (m/s^2, as [`SPEED_BUCKETS`]).
 pub const ACCELERATION_BUCKETS: [[f64; 2]; 4] =
     [[0.0, 0.1], [0.1, 0.5], [0.5, 1.0], [1.0, ACCELERATION_MAX]];
-/// Issue 8's target for the window max of a calm case (m).
+/// The battery's target for the window max of a calm case (m).
 pub const CALM_TARGET: f64 = 0.05;
-/// Issue 8's target for the window max of a case with the paper's disturbances (m).
+/// The battery's target for the window max of a case with the paper's disturbances (m).
 pub const DISTURBED_TARGET: f64 = 0.2;
 /// The swarm-size buckets of the tables (UAVs, inclusive).
 pub const SIZE_BUCKETS: [RangeInclusive<usize>; 3] = [3..=5, 6..=10, 11..=16];
@@ -369,7 +369,7 @@ fn draw_radius(rng: &mut ChaCha8Rng, trajectory: TrajectoryKind, speed: f64) -> 
     ((at_unit_radius / accel * cm).ceil() / cm).clamp(RADIUS[0], RADIUS[1])
 }
 
-/// Issue 8's bound on the window max (m) of a case with `disturbance`.
+/// The battery's bound on the window max (m) of a case with `disturbance`.
 pub fn target(disturbance: DisturbanceKind) -> f64 {
     match disturbance {
         DisturbanceKind::None => CALM_TARGET,
@@ -461,7 +461,7 @@ impl CaseResult {
         }
     }
 
-    /// Issue 8's target: no divergence, and the window max below the class's bound.
+    /// The battery's target: no divergence, and the window max below the class's bound.
     pub fn meets_target(&self) -> bool {
         self.window_max.is_some_and(|w| w < self.case.target())
     }
@@ -609,7 +609,7 @@ fn spread(xs: &mut [f64]) -> Option<[f64; 3]> {
     Some([xs[0], median, xs[n - 1]])
 }
 
-/// Whether every case met issue 8's targets.
+/// Whether every case met the battery's targets.
 pub fn targets_met(results: &[CaseResult]) -> bool {
     results.iter().all(CaseResult::meets_target)
 }
@@ -784,7 +784,7 @@ fn header(spec: &BatterySpec, cases: usize) -> String {
     )
 }
 
-/// The three targets of issue 8, each met or not, and the verdict.
+/// The battery's three targets, each met or not, and the verdict.
 fn targets(results: &[CaseResult]) -> String {
     let diverged = results
         .iter()

@@ -103,7 +103,7 @@ pub enum Command {
     /// Write a new scenario file for any swarm: N UAVs, a graph, a trajectory (generated,
     /// commented, accepted by `check`).
     New(NewArgs),
-    /// Run many seeded, generated scenarios in process (issue 8's battery) and write a table
+    /// Run many seeded, generated scenarios in process (the battery) and write a table
     /// per class of how they end: converged, not converged, diverged, window max.
     Battery(BatteryArgs),
     /// Measure what a tick costs over processes and where the time goes: ticks/s, the

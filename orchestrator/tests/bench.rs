@@ -1,4 +1,4 @@
-//! `quadswarm bench`, briefly: the report is complete (every section the issue asks for, with
+//! `quadswarm bench`, briefly: the report is complete (every section a user of the bench needs, with
 //! numbers that hang together) and the process run gave the in-process numbers bit for bit.
 //! No timing thresholds: speed is claimed in BENCHMARKS.md, never asserted here.
 

@@ -67,7 +67,7 @@ fn generated_star_complete_and_random_graphs_over_processes_equal_inproc() {
     ];
     for (name, args) in cases {
         let mut all = args.to_vec();
-        // Close to the formation: the controller is not yet robust far from it (issue 8),
+        // Close to the formation: the controller is not yet robust far from it (the battery's envelope),
         // and a diverged run would stop before the lockstep has been exercised.
         all.extend_from_slice(&["--duration", "8", "--offset", "0.3"]);
         let config = generated(&dir, name, &all);

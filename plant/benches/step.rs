@@ -1,5 +1,5 @@
 //! Cost of one plant tick, [`QuadrotorPlant::step`] (mixer, then RK4 with the disturbances at
-//! the stage times), for UAV 1 of configs/paper5.toml under a hover command (issue 10).
+//! the stage times), for UAV 1 of configs/paper5.toml under a hover command.
 //!
 //! The compute part of a plant process's tick; the transport part is
 //! `quadswarm_runtime::iceoryx::pingpong`. Each measured step starts from a clone of the same

@@ -1,4 +1,4 @@
-//! The vehicle of the plant's tests: the project's parameters (issue 2).
+//! The vehicle of the plant's tests: the project's parameters (docs/model.md §8).
 
 use quadswarm::config::{MixerKind, VehicleParams};
 

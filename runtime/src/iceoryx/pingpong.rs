@@ -1,5 +1,5 @@
 //! The transport floor: round trips between two processes over the same iceoryx2 setup the
-//! swarm uses (issue 10).
+//! swarm uses (the bench's transport floor).
 //!
 //! A lockstep tick is a chain of sequential hops (plants report, the leader publishes,
 //! agents share, agents command, the orchestrator grants, ...); each hop is one message plus
