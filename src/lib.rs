@@ -8,6 +8,7 @@ pub mod deploy;
 pub mod fault;
 pub mod generate;
 pub mod graph;
+pub mod links;
 pub mod lockstep;
 pub mod math;
 pub mod messages;

@@ -11,6 +11,7 @@ mod adaptive;
 mod attitude;
 mod estimators;
 pub mod laws;
+pub mod links;
 mod position;
 pub mod remark1;
 
@@ -42,6 +43,8 @@ pub struct AgentConfig {
     pub delta: DeltaSchedule,
     pub attitude_delta: DeltaSchedule,
     pub formation: Formation,
+    /// The link models of `[links]` (`None`: every message arrives at its own tick).
+    pub links: Option<quadswarm::links::LinkModels>,
 }
 
 impl AgentConfig {
@@ -63,6 +66,12 @@ impl AgentConfig {
                 .as_ref()
                 .map_or(delta, DeltaSchedule::new),
             formation: Formation::new(&spec.formation, s.uavs()),
+            links: quadswarm::links::LinkModels::new(
+                &spec.links,
+                &spec.graph.edges,
+                spec.dt,
+                s.ticks,
+            ),
         }
     }
 
@@ -114,6 +123,11 @@ pub struct Agent {
     /// Remedy: the yaw observer, in place of `yaw` (31).
     yaw_observer: Option<LeaderMotionObserver<1>>,
     tick: u64,
+    /// With `[links]`: what the links deliver of each tick's messages.
+    links: Option<links::LinkReceiver>,
+    /// The neighbours' messages the links delivered this tick (kept: no allocation a tick).
+    #[serde(skip)]
+    delivered: Vec<SharedData>,
 }
 
 impl Agent {
@@ -132,6 +146,11 @@ impl Agent {
                 .remedies
                 .yaw_observer
                 .map(|o| LeaderMotionObserver::new(o.gain)),
+            links: cfg
+                .links
+                .clone()
+                .map(|m| links::LinkReceiver::new(m, cfg.index, cfg.neighbours.clone())),
+            delivered: Vec::new(),
             cfg,
             tick: 0,
         }
@@ -226,9 +245,27 @@ impl Agent {
     }
 
     /// One controller tick: computes `(U_s, U_p, U_q, U_r)` from this tick's inputs, then
-    /// advances every controller state by one explicit-Euler step.
+    /// advances every controller state by one explicit-Euler step. With `[links]` the law
+    /// sees what the links delivered of them (late, or without a neighbour or the leader).
     pub fn step(&mut self, inp: &AgentInputs) -> Result<AgentOutput, AgentError> {
         self.check(inp)?;
+        let Some(mut rx) = self.links.take() else {
+            return Ok(self.law(inp));
+        };
+        let mut delivered = std::mem::take(&mut self.delivered);
+        let leader = rx.deliver(self.tick, inp, &mut delivered);
+        let out = self.law(&AgentInputs {
+            own: inp.own,
+            neighbours: &delivered,
+            leader: leader.as_ref(),
+        });
+        self.delivered = delivered;
+        self.links = Some(rx);
+        Ok(out)
+    }
+
+    /// The law of one tick on what the agent received.
+    fn law(&mut self, inp: &AgentInputs) -> AgentOutput {
         let cfg = &self.cfg;
         let dt = cfg.dt;
         let t = self.tick as f64 * dt;
@@ -329,6 +366,6 @@ impl Agent {
             sent_ns: 0,
         };
         self.tick += 1;
-        Ok(AgentOutput { command, telemetry })
+        AgentOutput { command, telemetry }
     }
 }

@@ -230,7 +230,8 @@ impl FormationController {
                 f_i: inp.formation.f[l],
                 f_i_dot: inp.formation.f_dot[l],
                 neighbours: &nb,
-                d_i: self.d_i,
+                // A leader link that delivered nothing this tick (`[links]`) adds no term.
+                d_i: if inp.leader.is_some() { self.d_i } else { 0.0 },
                 n: inp.leader.map_or(0.0, |r| r.n[l]),
                 leader_velocity,
                 k_h: g.k_h,

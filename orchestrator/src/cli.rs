@@ -392,6 +392,23 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                 "{}",
                 quadswarm::scenario::Feasibility::of(&s).describe()
             ));
+            let links = &s.spec.links;
+            if links.is_active() {
+                say(format_args!("{}", links.describe(s.dt())));
+                let graph = &s.spec.graph;
+                let union = links.union_edges(graph);
+                let lemma = match quadswarm::CommGraph::new(graph.uavs, &union, &graph.leader) {
+                    Ok(g) => format!(
+                        "holds (smallest eigenvalue of L + D {:.4})",
+                        g.lemma1_min_eigenvalue()
+                    ),
+                    Err(e) => format!("does NOT hold: {e}"),
+                };
+                say(format_args!(
+                    "the union of the graphs the links switch between ({} edges): Lemma 1 {lemma}",
+                    union.len()
+                ));
+            }
             Ok(ExitCode::SUCCESS)
         }
     }

@@ -2,8 +2,8 @@ use serde::{Deserialize, Serialize};
 
 use super::{
     CheckSection, ConfigError, DeltaSection, DisturbanceSection, FormationSection, Gains,
-    GraphSection, InitialSection, OutputSection, Remedies, TrajectorySection, Validator,
-    VehicleSection,
+    GraphSection, InitialSection, LinksSection, OutputSection, Remedies, TrajectorySection,
+    Validator, VehicleSection,
 };
 
 /// The raw file, as written by the user.
@@ -33,6 +33,10 @@ pub struct ScenarioFile {
     pub check: CheckSection,
     #[serde(default)]
     pub output: OutputSection,
+    /// Delays, drops, range and switching of the links (none: every message arrives at its
+    /// own tick).
+    #[serde(default, skip_serializing_if = "LinksSection::is_inactive")]
+    pub links: LinksSection,
 }
 
 fn default_gravity() -> f64 {
@@ -60,6 +64,7 @@ impl ScenarioFile {
         section!(v, self.initial, uavs)?;
         section!(v, self.remedies, self.dt)?;
         section!(v, self.check, self.duration)?;
-        section!(v, self.output)
+        section!(v, self.output)?;
+        section!(v, self.links, &self.graph)
     }
 }

@@ -46,6 +46,7 @@ mod formation;
 mod gains;
 mod graph;
 mod initial;
+mod links;
 mod output;
 pub mod overrides;
 mod remedies;
@@ -63,6 +64,9 @@ pub use formation::FormationSection;
 pub use gains::{AlphaDerivative, DeltaSection, Gains};
 pub use graph::GraphSection;
 pub use initial::InitialSection;
+pub use links::{
+    Delay, EdgeLink, LeaderLinks, LinksSection, MissingPolicy, RandomSwitching, ScheduleStep,
+};
 pub use output::OutputSection;
 pub use remedies::{
     CommandFilter, DisturbanceObserver, EstimatorGains, LeaderMotionObserver,

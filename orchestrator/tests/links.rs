@@ -1,0 +1,136 @@
+//! Links that delay, drop and switch (`[links]`): the same bits in process, as threads and
+//! over processes, every role replays identically, and what they do to the formation.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::{out_dir, quadswarm, shortened, summary, text};
+
+/// paper5 shortened to `seconds`, with `links` as its `[links]` section.
+fn with_links(dir: &Path, seconds: f64, links: &str) -> PathBuf {
+    let config = shortened("configs/paper5.toml", seconds, dir);
+    let text = std::fs::read_to_string(&config).expect("config") + "\n[links]\n" + links;
+    std::fs::write(&config, text).expect("write");
+    config
+}
+
+fn run(config: &Path, out: &Path, extra: &[&str]) -> i32 {
+    let (c, o) = (config.display().to_string(), out.display().to_string());
+    let mut args = vec!["run", &c, "--quiet", "--outputs", "csv", "--out", &o];
+    args.extend_from_slice(extra);
+    let r = quadswarm(&args);
+    let code = r.status.code().expect("an exit code");
+    assert!(code != 1, "{}", text(&r.stderr));
+    code
+}
+
+#[test]
+fn delays_drops_and_switching_give_the_same_bits_in_every_runtime_and_replay() {
+    let dir = out_dir("links-runtimes");
+    let config = with_links(
+        &dir,
+        4.0,
+        "seed = 11\ndelay = { min = 0, max = 15 }\ndrop = 0.1\nrange = 5.0\n\
+         missing = \"drop\"\nleader = { delay = { min = 1, max = 4 }, drop = 0.05 }\n\
+         switching = { dwell = [0.3, 1.0] }\n\
+         [[links.edge]]\nbetween = [3, 4]\ndelay = 30\n",
+    );
+    let check = quadswarm(&["check", &config.display().to_string()]);
+    let said = text(&check.stdout) + &text(&check.stderr);
+    assert!(
+        said.contains("links (seed 11): delay 0-15 ticks (0-15 ms)"),
+        "{said}"
+    );
+    assert!(said.contains("Lemma 1 holds"), "{said}");
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
+    let (inproc, threads, processes) = (dir.join("inproc"), dir.join("threads"), dir.join("procs"));
+    let code = run(&config, &inproc, &["--inproc"]);
+    assert_eq!(run(&config, &threads, &["--threads"]), code);
+    assert_eq!(run(&config, &processes, &["--replayable"]), code);
+    assert!(
+        csv(&inproc) == csv(&threads),
+        "threads differ from in process"
+    );
+    assert!(
+        csv(&inproc) == csv(&processes),
+        "processes differ from in process"
+    );
+    assert_eq!(summary(&processes)["ticks_run"], 4000);
+    // The links change the flight: without them the bits differ.
+    let plain = dir.join("plain");
+    let paper5 = shortened("configs/paper5.toml", 4.0, &dir.join("p"));
+    run(&paper5, &plain, &["--inproc"]);
+    assert!(csv(&plain) != csv(&inproc), "the links changed nothing");
+    // Each agent's link state is part of the role: it replays, from tick 0 and a keyframe.
+    for from in ["0", "2500"] {
+        let r = quadswarm(&[
+            "replay",
+            &processes.display().to_string(),
+            "all",
+            "--from-tick",
+            from,
+        ]);
+        let lines = text(&r.stdout);
+        assert_eq!(r.status.code(), Some(0), "{}{lines}", text(&r.stderr));
+        assert_eq!(
+            lines.lines().filter(|l| l.contains(": identical ")).count(),
+            11,
+            "{lines}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// paper5 for 40 s (its check over the last 10) under link models: the verdict and the
+/// window's worst error.
+fn verdict(tag: &str, links: &str) -> (i32, f64) {
+    let dir = out_dir(tag);
+    let config = with_links(&dir, 40.0, links);
+    let out = dir.join("run");
+    let (c, o) = (config.display().to_string(), out.display().to_string());
+    let r = quadswarm(&[
+        "run",
+        &c,
+        "--inproc",
+        "--quiet",
+        "--outputs",
+        "none",
+        "--set",
+        "check.settle_time=30",
+        "--out",
+        &o,
+    ]);
+    let code = r.status.code().expect("an exit code");
+    let worst = summary(&out)["uavs"]
+        .as_array()
+        .expect("uavs")
+        .iter()
+        .filter_map(|u| u["window_max"].as_f64())
+        .fold(0.0, f64::max);
+    let _ = std::fs::remove_dir_all(&dir);
+    (code, worst)
+}
+
+#[test]
+fn the_formation_holds_under_modest_delays_drops_and_switching_and_not_under_long_delays() {
+    for (tag, links) in [
+        ("links-delay20", "delay = 20\n"),
+        ("links-drop30", "drop = 0.3\n"),
+        (
+            "links-mixed",
+            "delay = { min = 0, max = 20 }\ndrop = 0.1\nleader = { delay = 20 }\n",
+        ),
+        (
+            "links-switch",
+            "missing = \"drop\"\nswitching = { dwell = [1.0, 10.0] }\n",
+        ),
+    ] {
+        let (code, worst) = verdict(tag, links);
+        assert_eq!(code, 0, "{links}: worst {worst} m");
+        assert!(worst < 0.05, "{links}: {worst} m");
+    }
+    // 50 ms of delay on every neighbour link: the consensus no longer settles within 5 cm.
+    let (code, worst) = verdict("links-delay50", "delay = 50\n");
+    assert_ne!(code, 0, "50 ticks of delay: worst {worst} m");
+}

@@ -1,0 +1,347 @@
+use serde::{Deserialize, Serialize};
+
+use super::{ConfigError, GraphSection, Validator};
+
+/// `[links]`: what the radio between two vehicles does to their messages (and the leader's):
+/// a delay, drops, a range, and which edges exist when. Every draw is seeded (`seed`), so a
+/// scenario gives the same links, hence the same bits, in every runtime. Without the section
+/// every message arrives at its own tick and every edge of `[graph]` exists for the whole run.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinksSection {
+    /// Seed of the link models' draws (delays, drops, random switching).
+    #[serde(default)]
+    pub seed: u64,
+    /// Delay of every message between neighbours, in ticks: `3`, or drawn per message
+    /// uniformly from a range, `{ min = 0, max = 20 }`.
+    #[serde(default)]
+    pub delay: Delay,
+    /// Probability that a message between neighbours never arrives.
+    #[serde(default)]
+    pub drop: f64,
+    /// An edge carries a message only while the two vehicles are closer than this (m), their
+    /// true positions at the send.
+    #[serde(default)]
+    pub range: Option<f64>,
+    /// What an agent does with a neighbour whose message of this tick is late or missing.
+    #[serde(default)]
+    pub missing: MissingPolicy,
+    /// The leader links (`d_i > 0`): their own delay and drops (default: none).
+    #[serde(default)]
+    pub leader: LeaderLinks,
+    /// Per-edge delay, drops and range, overriding the above for that edge (both directions).
+    #[serde(default)]
+    pub edge: Vec<EdgeLink>,
+    /// Switching by a schedule: from each time `at` (s) on, only these edges of `[graph]`
+    /// carry; before the first, all do.
+    #[serde(default)]
+    pub schedule: Vec<ScheduleStep>,
+    /// Seeded random switching: each edge up and down in turn, for dwell times drawn uniformly
+    /// in `dwell = [min, max]` (s); every edge starts up.
+    #[serde(default)]
+    pub switching: Option<RandomSwitching>,
+}
+
+/// A message's delay in ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Delay {
+    Fixed(i64),
+    Uniform { min: i64, max: i64 },
+}
+
+impl Default for Delay {
+    fn default() -> Self {
+        Delay::Fixed(0)
+    }
+}
+
+impl Delay {
+    /// The longest delay it can draw.
+    pub fn max(&self) -> u64 {
+        match *self {
+            Delay::Fixed(d) => d.max(0) as u64,
+            Delay::Uniform { max, .. } => max.max(0) as u64,
+        }
+    }
+
+    fn validate(&self, v: &Validator, name: &str) -> Result<(), ConfigError> {
+        match *self {
+            Delay::Fixed(d) if d < 0 => {
+                Err(v.invalid(name, format!("must be >= 0 ticks, got {d}")))
+            }
+            Delay::Uniform { min, max } if min < 0 || max < min => Err(v.invalid(
+                name,
+                format!("needs 0 <= min <= max (ticks), got min = {min}, max = {max}"),
+            )),
+            _ => Ok(()),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissingPolicy {
+    /// Use the neighbour's freshest message that has arrived, however old (before its first,
+    /// the neighbour is left out of (8)).
+    #[default]
+    Hold,
+    /// Leave the neighbour out of (8) in every tick in which no new message of it arrived.
+    Drop,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LeaderLinks {
+    #[serde(default)]
+    pub delay: Delay,
+    #[serde(default)]
+    pub drop: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EdgeLink {
+    /// The edge, two UAV ids of an edge of `[graph]`.
+    pub between: [usize; 2],
+    #[serde(default)]
+    pub delay: Option<Delay>,
+    #[serde(default)]
+    pub drop: Option<f64>,
+    #[serde(default)]
+    pub range: Option<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScheduleStep {
+    /// From this time (s) on.
+    pub at: f64,
+    /// The edges that carry, each an edge of `[graph]`.
+    pub edges: Vec<[usize; 2]>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomSwitching {
+    /// Shortest and longest time (s) an edge stays up or down.
+    pub dwell: [f64; 2],
+}
+
+/// Whether `[i, j]` is an edge of the graph (either order).
+fn in_graph(graph: &GraphSection, e: [usize; 2]) -> bool {
+    graph.edges.iter().any(|g| *g == e || *g == [e[1], e[0]])
+}
+
+impl LinksSection {
+    /// Whether the section changes anything: without it (or with everything at its default)
+    /// the run is the one without links, bit for bit.
+    pub fn is_active(&self) -> bool {
+        *self != LinksSection::default()
+    }
+
+    pub fn is_inactive(&self) -> bool {
+        !self.is_active()
+    }
+
+    /// The edges that carry at some time: with a schedule, those of its steps (and every edge
+    /// of `[graph]` if the first step comes after time 0); otherwise all of `[graph]`.
+    pub fn union_edges(&self, graph: &GraphSection) -> Vec<[usize; 2]> {
+        if self.schedule.first().is_none_or(|s| s.at > 0.0) {
+            return graph.edges.clone();
+        }
+        let mut union: Vec<[usize; 2]> = Vec::new();
+        for e in self.schedule.iter().flat_map(|s| &s.edges) {
+            let e = [e[0].min(e[1]), e[0].max(e[1])];
+            if !union.contains(&e) {
+                union.push(e);
+            }
+        }
+        union
+    }
+
+    /// One paragraph for `check`: every model, with the delays also in seconds.
+    pub fn describe(&self, dt: f64) -> String {
+        let delay = |d: &Delay| match *d {
+            Delay::Fixed(0) => "none".to_string(),
+            Delay::Fixed(k) => format!("{k} ticks ({:.0} ms)", k as f64 * dt * 1e3),
+            Delay::Uniform { min, max } => format!(
+                "{min}-{max} ticks ({:.0}-{:.0} ms), uniform per message",
+                min as f64 * dt * 1e3,
+                max as f64 * dt * 1e3
+            ),
+        };
+        let mut s = format!(
+            "links (seed {}): delay {}, drop {:.1} %, range {}; late or missing messages: {}",
+            self.seed,
+            delay(&self.delay),
+            self.drop * 100.0,
+            self.range.map_or("none".into(), |r| format!("{r} m")),
+            match self.missing {
+                MissingPolicy::Hold => "the freshest received is held",
+                MissingPolicy::Drop => "the neighbour is left out of (8) that tick",
+            }
+        );
+        s.push_str(&format!(
+            "\nleader links: delay {}, drop {:.1} %",
+            delay(&self.leader.delay),
+            self.leader.drop * 100.0
+        ));
+        for e in &self.edge {
+            s.push_str(&format!(
+                "\nedge {}-{}: delay {}, drop {}, range {}",
+                e.between[0],
+                e.between[1],
+                e.delay.as_ref().map_or("as above".into(), delay),
+                e.drop
+                    .map_or("as above".into(), |p| format!("{:.1} %", p * 100.0)),
+                e.range.map_or("as above".into(), |r| format!("{r} m"))
+            ));
+        }
+        if let Some(sw) = &self.switching {
+            s.push_str(&format!(
+                "\nswitching: random, every edge up and down for {}-{} s in turn",
+                sw.dwell[0], sw.dwell[1]
+            ));
+        }
+        for st in &self.schedule {
+            let edges: Vec<String> = st
+                .edges
+                .iter()
+                .map(|e| format!("{}-{}", e[0], e[1]))
+                .collect();
+            s.push_str(&format!("\nfrom {} s: edges {}", st.at, edges.join(", ")));
+        }
+        s
+    }
+
+    fn probability(v: &Validator, name: &str, p: f64) -> Result<(), ConfigError> {
+        if (0.0..=1.0).contains(&p) {
+            Ok(())
+        } else {
+            Err(v.invalid(name, format!("is a probability: 0 <= drop <= 1, got {p}")))
+        }
+    }
+
+    pub(super) fn validate(&self, v: &Validator, graph: &GraphSection) -> Result<(), ConfigError> {
+        self.delay.validate(v, "delay")?;
+        Self::probability(v, "drop", self.drop)?;
+        v.positive_if_set(field!(self.range))?;
+        let leader = v.at("leader");
+        self.leader.delay.validate(&leader, "delay")?;
+        Self::probability(&leader, "drop", self.leader.drop)?;
+        let uavs = graph.uavs;
+        let check_edge = |v: &Validator, name: &str, e: [usize; 2]| {
+            if let Some(&bad) = e.iter().find(|&&i| i == 0 || i > uavs) {
+                return Err(v.invalid(
+                    name,
+                    format!("names UAV {bad}, but the swarm has UAVs 1..={uavs}"),
+                ));
+            }
+            if !in_graph(graph, e) {
+                return Err(v.invalid(
+                    name,
+                    format!("[{}, {}] is not an edge of [graph]", e[0], e[1]),
+                ));
+            }
+            Ok(())
+        };
+        for (k, e) in self.edge.iter().enumerate() {
+            let v = v.at(format!("edge[{k}]"));
+            check_edge(&v, "between", e.between)?;
+            if let Some(d) = &e.delay {
+                d.validate(&v, "delay")?;
+            }
+            if let Some(p) = e.drop {
+                Self::probability(&v, "drop", p)?;
+            }
+            v.positive_if_set(field!(e.range))?;
+        }
+        let mut last = f64::NEG_INFINITY;
+        for (k, step) in self.schedule.iter().enumerate() {
+            let v = v.at(format!("schedule[{k}]"));
+            v.non_negative(field!(step.at))?;
+            if step.at <= last {
+                return Err(v.invalid("at", "must be later than the step before"));
+            }
+            last = step.at;
+            for e in &step.edges {
+                check_edge(&v, "edges", *e)?;
+            }
+        }
+        if let Some(s) = &self.switching {
+            let v = v.at("switching");
+            v.all_positive(field!(s.dwell))?;
+            if s.dwell[1] < s.dwell[0] {
+                return Err(v.invalid("dwell", "needs [min, max] with min <= max"));
+            }
+            if !self.schedule.is_empty() {
+                return Err(v.invalid_here("is random switching: drop `schedule` or this"));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::Scenario;
+    use std::path::Path;
+
+    /// paper5 with `links` as its `[links]` section: the error, if it is refused.
+    fn with_links(links: &str) -> Result<Scenario, String> {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("configs/paper5.toml");
+        let text = std::fs::read_to_string(&file).expect("paper5") + "\n[links]\n" + links;
+        Scenario::from_toml(&text, &file).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn links_are_read_and_bad_values_are_refused_naming_the_key() {
+        let s = with_links(
+            "seed = 4\ndelay = { min = 0, max = 20 }\ndrop = 0.1\nmissing = \"drop\"\n\
+             leader = { delay = 2 }\nswitching = { dwell = [1.0, 10.0] }\n\
+             [[links.edge]]\nbetween = [2, 1]\ndrop = 0.5\n",
+        )
+        .expect("accepted");
+        assert!(s.spec.links.is_active());
+        for (links, key, says) in [
+            ("delay = -1\n", "links.delay", "must be >= 0 ticks"),
+            (
+                "delay = { min = 5, max = 2 }\n",
+                "links.delay",
+                "min <= max",
+            ),
+            ("drop = 1.5\n", "links.drop", "is a probability"),
+            (
+                "leader = { drop = -0.1 }\n",
+                "links.leader.drop",
+                "is a probability",
+            ),
+            ("range = 0.0\n", "links.range", "must be > 0"),
+            (
+                "[[links.schedule]]\nat = 1.0\nedges = [[1, 7]]\n",
+                "links.schedule[0].edges",
+                "names UAV 7",
+            ),
+            (
+                "[[links.schedule]]\nat = 1.0\nedges = [[1, 3]]\n",
+                "links.schedule[0].edges",
+                "not an edge of [graph]",
+            ),
+            (
+                "[[links.edge]]\nbetween = [2, 4]\n",
+                "links.edge[0].between",
+                "not an edge of [graph]",
+            ),
+            (
+                "switching = { dwell = [3.0, 1.0] }\n",
+                "links.switching.dwell",
+                "min <= max",
+            ),
+        ] {
+            let e = with_links(links).expect_err(links);
+            assert!(e.contains(key) && e.contains(says), "{links}: {e}");
+            assert!(e.contains("paper5.toml"), "{e}");
+        }
+    }
+}

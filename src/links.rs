@@ -1,0 +1,340 @@
+//! The link models of `[links]`: whether and when each message between two vehicles (and from
+//! the leader) arrives. A pure function of the scenario's link seed, the edge, the tick the
+//! message was sent at and the distance between the two vehicles then, so that every runtime
+//! (and every process of a run) computes the same links, hence the same bits.
+//!
+//! The transport still carries every message at its own tick: the receiving agent keeps the
+//! messages of the last [`LinkModels::max_delay`] ticks and lets the model decide which it has
+//! received (`quadswarm_agent`'s link receiver). So the lockstep and its bound are unchanged by
+//! links; a receiver holds `max_delay + 1` messages per neighbour.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::{Delay, LinksSection, MissingPolicy};
+
+/// One link's delay (ticks, drawn uniformly in `[min, max]`), drops and range. Its own
+/// plain form, not the file's [`Delay`], so that a keyframe (postcard) can hold it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct Model {
+    delay: [u64; 2],
+    drop: f64,
+    range: Option<f64>,
+}
+
+fn delay_ticks(d: Delay) -> [u64; 2] {
+    match d {
+        Delay::Fixed(k) => [k.max(0) as u64; 2],
+        Delay::Uniform { min, max } => [min.max(0) as u64, max.max(0) as u64],
+    }
+}
+
+/// What a draw is for: each kind has its own stream.
+#[derive(Clone, Copy)]
+enum Draw {
+    Drop = 1,
+    Delay = 2,
+    Dwell = 3,
+}
+
+/// The sender id of the leader's links in the draws.
+const LEADER: u64 = u64::MAX;
+
+/// Every link of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LinkModels {
+    seed: u64,
+    neighbours: Model,
+    leader: Model,
+    /// Per edge (0-based, smaller id first) that overrides the above.
+    edges: BTreeMap<(usize, usize), Model>,
+    /// From each tick on, the edges that carry (before the first, all do).
+    schedule: Vec<(u64, BTreeSet<(usize, usize)>)>,
+    /// Random switching: per edge, the ticks at which it goes down, up, down, ... in turn.
+    toggles: BTreeMap<(usize, usize), Vec<u64>>,
+    pub missing: MissingPolicy,
+    max_delay: u64,
+}
+
+/// A uniform draw in `[0, 1)` from the key (SplitMix64 over the key's words): portable and the
+/// same on every machine.
+fn uniform(seed: u64, kind: Draw, a: u64, b: u64, n: u64) -> f64 {
+    let mut x = seed;
+    for w in [kind as u64, a, b, n] {
+        x = x.wrapping_add(w).wrapping_add(0x9E37_79B9_7F4A_7C15);
+        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        x ^= x >> 31;
+    }
+    (x >> 11) as f64 / (1u64 << 53) as f64
+}
+
+fn edge(a: usize, b: usize) -> (usize, usize) {
+    (a.min(b), a.max(b))
+}
+
+impl LinkModels {
+    /// The links of `[links]` for a graph of 1-based `edges`, ticks of `dt` s, a run of
+    /// `ticks`; `None` when the section changes nothing.
+    pub fn new(spec: &LinksSection, edges: &[[usize; 2]], dt: f64, ticks: u64) -> Option<Self> {
+        if !spec.is_active() {
+            return None;
+        }
+        let zero = |e: [usize; 2]| edge(e[0] - 1, e[1] - 1);
+        let neighbours = Model {
+            delay: delay_ticks(spec.delay),
+            drop: spec.drop,
+            range: spec.range,
+        };
+        let overrides = spec
+            .edge
+            .iter()
+            .map(|o| {
+                let m = Model {
+                    delay: o.delay.map_or(neighbours.delay, delay_ticks),
+                    drop: o.drop.unwrap_or(neighbours.drop),
+                    range: o.range.or(neighbours.range),
+                };
+                (zero(o.between), m)
+            })
+            .collect::<BTreeMap<_, _>>();
+        let tick_of = |t: f64| (t / dt).round() as u64;
+        let schedule = spec
+            .schedule
+            .iter()
+            .map(|s| (tick_of(s.at), s.edges.iter().map(|&e| zero(e)).collect()))
+            .collect();
+        let mut toggles = BTreeMap::new();
+        if let Some(s) = &spec.switching {
+            for &e in edges {
+                let key = zero(e);
+                let mut at = Vec::new();
+                let mut t = 0.0;
+                for n in 0.. {
+                    let u = uniform(spec.seed, Draw::Dwell, key.0 as u64, key.1 as u64, n);
+                    t += s.dwell[0] + (s.dwell[1] - s.dwell[0]) * u;
+                    let k = tick_of(t);
+                    if k >= ticks {
+                        break;
+                    }
+                    at.push(k);
+                }
+                toggles.insert(key, at);
+            }
+        }
+        let max_delay = std::iter::once(spec.delay.max())
+            .chain(std::iter::once(spec.leader.delay.max()))
+            .chain(overrides.values().map(|m| m.delay[1]))
+            .max()
+            .unwrap_or(0);
+        Some(Self {
+            seed: spec.seed,
+            neighbours,
+            leader: Model {
+                delay: delay_ticks(spec.leader.delay),
+                drop: spec.leader.drop,
+                range: None,
+            },
+            edges: overrides,
+            schedule,
+            toggles,
+            missing: spec.missing,
+            max_delay,
+        })
+    }
+
+    /// The longest delay of any link (ticks): how many ticks of messages a receiver keeps.
+    pub fn max_delay(&self) -> u64 {
+        self.max_delay
+    }
+
+    /// Whether the edge between UAVs `a` and `b` (0-based) carries at tick `k` (switching).
+    pub fn edge_up(&self, a: usize, b: usize, k: u64) -> bool {
+        let key = edge(a, b);
+        let scheduled = match self.schedule.iter().rev().find(|(from, _)| *from <= k) {
+            Some((_, set)) => set.contains(&key),
+            None => true,
+        };
+        let switched = self
+            .toggles
+            .get(&key)
+            .is_none_or(|at| at.partition_point(|&t| t <= k).is_multiple_of(2));
+        scheduled && switched
+    }
+
+    fn delay(&self, m: &Model, from: u64, to: u64, sent: u64) -> u64 {
+        let [min, max] = m.delay;
+        if min == max {
+            return min;
+        }
+        let u = uniform(self.seed, Draw::Delay, from, to, sent);
+        min + ((u * (max - min + 1) as f64) as u64).min(max - min)
+    }
+
+    fn dropped(&self, m: &Model, from: u64, to: u64, sent: u64) -> bool {
+        m.drop > 0.0 && uniform(self.seed, Draw::Drop, from, to, sent) < m.drop
+    }
+
+    /// When the message UAV `from` sent UAV `to` (0-based) at tick `sent` arrives, the two
+    /// `distance` m apart then; `None`: never (dropped, out of range, or the edge was down).
+    pub fn arrival(&self, from: usize, to: usize, sent: u64, distance: f64) -> Option<u64> {
+        if !self.edge_up(from, to, sent) {
+            return None;
+        }
+        let m = self.edges.get(&edge(from, to)).unwrap_or(&self.neighbours);
+        if m.range.is_some_and(|r| distance >= r) {
+            return None;
+        }
+        let (a, b) = (from as u64, to as u64);
+        if self.dropped(m, a, b, sent) {
+            return None;
+        }
+        Some(sent + self.delay(m, a, b, sent))
+    }
+
+    /// When the leader's reference of tick `sent` reaches UAV `to` (0-based); `None`: never.
+    pub fn leader_arrival(&self, to: usize, sent: u64) -> Option<u64> {
+        let b = to as u64;
+        if self.dropped(&self.leader, LEADER, b, sent) {
+            return None;
+        }
+        Some(sent + self.delay(&self.leader, LEADER, b, sent))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{RandomSwitching, ScheduleStep};
+
+    const EDGES: [[usize; 2]; 3] = [[1, 2], [2, 3], [3, 1]];
+
+    fn models(spec: LinksSection) -> LinkModels {
+        LinkModels::new(&spec, &EDGES, 0.001, 100_000).expect("active")
+    }
+
+    #[test]
+    fn no_section_is_no_model_and_the_draws_are_the_same_every_time() {
+        assert!(LinkModels::new(&LinksSection::default(), &EDGES, 0.001, 10).is_none());
+        let spec = LinksSection {
+            seed: 3,
+            drop: 0.3,
+            delay: Delay::Uniform { min: 2, max: 9 },
+            ..Default::default()
+        };
+        let (a, b) = (models(spec.clone()), models(spec));
+        for m in 0..2000 {
+            assert_eq!(a.arrival(0, 1, m, 0.0), b.arrival(0, 1, m, 0.0));
+        }
+        let other = models(LinksSection {
+            seed: 4,
+            drop: 0.3,
+            ..Default::default()
+        });
+        assert!((0..200).any(|m| a.arrival(0, 1, m, 0.0).is_some() != other.arrival(0, 1, m, 0.0).is_some()));
+    }
+
+    #[test]
+    fn drops_come_at_their_rate_and_delays_within_their_bounds() {
+        let l = models(LinksSection {
+            drop: 0.2,
+            delay: Delay::Uniform { min: 3, max: 7 },
+            ..Default::default()
+        });
+        let n = 50_000u64;
+        let mut lost = 0;
+        let mut seen = [0u32; 10];
+        for m in 0..n {
+            match l.arrival(1, 2, m, 0.0) {
+                None => lost += 1,
+                Some(at) => seen[(at - m) as usize] += 1,
+            }
+        }
+        // Binomial: sd = sqrt(n p (1 - p)) ~ 89 messages; 5 sd either way.
+        let expected = 0.2 * n as f64;
+        assert!((lost as f64 - expected).abs() < 450.0, "{lost} lost of {n}");
+        assert_eq!(l.max_delay(), 7);
+        for (d, &count) in seen.iter().enumerate() {
+            assert_eq!(count > 0, (3..=7).contains(&d), "delay {d}: {count}");
+        }
+        // Each direction draws on its own.
+        assert!((0..500).any(|m| l.arrival(1, 2, m, 0.0) != l.arrival(2, 1, m, 0.0)));
+        // A fixed delay and a range.
+        let r = models(LinksSection {
+            delay: Delay::Fixed(4),
+            range: Some(5.0),
+            ..Default::default()
+        });
+        assert_eq!(r.arrival(0, 2, 10, 4.9), Some(14));
+        assert_eq!(r.arrival(0, 2, 10, 5.0), None);
+    }
+
+    #[test]
+    fn random_switching_keeps_every_dwell_within_its_bounds() {
+        let l = models(LinksSection {
+            switching: Some(RandomSwitching { dwell: [1.0, 3.0] }),
+            ..Default::default()
+        });
+        let states: Vec<bool> = (0..100_000).map(|k| l.edge_up(0, 1, k)).collect();
+        assert!(states[0], "every edge starts up");
+        let mut runs = Vec::new();
+        let mut start = 0;
+        for k in 1..states.len() {
+            if states[k] != states[k - 1] {
+                runs.push(k - start);
+                start = k;
+            }
+        }
+        assert!(runs.len() >= 30, "{} switches in 100 s", runs.len());
+        for r in &runs {
+            assert!((999..=3001).contains(r), "a dwell of {r} ticks");
+        }
+        assert_eq!(
+            l.edge_up(1, 0, 5000),
+            l.edge_up(0, 1, 5000),
+            "an edge, not a direction"
+        );
+        // Other edges switch at other times.
+        assert!((0..100_000).any(|k| l.edge_up(0, 1, k) != l.edge_up(1, 2, k)));
+    }
+
+    /// A receiver's keyframe holds its links: they round-trip through postcard.
+    #[test]
+    fn the_models_round_trip_through_a_keyframe() {
+        let l = models(LinksSection {
+            delay: Delay::Uniform { min: 1, max: 5 },
+            drop: 0.1,
+            switching: Some(RandomSwitching { dwell: [1.0, 2.0] }),
+            ..Default::default()
+        });
+        let bytes = postcard::to_allocvec(&l).expect("written");
+        let back: LinkModels = postcard::from_bytes(&bytes).expect("read");
+        assert_eq!(back, l);
+    }
+
+    #[test]
+    fn a_schedule_switches_the_named_edges_at_its_times() {
+        let l = models(LinksSection {
+            schedule: vec![
+                ScheduleStep {
+                    at: 1.0,
+                    edges: vec![[1, 2]],
+                },
+                ScheduleStep {
+                    at: 2.0,
+                    edges: vec![[2, 3], [3, 1]],
+                },
+            ],
+            ..Default::default()
+        });
+        let up = |a, b, k| l.edge_up(a, b, k);
+        assert!(
+            up(1, 2, 999) && up(0, 1, 999),
+            "before the first step, every edge"
+        );
+        assert!(up(0, 1, 1000) && !up(1, 2, 1000) && !up(2, 0, 1500));
+        assert!(!up(0, 1, 2000) && up(2, 1, 2000) && up(0, 2, 5000));
+        assert_eq!(l.arrival(1, 2, 1500, 0.0), None);
+    }
+}
