@@ -109,6 +109,12 @@ pub enum GenerateError {
     },
     #[error("offset {offset} m: must be finite and >= 0")]
     Offset { offset: f64 },
+    #[error("--delay {ms} ms: must be finite and >= 0")]
+    Delay { ms: f64 },
+    #[error("--drop {p}: a probability, 0 <= p <= 1")]
+    Drop { p: f64 },
+    #[error("--switching {min},{max} s: needs 0 < MIN <= MAX")]
+    Switching { min: f64, max: f64 },
     #[error("dt {dt} s: must be finite and > 0")]
     Dt { dt: f64 },
     #[error(
@@ -322,6 +328,12 @@ pub struct GenerateSpec {
     pub duration: f64,
     /// Tick length (s).
     pub dt: f64,
+    /// `[links]`: a delay (ms) of every neighbour and leader message, rounded to ticks.
+    pub delay_ms: Option<f64>,
+    /// `[links]`: the probability that a message is lost.
+    pub drop: Option<f64>,
+    /// `[links]`: seeded random switching, every edge up and down for `[min, max]` s in turn.
+    pub switching: Option<[f64; 2]>,
 }
 
 impl Default for GenerateSpec {
@@ -346,6 +358,9 @@ impl Default for GenerateSpec {
             offset: 1.0,
             duration: 120.0,
             dt: 0.001,
+            delay_ms: None,
+            drop: None,
+            switching: None,
         }
     }
 }
@@ -397,6 +412,15 @@ impl GenerateSpec {
         words.push(format!("--offset {}", self.offset));
         words.push(format!("--duration {}", self.duration));
         words.push(format!("--dt {}", self.dt));
+        if let Some(ms) = self.delay_ms {
+            words.push(format!("--delay {ms}"));
+        }
+        if let Some(p) = self.drop {
+            words.push(format!("--drop {p}"));
+        }
+        if let Some([lo, hi]) = self.switching {
+            words.push(format!("--switching {lo},{hi}"));
+        }
         if let Some(name) = &self.name {
             words.push(format!("--name {name}"));
         }
@@ -535,6 +559,21 @@ fn validate(spec: &GenerateSpec) -> Result<(), GenerateError> {
         return Err(GenerateError::Offset {
             offset: spec.offset,
         });
+    }
+    if let Some(ms) = spec.delay_ms
+        && !(ms.is_finite() && ms >= 0.0)
+    {
+        return Err(GenerateError::Delay { ms });
+    }
+    if let Some(p) = spec.drop
+        && !(0.0..=1.0).contains(&p)
+    {
+        return Err(GenerateError::Drop { p });
+    }
+    if let Some([min, max]) = spec.switching
+        && !(min.is_finite() && max.is_finite() && min > 0.0 && min <= max)
+    {
+        return Err(GenerateError::Switching { min, max });
     }
     if !(spec.dt.is_finite() && spec.dt > 0.0) {
         return Err(GenerateError::Dt { dt: spec.dt });

@@ -35,6 +35,10 @@
 //! is sized with [`QUEUE_DEPTH`], the largest of these, whatever the graph, and for its own
 //! readers and wakers (from the wiring), so the memory of a run grows linearly with its size.
 //!
+//! Links that delay messages (`[links]`, [`crate::links`]) change none of this: the transport
+//! still carries every message at its own tick, and a receiving agent keeps what it needs of
+//! the last `max_delay` ticks itself.
+//!
 //! Granting in strides keeps the cost of the bound low: the grant wakes every process, but only
 //! once per [`GRANT_STRIDE`] ticks, and `WINDOW = 2 * GRANT_STRIDE` lets everyone run
 //! `GRANT_STRIDE` ticks past the last grant before anyone waits for the next.

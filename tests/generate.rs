@@ -839,3 +839,52 @@ fn bad_speeds_and_radii_are_refused() {
         );
     }
 }
+
+#[test]
+fn link_options_write_a_links_section_the_scenario_reads_back() {
+    let sp = GenerateSpec {
+        delay_ms: Some(12.0),
+        drop: Some(0.15),
+        switching: Some([1.0, 10.0]),
+        seed: 4,
+        ..spec(6, GraphKind::Random)
+    };
+    let (text, s) = load(&sp);
+    let links = &s.spec.links;
+    assert!(links.is_active());
+    // 12 ms of 1 ms ticks, on the neighbour links and the leader's.
+    assert_eq!(links.delay, quadswarm::config::Delay::Fixed(12));
+    assert_eq!(links.leader.delay, quadswarm::config::Delay::Fixed(12));
+    assert_eq!((links.drop, links.leader.drop, links.seed), (0.15, 0.15, 4));
+    assert_eq!(links.switching.as_ref().map(|w| w.dwell), Some([1.0, 10.0]));
+    assert_eq!(links.missing, quadswarm::config::MissingPolicy::Drop);
+    assert!(
+        text.lines()
+            .nth(1)
+            .is_some_and(|l| l.contains("--delay 12 --drop 0.15 --switching 1,10")),
+        "{text}"
+    );
+    // Without the options, no section: the file is as before links existed.
+    let (plain, s) = load(&spec(6, GraphKind::Random));
+    assert!(!plain.contains("[links]") && !s.spec.links.is_active());
+    for bad in [
+        GenerateSpec {
+            delay_ms: Some(-1.0),
+            ..spec(3, GraphKind::Ring)
+        },
+        GenerateSpec {
+            drop: Some(1.2),
+            ..spec(3, GraphKind::Ring)
+        },
+        GenerateSpec {
+            switching: Some([5.0, 1.0]),
+            ..spec(3, GraphKind::Ring)
+        },
+    ] {
+        let e = error(&bad).to_string();
+        assert!(
+            e.starts_with("--delay") || e.starts_with("--drop") || e.starts_with("--switching"),
+            "{e}"
+        );
+    }
+}

@@ -115,3 +115,99 @@ impl LinkReceiver {
         if hold { self.leader_freshest } else { new }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadswarm::config::{Delay, LinksSection};
+    use quadswarm::messages::PlantState;
+
+    fn receiver(spec: LinksSection) -> LinkReceiver {
+        let models = LinkModels::new(&spec, &[[1, 2], [1, 3]], 0.001, 10_000).expect("active");
+        LinkReceiver::new(models, 0, vec![1, 2])
+    }
+
+    /// Ticks of the messages delivered at each tick `0..ticks`, per neighbour, and of the
+    /// leader's.
+    fn delivered(rx: &mut LinkReceiver, ticks: u64) -> Vec<(Vec<u64>, Option<u64>)> {
+        let mut out = Vec::new();
+        (0..ticks)
+            .map(|k| {
+                let own = PlantState {
+                    tick: k,
+                    uav: 1,
+                    ..Default::default()
+                };
+                let sent: Vec<SharedData> = [2, 3]
+                    .map(|uav| SharedData {
+                        tick: k,
+                        uav,
+                        ..Default::default()
+                    })
+                    .to_vec();
+                let reference = Reference {
+                    tick: k,
+                    ..Default::default()
+                };
+                let inp = AgentInputs {
+                    own: &own,
+                    neighbours: &sent,
+                    leader: Some(&reference),
+                };
+                let leader = rx.deliver(k, &inp, &mut out);
+                (out.iter().map(|s| s.tick).collect(), leader.map(|r| r.tick))
+            })
+            .collect()
+    }
+
+    /// The longest delay is the edge of what a receiver keeps (`max_delay + 1` ticks of
+    /// messages): each message arrives exactly that late, none earlier, none lost.
+    #[test]
+    fn a_message_delayed_by_the_longest_delay_arrives_exactly_then() {
+        let mut rx = receiver(LinksSection {
+            delay: Delay::Fixed(7),
+            leader: quadswarm::config::LeaderLinks {
+                delay: Delay::Fixed(3),
+                drop: 0.0,
+            },
+            ..Default::default()
+        });
+        for (k, (neighbours, leader)) in delivered(&mut rx, 50).into_iter().enumerate() {
+            let k = k as u64;
+            let expected: Vec<u64> = if k >= 7 { vec![k - 7; 2] } else { vec![] };
+            assert_eq!(neighbours, expected, "tick {k}");
+            assert_eq!(leader, k.checked_sub(3), "tick {k}");
+        }
+    }
+
+    /// Holding: a lost message leaves the freshest received in place; dropping: the
+    /// neighbour is left out of the ticks without a new one.
+    #[test]
+    fn a_lost_message_is_held_or_left_out_as_the_policy_says() {
+        let spec = LinksSection {
+            drop: 0.4,
+            seed: 9,
+            ..Default::default()
+        };
+        let held = delivered(&mut receiver(spec.clone()), 400);
+        let dropped = delivered(
+            &mut receiver(LinksSection {
+                missing: MissingPolicy::Drop,
+                ..spec
+            }),
+            400,
+        );
+        let mut gaps = 0;
+        for (k, ((h, _), (d, _))) in held.iter().zip(&dropped).enumerate() {
+            let k = k as u64;
+            // What was dropped is what arrived this tick; holding adds older messages.
+            assert!(d.iter().all(|&m| m == k), "tick {k}: {d:?}");
+            assert!(
+                h.len() >= d.len() && h.iter().all(|&m| m <= k),
+                "tick {k}: {h:?}"
+            );
+            gaps += h.iter().filter(|&&m| m < k).count();
+        }
+        assert!(gaps > 100, "only {gaps} held messages at 40 % loss");
+    }
+}

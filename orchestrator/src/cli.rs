@@ -733,6 +733,17 @@ pub struct NewArgs {
     /// Scenario name [default: <graph><N>-<trajectory>-s<seed>].
     #[arg(long)]
     pub name: Option<String>,
+    /// Links: delay every message between neighbours and from the leader by this much (ms,
+    /// rounded to ticks).
+    #[arg(long, value_name = "MS")]
+    pub delay: Option<f64>,
+    /// Links: lose each message between neighbours and from the leader with this probability.
+    #[arg(long, value_name = "P")]
+    pub drop: Option<f64>,
+    /// Links: seeded random switching, each edge up and down for MIN..MAX seconds in turn
+    /// (a neighbour whose edge is down is left out of the consensus for that tick).
+    #[arg(long, value_name = "MIN,MAX", value_parser = parse_dwell)]
+    pub switching: Option<[f64; 2]>,
     /// Star only: the hub's id [default: 1].
     #[arg(long, value_name = "ID")]
     pub hub: Option<usize>,
@@ -782,8 +793,21 @@ impl NewArgs {
             offset: self.offset,
             duration: self.duration,
             dt: self.dt,
+            delay_ms: self.delay,
+            drop: self.drop,
+            switching: self.switching,
         }
     }
+}
+
+/// `MIN,MAX` (s) of `--switching`; whether it makes sense is the generator's to say.
+fn parse_dwell(s: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("`{s}`: expected MIN,MAX in seconds, e.g. 1,10");
+    let (lo, hi) = s.split_once(',').ok_or_else(bad)?;
+    Ok([
+        lo.trim().parse().map_err(|_| bad())?,
+        hi.trim().parse().map_err(|_| bad())?,
+    ])
 }
 
 /// A value parser that lists `names` in the help and parses with `parse`.

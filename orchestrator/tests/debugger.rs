@@ -65,7 +65,7 @@ fn gdb_script(dir: &Path, tick: u64) -> PathBuf {
 /// the controller).
 fn assert_stopped_at(log: &str, config: &Path, tick: u64) {
     assert!(
-        log.contains("Breakpoint 1, quadswarm_agent::Agent::step"),
+        log.contains("Breakpoint 1, quadswarm_agent::Agent::law"),
         "{log}"
     );
     assert!(

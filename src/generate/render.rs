@@ -26,6 +26,7 @@ pub(super) fn render(spec: &GenerateSpec, plan: &Plan) -> String {
         initial_section(spec, plan),
         check_section(spec),
         remedies_section(spec, plan),
+        links_section(spec),
     ];
     let mut text = sections
         .iter()
@@ -404,6 +405,46 @@ fn remedies_section(spec: &GenerateSpec, plan: &Plan) -> String {
 
 /// paper5-calm's verdict without disturbance; with the paper's, the battery's target for a
 /// disturbed swarm.
+/// `[links]` when a link option was given (nothing otherwise: the file is as without links).
+fn links_section(spec: &GenerateSpec) -> String {
+    if spec.delay_ms.is_none() && spec.drop.is_none() && spec.switching.is_none() {
+        return String::new();
+    }
+    let mut lines = vec![
+        "# The radio between the vehicles: every draw seeded (the same links in every runtime)."
+            .to_string(),
+        "[links]".to_string(),
+        format!("seed = {}", spec.seed),
+    ];
+    let mut leader = Vec::new();
+    if let Some(ms) = spec.delay_ms {
+        let ticks = (ms / 1000.0 / spec.dt).round() as u64;
+        lines.push(format!("delay = {ticks}   # ticks: {} ms", num(ms)));
+        leader.push(format!("delay = {ticks}"));
+    }
+    if let Some(p) = spec.drop {
+        lines.push(format!("drop = {}", num(p)));
+        leader.push(format!("drop = {}", num(p)));
+    }
+    if let Some([lo, hi]) = spec.switching {
+        lines.push(
+            "# A neighbour with no new message (its edge down, or late) is left out of (8) for\n\
+             # that tick: holding its last message through seconds down diverged."
+                .to_string(),
+        );
+        lines.push("missing = \"drop\"".to_string());
+        lines.push(format!(
+            "switching = {{ dwell = [{}, {}] }}",
+            num(lo),
+            num(hi)
+        ));
+    }
+    if !leader.is_empty() {
+        lines.push(format!("leader = {{ {} }}", leader.join(", ")));
+    }
+    lines.join("\n")
+}
+
 fn check_section(spec: &GenerateSpec) -> String {
     // paper5's window is the last 10 of its 120 s: the same fraction of any duration.
     let settle = num(round_to(spec.duration * 11.0 / 12.0, 1e3));
