@@ -287,15 +287,29 @@ fn two_hosts_on_loopback_give_the_in_process_bytes() {
     assert_loopback_equals_inproc(&dir, &config, port, roles);
 }
 
-/// A generated swarm (7 UAVs, a random graph) split over two hosts on loopback: its roles,
-/// the leader among them, placed without regard to the graph, so that many topics cross.
+/// A generated swarm (7 UAVs, a random graph, links that delay, drop and switch) split over
+/// two hosts on loopback: its roles, the leader among them, placed without regard to the
+/// graph, so that many topics cross.
 #[test]
-fn a_generated_swarm_across_two_hosts_gives_the_in_process_bytes() {
+fn a_generated_swarm_with_link_models_across_two_hosts_gives_the_in_process_bytes() {
     let dir = out_dir("hosts-generated");
     let generated = common::generated(
         &dir,
         "gen7",
-        &["--uavs", "7", "--graph", "random", "--seed", "11"],
+        &[
+            "--uavs",
+            "7",
+            "--graph",
+            "random",
+            "--seed",
+            "11",
+            "--delay",
+            "8",
+            "--drop",
+            "0.1",
+            "--switching",
+            "0.3,1",
+        ],
     );
     let config = shortened(&generated.display().to_string(), 2.0, &dir.join("short"));
     let port = 18_000 + (std::process::id() % 1000) as u16;

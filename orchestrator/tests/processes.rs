@@ -352,7 +352,13 @@ fn a_wrapper_that_exits_ends_the_run_naming_it() {
         err.contains("the wrapper of agent-3") && err.contains("exited with code 0"),
         "{err}"
     );
-    assert!(err.contains("agent-3 is still there (stopped"), "{err}");
+    // The role is either still there, stopped, or gone: when the wrapper exits, its process
+    // group is orphaned, and the kernel sends a stopped member SIGHUP and SIGCONT (which ends
+    // the agent), but only if the agent had stopped by then, a race with the wrapper's exit.
+    assert!(
+        err.contains("agent-3 is still there (stopped") || err.contains("agent-3 is gone"),
+        "{err}"
+    );
     assert_cleaned_up(&d.join("out"));
     let id = common::run_id(&d.join("out"));
     let pg = std::process::Command::new("pgrep")

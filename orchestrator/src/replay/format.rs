@@ -118,7 +118,7 @@ pub enum Sent {
 
 /// A value without its send time: that stamp is the wall clock (for `quadswarm bench`), not
 /// a result, so it is neither recorded nor compared.
-fn unstamped<T: Stamped>(mut m: T) -> T {
+pub fn unstamped<T: Stamped>(mut m: T) -> T {
     m.set_sent_ns(0);
     m
 }

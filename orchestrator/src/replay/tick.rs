@@ -1,10 +1,10 @@
 //! The messages of one tick, by topic: what a replayed role reads its inputs from and what its
 //! outputs are compared with.
 
-use quadswarm::messages::{Command, PlantState, Reference, SharedData};
+use quadswarm::messages::{Command, PlantState, Reference, SharedData, Stamped};
 use quadswarm::wiring::Topic;
 
-use super::format::Sent;
+use super::format::{Sent, unstamped};
 use crate::frame::SwarmFrame;
 
 /// The recorded messages of one tick (only the topics read, when replaying one role).
@@ -41,13 +41,15 @@ impl TickMessages {
         self.telemetry.iter_mut().for_each(|s| *s = None);
     }
 
-    /// Every message of a tick as the orchestrator gathered it.
+    /// Every message of a tick as the orchestrator gathered it, without the send-time stamps
+    /// (wall clock): a replica keeps what it reads in its state (a link receiver's messages),
+    /// and its keyframes are then the same bytes in every run.
     pub fn fill_from(&mut self, frame: &SwarmFrame) {
         self.reset(frame.tick);
-        self.reference = Some(*frame.reference);
-        fn put<T: Copy>(slots: &mut [Option<T>], xs: &[T]) {
+        self.reference = Some(unstamped(*frame.reference));
+        fn put<T: Copy + Stamped>(slots: &mut [Option<T>], xs: &[T]) {
             for (slot, x) in slots.iter_mut().zip(xs) {
-                *slot = Some(*x);
+                *slot = Some(unstamped(*x));
             }
         }
         put(&mut self.states, frame.states);
