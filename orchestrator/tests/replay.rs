@@ -161,7 +161,8 @@ fn a_truncated_or_corrupted_recording_is_refused_naming_the_channel_and_tick() {
     };
     for (file, what) in [
         (&cut, "the file is cut short"),
-        (&flipped, "a chunk is corrupt (its CRC does not match)"),
+        // The CRC, or the decompressor before it, finds the flipped byte.
+        (&flipped, "a chunk is corrupt ("),
     ] {
         for extra in [&[][..], &["--from-tick", "1000"][..]] {
             let (code, stdout, stderr) = replay(file, &["agent:3"], extra);

@@ -33,7 +33,7 @@ pub enum RecordingError {
         path: PathBuf,
         source: quadswarm::ConfigError,
     },
-    #[error("{path}: {what}, {after} ({error})")]
+    #[error("{path}: {what}, {after} ({error}{})", error_cause(error))]
     Damaged {
         path: PathBuf,
         what: String,
@@ -47,6 +47,11 @@ pub enum RecordingError {
         tick: u64,
         why: String,
     },
+}
+
+/// `: <cause>` of an MCAP error that has one (an I/O error's own words), or nothing.
+fn error_cause(e: &mcap::McapError) -> String {
+    std::error::Error::source(e).map_or_else(String::new, |c| format!(": {c}"))
 }
 
 /// What a channel of the file carries.
@@ -348,11 +353,15 @@ fn stream<E: From<RecordingError>>(
     };
     while let Some(event) = reader.next_event() {
         let event = event.map_err(|e| {
+            // Inside the reader an I/O error is its decompressor's: the bytes are ours to read.
             let what = match e {
                 mcap::McapError::UnexpectedEof => "the file is cut short",
                 mcap::McapError::BadChunkCrc { .. } => {
                     "a chunk is corrupt (its CRC does not match)"
                 }
+                mcap::McapError::Io(_)
+                | mcap::McapError::DecompressionError(_)
+                | mcap::McapError::UnexpectedEoc => "a chunk is corrupt (it does not decompress)",
                 _ => "the file does not read",
             };
             E::from(damaged(&position, what, e))
