@@ -139,6 +139,19 @@ impl CommGraph {
         self.lemma1_eigenvalues()[0]
     }
 
+    /// The consensus delay bound of Olfati-Saber and Murray (2004, Theorem 10): first-order
+    /// consensus `x' = -L x(t - tau)` with one delay `tau` on every edge stays stable for
+    /// `tau < pi / (2 lambda_max(L))`, in seconds of the law's time. Infinite without edges.
+    pub fn consensus_delay_bound(&self) -> f64 {
+        let ev = SymmetricEigen::new(self.laplacian()).eigenvalues;
+        let lambda_max = ev.iter().copied().fold(0.0, f64::max);
+        if lambda_max > 0.0 {
+            std::f64::consts::FRAC_PI_2 / lambda_max
+        } else {
+            f64::INFINITY
+        }
+    }
+
     /// Per UAV (0-based), the fewest edges to a UAV that sees the leader (0 for those that do):
     /// how many relays the leader's information needs, which bounds how fast it spreads.
     /// A valid graph has every UAV reachable, so every entry is finite.

@@ -8,11 +8,16 @@
 //! received (`quadswarm_agent`'s link receiver). So the lockstep and its bound are unchanged by
 //! links; a receiver holds `max_delay + 1` messages per neighbour.
 
+mod tracker;
+
 use std::collections::{BTreeMap, BTreeSet};
 
 use serde::{Deserialize, Serialize};
 
 use crate::config::{Delay, LinksSection, MissingPolicy};
+use crate::graph::CommGraph;
+
+pub use tracker::{DirectedLink, LinkState, LinkTracker};
 
 /// One link's delay (ticks, drawn uniformly in `[min, max]`), drops and range. Its own
 /// plain form, not the file's [`Delay`], so that a keyframe (postcard) can hold it.
@@ -55,6 +60,16 @@ pub struct LinkModels {
     toggles: BTreeMap<(usize, usize), Vec<u64>>,
     pub missing: MissingPolicy,
     max_delay: u64,
+}
+
+/// A stretch of ticks in which one UAV has no path of up edges to the leader.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CutOff {
+    /// The UAV (0-based).
+    pub uav: usize,
+    /// The first tick of the stretch, and its length.
+    pub from: u64,
+    pub ticks: u64,
 }
 
 /// A uniform draw in `[0, 1)` from the key (SplitMix64 over the key's words): portable and the
@@ -163,6 +178,14 @@ impl LinkModels {
         scheduled && switched
     }
 
+    /// The range (m) of the edge between UAVs `a` and `b`, if it has one.
+    pub fn range_of(&self, a: usize, b: usize) -> Option<f64> {
+        self.edges
+            .get(&edge(a, b))
+            .unwrap_or(&self.neighbours)
+            .range
+    }
+
     fn delay(&self, m: &Model, from: u64, to: u64, sent: u64) -> u64 {
         let [min, max] = m.delay;
         if min == max {
@@ -191,6 +214,69 @@ impl LinkModels {
             return None;
         }
         Some(sent + self.delay(m, a, b, sent))
+    }
+
+    /// The ticks from which on the switching may change which edges carry (schedule steps and
+    /// random toggles), ascending, tick 0 first: between two of them the up edges are fixed.
+    pub fn switch_ticks(&self) -> Vec<u64> {
+        let mut at: BTreeSet<u64> = self.schedule.iter().map(|(k, _)| *k).collect();
+        at.extend(self.toggles.values().flatten());
+        at.insert(0);
+        at.into_iter().collect()
+    }
+
+    /// The longest time any UAV is cut off from the leader by switching over a run of `ticks`:
+    /// no path of up edges from it to a UAV that sees the leader (the ranges, which depend on
+    /// where the vehicles fly, are not counted). Such a UAV hears nothing of where the leader
+    /// goes, so it flies on its own estimate of the leader's motion until an edge returns.
+    pub fn longest_cut_off(&self, graph: &CommGraph, ticks: u64) -> Option<CutOff> {
+        let n = graph.len();
+        let mut since: Vec<Option<u64>> = vec![None; n];
+        let mut longest: Option<CutOff> = None;
+        let end = |uav: usize, from: u64, to: u64, longest: &mut Option<CutOff>| {
+            if longest.is_none_or(|l| to - from > l.ticks) {
+                *longest = Some(CutOff {
+                    uav,
+                    from,
+                    ticks: to - from,
+                });
+            }
+        };
+        for k in self.switch_ticks().into_iter().filter(|&k| k < ticks) {
+            let reached = self.reaches_leader(graph, k);
+            for i in 0..n {
+                match (reached[i], since[i]) {
+                    (false, None) => since[i] = Some(k),
+                    (true, Some(from)) => {
+                        end(i, from, k, &mut longest);
+                        since[i] = None;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        for (i, from) in since.iter().enumerate() {
+            if let Some(from) = *from {
+                end(i, from, ticks, &mut longest);
+            }
+        }
+        longest
+    }
+
+    /// Per UAV, whether a path of edges up at tick `k` joins it to a UAV that sees the leader.
+    fn reaches_leader(&self, graph: &CommGraph, k: u64) -> Vec<bool> {
+        let n = graph.len();
+        let mut reached: Vec<bool> = (0..n).map(|i| graph.sees_leader(i)).collect();
+        let mut queue: Vec<usize> = (0..n).filter(|&i| reached[i]).collect();
+        while let Some(i) = queue.pop() {
+            for &j in graph.neighbours(i) {
+                if !reached[j] && self.edge_up(i, j, k) {
+                    reached[j] = true;
+                    queue.push(j);
+                }
+            }
+        }
+        reached
     }
 
     /// When the leader's reference of tick `sent` reaches UAV `to` (0-based); `None`: never.
@@ -336,5 +422,45 @@ mod tests {
         assert!(up(0, 1, 1000) && !up(1, 2, 1000) && !up(2, 0, 1500));
         assert!(!up(0, 1, 2000) && up(2, 1, 2000) && up(0, 2, 5000));
         assert_eq!(l.arrival(1, 2, 1500, 0.0), None);
+    }
+
+    #[test]
+    fn the_longest_cut_off_is_the_longest_stretch_without_a_path_to_the_leader() {
+        // The path 1-2-3, UAV 1 sees the leader. From 1 s only 1-2 carries (3 cut off), from
+        // 3 s every edge, from 5 s only 2-3 (2 and 3 cut off), from 5.5 s every edge again.
+        let path = [[1, 2], [2, 3]];
+        let graph = CommGraph::new(3, &path, &[1]).expect("a path");
+        let step = |at: f64, edges: &[[usize; 2]]| ScheduleStep {
+            at,
+            edges: edges.to_vec(),
+        };
+        let spec = LinksSection {
+            schedule: vec![
+                step(1.0, &[[1, 2]]),
+                step(3.0, &path),
+                step(5.0, &[[2, 3]]),
+                step(5.5, &path),
+            ],
+            ..Default::default()
+        };
+        let l = LinkModels::new(&spec, &path, 0.001, 10_000).expect("active");
+        assert_eq!(l.switch_ticks(), [0, 1000, 3000, 5000, 5500]);
+        let cut = l.longest_cut_off(&graph, 10_000).expect("cut off");
+        assert_eq!((cut.uav, cut.from, cut.ticks), (2, 1000, 2000));
+        // Cut off until the end: counted to the end of the run.
+        let spec = LinksSection {
+            schedule: vec![step(9.0, &[[1, 2]])],
+            ..Default::default()
+        };
+        let l = LinkModels::new(&spec, &path, 0.001, 10_000).expect("active");
+        let cut = l.longest_cut_off(&graph, 12_000).expect("cut off");
+        assert_eq!((cut.uav, cut.from, cut.ticks), (2, 9000, 3000));
+        // Every edge always up: nobody is cut off.
+        let l = models(LinksSection {
+            drop: 0.5,
+            ..Default::default()
+        });
+        let triangle = CommGraph::new(3, &EDGES, &[2]).expect("a triangle");
+        assert_eq!(l.longest_cut_off(&triangle, 100_000), None);
     }
 }

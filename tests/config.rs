@@ -626,3 +626,24 @@ fn random_graphs_laplacian_and_reachability() {
         "accepted {accepted}, refused {refused}"
     );
 }
+
+#[test]
+fn the_consensus_delay_bound_is_pi_over_twice_the_largest_laplacian_eigenvalue() {
+    // The n-ring's Laplacian eigenvalues are 2 - 2 cos(2 pi k / n): for 5 the largest is at
+    // k = 2, 2 - 2 cos(4 pi / 5) = 3.618.
+    let ring = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 1]];
+    let g = CommGraph::new(5, &ring, &[1]).expect("valid");
+    let lambda = 2.0 - 2.0 * (4.0 * std::f64::consts::PI / 5.0).cos();
+    let bound = g.consensus_delay_bound();
+    assert!((bound - std::f64::consts::PI / (2.0 * lambda)).abs() < 1e-12);
+    assert!((bound - 0.434).abs() < 5e-4, "{bound}");
+    // The complete graph of n: lambda_max = n.
+    let complete: Vec<[usize; 2]> = (1..=4)
+        .flat_map(|i| (i + 1..=4).map(move |j| [i, j]))
+        .collect();
+    let g = CommGraph::new(4, &complete, &[1]).expect("valid");
+    assert!((g.consensus_delay_bound() - std::f64::consts::PI / 8.0).abs() < 1e-12);
+    // One vehicle, no edge: nothing to destabilise.
+    let g = CommGraph::new(1, &[], &[1]).expect("valid");
+    assert!(g.consensus_delay_bound().is_infinite());
+}

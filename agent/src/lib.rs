@@ -66,12 +66,7 @@ impl AgentConfig {
                 .as_ref()
                 .map_or(delta, DeltaSchedule::new),
             formation: Formation::new(&spec.formation, s.uavs()),
-            links: quadswarm::links::LinkModels::new(
-                &spec.links,
-                &spec.graph.edges,
-                spec.dt,
-                s.ticks,
-            ),
+            links: s.link_models(),
         }
     }
 
@@ -171,6 +166,11 @@ impl Agent {
     }
 
     /// What this agent shares with its neighbours at the current tick (docs/model.md §9.1).
+    /// What the agent's links have delivered so far (`None` without `[links]`).
+    pub fn link_receiver(&self) -> Option<&links::LinkReceiver> {
+        self.links.as_ref()
+    }
+
     pub fn shared_data(&self, own: &PlantState) -> SharedData {
         let t = self.tick as f64 * self.cfg.dt;
         let fp = self.cfg.formation.at(self.cfg.index, t);

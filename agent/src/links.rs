@@ -54,6 +54,18 @@ impl LinkReceiver {
         }
     }
 
+    /// Per neighbour (0-based id), the tick its newest message received was sent at (`None`:
+    /// none yet); and the leader's (`None` also without a leader link).
+    pub fn newest_received(&self) -> (Vec<(usize, Option<u64>)>, Option<u64>) {
+        let neighbours = self
+            .neighbours
+            .iter()
+            .zip(&self.freshest)
+            .map(|(&j, m)| (j, m.map(|m| m.tick)))
+            .collect();
+        (neighbours, self.leader_freshest.map(|r| r.tick))
+    }
+
     /// Tick `k`: takes the messages sent in it (`inp`, every neighbour's and the leader's),
     /// and puts into `out` the neighbours' messages the agent has received, in input order:
     /// with [`MissingPolicy::Hold`] each neighbour's freshest so far, with

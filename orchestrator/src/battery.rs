@@ -30,6 +30,8 @@ use quadswarm::generate::{
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+pub mod links;
+
 use crate::inproc::InProcessSwarm;
 use crate::monitor::{Outcome, Summary, SwarmMonitor};
 use crate::runtime::{Interrupted, run_ticks};
@@ -82,6 +84,8 @@ pub struct BatterySpec {
     pub jobs: usize,
     /// The controller flown on every case instead of the generator's (`--controller`).
     pub controller: Option<Controller>,
+    /// Every case also flies link models ([`links`], `--links`).
+    pub links: bool,
 }
 
 /// A controller to fly on every case: the `[gains]`, `[delta]` and `[remedies]` of a scenario
@@ -124,6 +128,7 @@ impl Default for BatterySpec {
             duration: 120.0,
             jobs: default_jobs(),
             controller: None,
+            links: false,
         }
     }
 }
@@ -206,8 +211,11 @@ pub struct BatteryCase {
     /// --radius`); `None` on hover and the paper's polynomial.
     pub speed: Option<f64>,
     pub radius: Option<f64>,
-    /// The case's own seed: its random graph, masses and offset directions (`new --seed`).
+    /// The case's own seed: its random graph, masses and offset directions, and its links'
+    /// draws (`new --seed`).
     pub seed: u64,
+    /// With `battery --links`: what its links do (`new --delay --drop --switching`).
+    pub links: Option<links::CaseLinks>,
 }
 
 impl BatteryCase {
@@ -244,6 +252,15 @@ impl BatteryCase {
             speed,
             radius,
             seed,
+            links: None,
+        }
+    }
+
+    /// Case `index` of the battery of `seed` with the link axis: the same case, and its links.
+    pub fn draw_with_links(seed: u64, index: usize) -> Self {
+        Self {
+            links: Some(links::CaseLinks::draw(seed, index)),
+            ..Self::draw(seed, index)
         }
     }
 
@@ -256,10 +273,14 @@ impl BatteryCase {
         ))
     }
 
-    /// `case017-ring5-helix-calm`: the scenario's name and how the errors name the case.
+    /// `case017-ring5-helix-calm` (`...-calm-delay` with links): the scenario's name and how
+    /// the errors name the case.
     pub fn name(&self) -> String {
+        let links = self
+            .links
+            .map_or_else(String::new, |l| format!("-{}", l.class.name()));
         format!(
-            "case{:03}-{}{}-{}-{}",
+            "case{:03}-{}{}-{}-{}{links}",
             self.index,
             self.graph,
             self.uavs,
@@ -270,7 +291,7 @@ impl BatteryCase {
 
     /// What `quadswarm new` is asked for this case.
     pub fn generate_spec(&self, duration: f64) -> GenerateSpec {
-        GenerateSpec {
+        let mut spec = GenerateSpec {
             name: Some(self.name()),
             uavs: self.uavs,
             graph: self.graph,
@@ -285,7 +306,11 @@ impl BatteryCase {
             offset: self.offset,
             duration,
             ..GenerateSpec::default()
+        };
+        if let Some(l) = &self.links {
+            l.apply(&mut spec);
         }
+        spec
     }
 
     /// The case's scenario, generated and loaded in memory (no file), flying `controller`
@@ -377,11 +402,15 @@ pub fn target(disturbance: DisturbanceKind) -> f64 {
     }
 }
 
-/// The battery's cases, in order: a pure function of `spec.count` and `spec.seed`.
+/// The battery's cases, in order: a pure function of `spec.count`, `spec.seed` and
+/// `spec.links`.
 pub fn scenarios(spec: &BatterySpec) -> Vec<BatteryCase> {
-    (0..spec.count)
-        .map(|i| BatteryCase::draw(spec.seed, i))
-        .collect()
+    let draw = if spec.links {
+        BatteryCase::draw_with_links
+    } else {
+        BatteryCase::draw
+    };
+    (0..spec.count).map(|i| draw(spec.seed, i)).collect()
 }
 
 /// `calm` or `paper`: the battery's words for the two disturbances.
@@ -440,10 +469,38 @@ pub struct CaseResult {
     pub ticks_run: u64,
     /// Smallest eigenvalue of `L + D`: how slowly the graph spreads the leader's information.
     pub lemma1_min_eigenvalue: f64,
+    /// What the case's graph and links are, beside how it flew.
+    pub graph: GraphFacts,
+}
+
+/// What explains a case's flight with links: how far its graph spreads the leader's motion,
+/// how fast a uniform delay may be, how long switching cuts a UAV off.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GraphFacts {
+    /// The consensus delay bound of the graph, `pi / (2 lambda_max(L))` (s).
+    pub consensus_delay_bound: f64,
+    /// The most edges between a UAV and one that sees the leader.
+    pub max_hops: usize,
+    /// The longest time (s) any UAV has no path of up edges to the leader (switching only).
+    pub longest_cut_off: Option<f64>,
+}
+
+impl GraphFacts {
+    pub fn of(scenario: &Scenario) -> Self {
+        let graph = &scenario.graph;
+        Self {
+            consensus_delay_bound: graph.consensus_delay_bound(),
+            max_hops: graph.hops_from_leader().into_iter().max().unwrap_or(0),
+            longest_cut_off: scenario
+                .link_models()
+                .and_then(|m| m.longest_cut_off(graph, scenario.ticks))
+                .map(|c| scenario.time(c.ticks)),
+        }
+    }
 }
 
 impl CaseResult {
-    fn new(case: BatteryCase, summary: &Summary) -> Self {
+    fn new(case: BatteryCase, summary: &Summary, graph: GraphFacts) -> Self {
         let diverged = summary.outcome == Outcome::Diverged;
         Self {
             case,
@@ -458,6 +515,7 @@ impl CaseResult {
             divergence: summary.divergence.as_ref().map(ToString::to_string),
             ticks_run: summary.ticks_run,
             lemma1_min_eigenvalue: summary.lemma1_min_eigenvalue,
+            graph,
         }
     }
 
@@ -556,7 +614,11 @@ fn run_case(
             }
         });
     }
-    Ok(CaseResult::new(case.clone(), &monitor.finish(true)))
+    Ok(CaseResult::new(
+        case.clone(),
+        &monitor.finish(true),
+        GraphFacts::of(scenario),
+    ))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -662,6 +724,9 @@ pub fn markdown(spec: &BatterySpec, results: &[CaseResult]) -> String {
         .collect();
     md.push_str(&table("By initial offset", "offset", &by_offset));
     md.push_str(&speed_tables(results));
+    if spec.links {
+        md.push_str(&links::tables(results));
+    }
     md
 }
 
@@ -752,16 +817,22 @@ fn header(spec: &BatterySpec, cases: usize) -> String {
                 .to_string(),
         ),
     };
+    let links = if spec.links {
+        links::header()
+    } else {
+        String::new()
+    };
+    let links_flag = if spec.links { " --links" } else { "" };
     format!(
         "# Battery: {cases} generated scenarios, seed {seed}, {duration} s each\n\n\
-         `quadswarm battery --count {count} --seed {seed} --duration {duration}{flag}`: {whose} \
+         `quadswarm battery --count {count} --seed {seed} --duration {duration}{flag}{links_flag}`: {whose} \
          on swarms drawn from the seed: ring, path, star, complete and \
          random graphs; {u0}-{u1} UAVs; {l0}-{l1} leader links; starts 0-{OFFSET_MAX} m off the \
          formation; masses in {m0}-{m1} kg; yaw rates 0-{YAW_RATE_MAX} rad/s; hover, circle, \
          helix, polynomial and lemniscate paths, the moving ones (circle, helix, lemniscate) at \
          leader speeds of {v0}-{v1} m/s on radii of {r0}-{r1} m with accelerations up to \
          {ACCELERATION_MAX} m/s^2; calm and the paper's disturbances. Every case is in \
-         battery.csv with the `quadswarm new` command that rebuilds it.\n\n\
+         battery.csv with the `quadswarm new` command that rebuilds it.\n\n{links}\
          Converged / not converged / diverged: the scenario's own `[check]` verdict, as \
          `quadswarm run` gives it (calm: below 0.05 m and not growing; paper: below 0.2 m). \
          Window max: the largest formation error `|h_i - F_i - n|` of any UAV over the check \
@@ -866,7 +937,7 @@ fn metres(x: f64) -> String {
 }
 
 /// The columns of [`csv`].
-pub const CSV_HEADER: [&str; 21] = [
+pub const CSV_HEADER: [&str; 29] = [
     "index",
     "name",
     "graph",
@@ -888,6 +959,14 @@ pub const CSV_HEADER: [&str; 21] = [
     "window_max_m",
     "ticks_run",
     "divergence",
+    "link_class",
+    "delay_ms",
+    "drop",
+    "dwell_min_s",
+    "dwell_max_s",
+    "consensus_delay_bound_ms",
+    "max_hops",
+    "longest_cut_off_s",
 ];
 
 /// Every case, one row each, in case order, with the `quadswarm new` line that rebuilds it.
@@ -929,8 +1008,18 @@ fn csv_row(spec: &BatterySpec, r: &CaseResult) -> Vec<String> {
         r.window_max.map_or_else(String::new, |w| w.to_string()),
         r.ticks_run.to_string(),
         r.divergence.clone().unwrap_or_default(),
-        c.generate_spec(spec.duration).command_line(),
     ]
+    .into_iter()
+    .chain(links::csv_cells(c.links.as_ref()))
+    .chain([
+        format!("{:.1}", r.graph.consensus_delay_bound * 1e3),
+        r.graph.max_hops.to_string(),
+        r.graph
+            .longest_cut_off
+            .map_or_else(String::new, |s| s.to_string()),
+        c.generate_spec(spec.duration).command_line(),
+    ])
+    .collect()
 }
 
 fn outcome_label(o: Outcome) -> &'static str {
@@ -1029,6 +1118,11 @@ mod tests {
             divergence: Some("UAV 1 diverged".into()),
             ticks_run: 10,
             lemma1_min_eigenvalue: 0.1,
+            graph: GraphFacts {
+                consensus_delay_bound: 0.4,
+                max_hops: 1,
+                longest_cut_off: None,
+            },
         };
         assert!(!r.meets_target());
         let s = ClassStats::of([&r]);

@@ -912,6 +912,11 @@ pub struct BatteryArgs {
     /// generator's (paper5-calm's), to try a tuning on the whole battery.
     #[arg(long, value_name = "FILE")]
     pub controller: Option<PathBuf>,
+    /// The link axis: every case also flies a `[links]` section (in turn a delay of 0-50 ms,
+    /// drops of 0-30 %, random switching with dwell times of 1-10 s, or all three), and the
+    /// tables add a row per link class and model size.
+    #[arg(long)]
+    pub links: bool,
     /// Do not show the progress bar.
     #[arg(short, long)]
     pub quiet: bool,
@@ -937,6 +942,7 @@ impl BatteryArgs {
             duration: self.duration,
             jobs,
             controller,
+            links: self.links,
         })
     }
 }

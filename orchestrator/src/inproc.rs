@@ -55,6 +55,12 @@ impl InProcessSwarm {
         }
     }
 
+    /// The agents, UAV `i + 1` at `i` (for tests that look inside them).
+    #[cfg(test)]
+    pub(crate) fn agents(&self) -> &[Agent] {
+        &self.agents
+    }
+
     /// With injected faults: only NaN faults mean anything in one process, and they act at
     /// the same tick as in the process runtime.
     pub fn with_faults(s: &Scenario, faults: &[(ProcessId, Fault)]) -> Result<Self> {

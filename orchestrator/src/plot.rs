@@ -32,6 +32,7 @@ mod data;
 pub mod decimate;
 pub(crate) mod draw;
 mod figures;
+pub mod links;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -97,6 +98,9 @@ pub struct FigureRecorder {
     uavs: usize,
     rows: Decimator,
     row: Vec<f64>,
+    /// With `[links]`: `links.png`, from every tick.
+    links: Option<links::LinkFigure>,
+    name: String,
 }
 
 impl FigureRecorder {
@@ -107,10 +111,15 @@ impl FigureRecorder {
             uavs: scenario.uavs(),
             rows: Decimator::new(width),
             row: Vec::with_capacity(width),
+            links: links::LinkFigure::new(scenario),
+            name: scenario.spec.name.clone(),
         }
     }
 
     pub fn record(&mut self, frame: &SwarmFrame, monitor: &SwarmMonitor) {
+        if let Some(l) = &mut self.links {
+            l.record(frame);
+        }
         if frame.tick.is_multiple_of(self.every) {
             crate::columns::row(frame, monitor, &mut self.row);
             self.rows.push(&self.row);
@@ -123,10 +132,14 @@ impl FigureRecorder {
         if self.rows.rows() == 0 {
             return Ok(Vec::new());
         }
-        write_figures(
+        let mut written = write_figures(
             &RunData::from_rows(out_dir, self.uavs, &self.rows)?,
             out_dir,
-        )
+        )?;
+        if let Some(l) = &self.links {
+            written.extend(l.draw(out_dir, &format!("Links: {}", self.name))?);
+        }
+        Ok(written)
     }
 }
 

@@ -47,6 +47,7 @@
 pub mod attitude;
 pub mod channels;
 pub mod foxglove;
+pub mod links;
 pub mod scene;
 pub mod view;
 
@@ -59,6 +60,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result};
 use mcap::records::{MessageHeader, Metadata, op};
 use quadswarm::Scenario;
+use quadswarm::links::LinkTracker;
 use serde::Serialize;
 
 use crate::frame::SwarmFrame;
@@ -93,6 +95,15 @@ pub struct McapRecorder {
     sequence: u32,
     /// The Foxglove 3-D topics.
     view: View,
+    /// With `[links]`: the `/links` channel and what follows the links tick by tick.
+    links: Option<LinksChannel>,
+}
+
+/// `/links` ([`links`]): its channel, the tracker, and a buffer of the positions of a tick.
+struct LinksChannel {
+    id: u16,
+    tracker: LinkTracker,
+    positions: Vec<[f64; 3]>,
 }
 
 /// Channel ids of one UAV.
@@ -172,6 +183,22 @@ impl McapRecorder {
         // After the quadswarm channels, so that these keep the schema and channel ids they
         // had before the 3-D view.
         let view = View::create(&mut writer, scenario)?;
+        // Last: a run without links keeps the ids (and bytes) it had before.
+        let links = match scenario.link_models() {
+            Some(models) => {
+                let data = serde_json::to_vec_pretty(&links::schema())?;
+                let schema = writer
+                    .add_schema(links::SCHEMA, SCHEMA_ENCODING, &data)
+                    .with_context(|| format!("cannot add the schema {}", links::SCHEMA))?;
+                let id = channel(&mut writer, schema, links::TOPIC)?;
+                Some(LinksChannel {
+                    id,
+                    tracker: LinkTracker::new(models, &scenario.graph),
+                    positions: Vec::with_capacity(scenario.uavs()),
+                })
+            }
+            None => None,
+        };
         Ok(Self {
             writer,
             file: TickFile::new(path),
@@ -183,6 +210,7 @@ impl McapRecorder {
             buf: Vec::with_capacity(4096),
             sequence: 0,
             view,
+            links,
         })
     }
 
@@ -193,6 +221,11 @@ impl McapRecorder {
 
     /// Records the frame if it is one of the kept ticks.
     pub fn record(&mut self, frame: &SwarmFrame) -> Result<(), WriteFailed> {
+        if let Some(l) = &mut self.links {
+            l.positions.clear();
+            l.positions.extend(frame.states.iter().map(|s| s.position));
+            l.tracker.step(frame.tick, &l.positions);
+        }
         if self.file.failed || !frame.tick.is_multiple_of(self.every) {
             return Ok(());
         }
@@ -219,9 +252,25 @@ impl McapRecorder {
             out.write(ids.command, &COMMAND, &frame.commands[i])?;
             out.write(ids.controller, &CONTROLLER, &frame.telemetry[i])?;
         }
+        let links = match &self.links {
+            Some(l) => {
+                let state = l.tracker.state();
+                let msg = links::LinksMessage::new(&l.tracker, state, frame.t);
+                write_json(
+                    &mut self.writer,
+                    &mut self.buf,
+                    l.id,
+                    self.sequence,
+                    time,
+                    &msg,
+                )?;
+                Some(state)
+            }
+            None => None,
+        };
         self.sequence = self.sequence.wrapping_add(1);
         self.view
-            .record(&mut self.writer, &mut self.buf, frame, time)
+            .record(&mut self.writer, &mut self.buf, frame, links, time)
     }
 
     /// Writes the last chunk, the indexes and the summary, and flushes the file.

@@ -28,6 +28,7 @@ fn spec(count: usize, seed: u64) -> BatterySpec {
         duration: 120.0,
         jobs: 1,
         controller: None,
+        links: false,
     }
 }
 

@@ -436,7 +436,7 @@ fn python() -> Result<&'static Path, &'static str> {
 
 /// Reads `run.mcap` with the Python reader (`tests/mcap_check.py`), which also validates every
 /// Foxglove message against its schema, and compares what it counted with the CSV.
-fn check_with_python(out: &Path, uavs: usize) {
+fn check_with_python(out: &Path, uavs: usize, links: bool) {
     let python = match python() {
         Ok(p) => p,
         Err(why) => {
@@ -461,7 +461,10 @@ fn check_with_python(out: &Path, uavs: usize) {
     let report: Value = serde_json::from_str(stdout.trim()).expect("the script's JSON");
     let rows = Table::read(&out.join("timeseries.csv")).rows.len();
     let counts = report["counts"].as_object().expect("counts");
-    let topics = all_topics(uavs, rows);
+    let mut topics = all_topics(uavs, rows);
+    if links {
+        topics.insert("/links".into(), rows);
+    }
     assert_eq!(
         counts.len(),
         topics.len(),
@@ -501,7 +504,7 @@ fn library_run_mcap_matches_csv() {
     let rows = Table::read(&out.join("timeseries.csv")).rows.len() as u64;
     assert_eq!(rows, scenario.ticks.div_ceil(scenario.spec.output.every));
     check_against_csv(&out, &scenario, LIBRARY_START_NS..=LIBRARY_START_NS);
-    check_with_python(&out, scenario.uavs());
+    check_with_python(&out, scenario.uavs(), false);
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -524,7 +527,7 @@ fn binary_run_writes_mcap() {
     let scenario = Scenario::load(&repo().join(CONFIG)).expect("the config");
     // The run stamps its start with the clock, between our two readings.
     check_against_csv(&out, &scenario, before..=unix_ns());
-    check_with_python(&out, scenario.uavs());
+    check_with_python(&out, scenario.uavs(), false);
     let _ = std::fs::remove_dir_all(&out);
 }
 
@@ -533,4 +536,104 @@ fn unix_ns() -> u64 {
         .duration_since(UNIX_EPOCH)
         .expect("a clock after 1970");
     u64::try_from(d.as_nanos()).expect("before 2554")
+}
+
+/// A run over processes whose edge 2-3 is down from 1 s to 2 s and whose messages are 20 ms
+/// late: `/links` says so tick by tick (read with the `mcap` crate, and validated by the Python
+/// reader), the 3-D scene draws that edge dashed only while it is down, and the run draws
+/// `plots/links.png`.
+#[test]
+fn a_run_with_links_records_their_state_and_draws_it() {
+    let path = repo().join(CONFIG);
+    let text = std::fs::read_to_string(&path).expect("the config");
+    let text = text
+        .replace("duration = 120.0", "duration = 3.0")
+        .replace("settle_time = 110.0", "settle_time = 2.0");
+    let all = "[[1, 2], [2, 3], [3, 4], [4, 5], [5, 1]]";
+    let text = format!(
+        "{text}\n[links]\ndelay = 20\n\
+         [[links.schedule]]\nat = 1.0\nedges = [[1, 2], [3, 4], [4, 5], [5, 1]]\n\
+         [[links.schedule]]\nat = 2.0\nedges = {all}\n"
+    );
+    let out = out_dir("links");
+    std::fs::create_dir_all(&out).expect("the folder");
+    let file = out.join("links.toml");
+    std::fs::write(&file, text).expect("the scenario");
+    let run_dir = out.join("run");
+    let r = Command::new(BIN)
+        .args(["run", "--quiet", "--out"])
+        .arg(&run_dir)
+        .arg(&file)
+        .output()
+        .expect("the quadswarm binary runs");
+    assert!(
+        matches!(r.status.code(), Some(0 | 3)),
+        "{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let bytes = std::fs::read(run_dir.join("run.mcap")).expect("run.mcap");
+    let (mut links, mut scenes) = (0, 0);
+    let start = first_scene_ns(&bytes);
+    for m in mcap::MessageStream::new(&bytes).expect("a readable MCAP") {
+        let m = m.expect("a message");
+        let json: Value = serde_json::from_slice(&m.data).expect("JSON");
+        match m.channel.topic.as_str() {
+            "/links" => {
+                let k = json["tick"].as_u64().expect("tick");
+                let down = (1000..2000).contains(&k);
+                for e in json["edges"].as_array().expect("edges") {
+                    let between = (e["between"][0].as_u64(), e["between"][1].as_u64());
+                    let expected = !(down && between == (Some(2), Some(3)));
+                    assert_eq!(e["up"].as_bool(), Some(expected), "tick {k}: {e}");
+                }
+                for l in json["links"].as_array().expect("links") {
+                    let pair = (l["from"].as_u64(), l["to"].as_u64());
+                    let across = matches!(pair, (Some(2), Some(3)) | (Some(3), Some(2)));
+                    // The last message over 2-3 before it went down was sent at tick 999.
+                    let expected = match k {
+                        0..20 => None,
+                        1020..2020 if across => Some(k - 999),
+                        _ => Some(20),
+                    };
+                    assert_eq!(l["age"].as_u64(), expected, "tick {k}: {l}");
+                }
+                // The leader link has its own delay, none here.
+                assert_eq!(json["leader"][0]["age"].as_u64(), Some(0));
+                links += 1;
+            }
+            "/scene" => {
+                let t = json["entities"]
+                    .as_array()
+                    .and_then(|e| e.iter().find(|e| e["id"] == "graph"))
+                    .expect("the graph entity");
+                let dashed = t["lines"][1]["points"].as_array().expect("dashed").len();
+                // Log times are tick 0's plus the simulated time (1 ms ticks).
+                let tick = (m.log_time - start) / 1_000_000;
+                let down = (1000..2000).contains(&tick);
+                assert_eq!(
+                    dashed > 0,
+                    down,
+                    "scene at tick {tick}: {dashed} dashed points"
+                );
+                scenes += 1;
+            }
+            _ => {}
+        }
+    }
+    assert_eq!((links, scenes), (300, 30));
+    for f in ["links.png", "links.svg"] {
+        assert!(run_dir.join("plots").join(f).is_file(), "plots/{f}");
+    }
+    check_with_python(&run_dir, 5, true);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The log time (Unix ns) of the first scene update: tick 0's.
+fn first_scene_ns(bytes: &[u8]) -> u64 {
+    mcap::MessageStream::new(bytes)
+        .expect("a readable MCAP")
+        .map(|m| m.expect("a message"))
+        .find(|m| m.channel.topic == "/scene")
+        .map(|m| m.log_time)
+        .expect("a scene update")
 }

@@ -75,4 +75,14 @@ impl Scenario {
     pub fn time(&self, tick: u64) -> f64 {
         tick as f64 * self.spec.dt
     }
+
+    /// The link models of `[links]`; `None` when the section changes nothing.
+    pub fn link_models(&self) -> Option<crate::links::LinkModels> {
+        crate::links::LinkModels::new(
+            &self.spec.links,
+            &self.spec.graph.edges,
+            self.spec.dt,
+            self.ticks,
+        )
+    }
 }

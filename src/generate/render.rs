@@ -403,8 +403,6 @@ fn remedies_section(spec: &GenerateSpec, plan: &Plan) -> String {
     out.join("\n")
 }
 
-/// paper5-calm's verdict without disturbance; with the paper's, the battery's target for a
-/// disturbed swarm.
 /// `[links]` when a link option was given (nothing otherwise: the file is as without links).
 fn links_section(spec: &GenerateSpec) -> String {
     if spec.delay_ms.is_none() && spec.drop.is_none() && spec.switching.is_none() {
@@ -445,6 +443,8 @@ fn links_section(spec: &GenerateSpec) -> String {
     lines.join("\n")
 }
 
+/// paper5-calm's verdict without disturbance; with the paper's, the battery's target for a
+/// disturbed swarm.
 fn check_section(spec: &GenerateSpec) -> String {
     // paper5's window is the last 10 of its 120 s: the same fraction of any duration.
     let settle = num(round_to(spec.duration * 11.0 / 12.0, 1e3));

@@ -43,6 +43,7 @@ use super::foxglove::{
     Pose, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive, Time, Vector3,
 };
 use crate::frame::SwarmFrame;
+use quadswarm::links::LinkState;
 
 /// Simulated time between two transforms of a frame (20 Hz: smooth once Foxglove interpolates
 /// between them; the 100 Hz of the recorded ticks would cost five times as much for nothing
@@ -189,7 +190,12 @@ impl Scene {
     }
 
     /// The scene of `frame` if it is a scene tick; takes a trail point on trail ticks.
-    pub fn update(&mut self, frame: &SwarmFrame, time: Time) -> Option<SceneUpdate> {
+    pub fn update(
+        &mut self,
+        frame: &SwarmFrame,
+        links: Option<&LinkState>,
+        time: Time,
+    ) -> Option<SceneUpdate> {
         if !frame.tick.is_multiple_of(self.scene_stride) {
             return None;
         }
@@ -212,7 +218,7 @@ impl Scene {
         }
         entities.push(leader(time));
         entities.push(self.slots(frame.t, n, &positions, time));
-        entities.push(self.graph(n, &positions, time));
+        entities.push(self.graph(n, &positions, links, time));
         for (i, (v, trail)) in self.vehicles.iter().zip(&self.trails).enumerate() {
             let mut e = SceneEntity::new(time, WORLD, format!("trail/{}", v.frame), false);
             // The trail reaches the vehicle: its points, then where it is now.
@@ -267,27 +273,44 @@ impl Scene {
         e
     }
 
-    /// Lines between neighbours, and from the leader to the UAVs that see it.
+    /// Lines between neighbours (dashed and faint while their edge is down), and from the
+    /// leader to the UAVs that see it.
     fn graph(
         &self,
         n: Option<[f64; 3]>,
         positions: &[Option<[f64; 3]>],
+        links: Option<&LinkState>,
         time: Time,
     ) -> SceneEntity {
         let mut e = SceneEntity::new(time, WORLD, "graph".into(), false);
         let pairs = |from: Option<[f64; 3]>, to: Option<[f64; 3]>| from.zip(to);
-        let neighbours: Vec<Vector3> = self
-            .edges
-            .iter()
-            .filter_map(|&(i, j)| pairs(positions[i], positions[j]))
-            .flat_map(|(a, b)| [point(a), point(b)])
-            .collect();
+        // The tracker lists the edges in the same order as `self.edges`.
+        let up = |k: usize| links.is_none_or(|l| l.up.get(k).copied().unwrap_or(true));
+        let (mut carrying, mut down) = (Vec::new(), Vec::new());
+        for (k, &(i, j)) in self.edges.iter().enumerate() {
+            let Some((a, b)) = pairs(positions[i], positions[j]) else {
+                continue;
+            };
+            if up(k) {
+                carrying.extend([point(a), point(b)]);
+            } else {
+                down.extend(dashes(a, b));
+            }
+        }
         e.lines.push(line(
             LineType::List,
-            neighbours,
+            carrying,
             1.5,
             Color::rgb8((110, 110, 110), 0.7),
         ));
+        if links.is_some() {
+            e.lines.push(line(
+                LineType::List,
+                down,
+                1.0,
+                Color::rgb8((200, 60, 60), 0.45),
+            ));
+        }
         let leader: Vec<Vector3> = self
             .leader_links
             .iter()
@@ -302,6 +325,25 @@ impl Scene {
         ));
         e
     }
+}
+
+/// Length (m) of a dash and of the gap after it, of an edge that is down.
+const DASH: [f64; 2] = [0.15, 0.1];
+
+/// The segments of a dashed line from `a` to `b` (pairs of points for a line list), at least
+/// one dash however short the line.
+fn dashes(a: [f64; 3], b: [f64; 3]) -> Vec<Vector3> {
+    let d: [f64; 3] = std::array::from_fn(|l| b[l] - a[l]);
+    let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let period = DASH[0] + DASH[1];
+    let count = ((len / period).floor() as usize).clamp(1, 200);
+    let at = |s: f64| -> [f64; 3] { std::array::from_fn(|l| a[l] + d[l] * (s / len.max(1e-9))) };
+    (0..count)
+        .flat_map(|k| {
+            let s = k as f64 * period;
+            [point(at(s)), point(at((s + DASH[0]).min(len)))]
+        })
+        .collect()
 }
 
 /// A line in pixels (`scale_invariant`), so that it reads at any zoom.
@@ -442,6 +484,7 @@ mod tests {
             }
             if let Some(u) = scene.update(
                 &frame_at(tick, &s, &states, &reference),
+                None,
                 Time::from_ns(tick),
             ) {
                 last = Some(u);
@@ -490,10 +533,52 @@ mod tests {
         let frame = frame_at(0, &s, &states, &reference);
         let (uavs, leader) = scene.transforms(&frame, Time::from_ns(0)).expect("tick 0");
         assert!(uavs[2].is_none() && uavs[1].is_some() && leader.is_some());
-        let update = scene.update(&frame, Time::from_ns(0)).expect("tick 0");
+        let update = scene
+            .update(&frame, None, Time::from_ns(0))
+            .expect("tick 0");
         let text = serde_json::to_string(&update).expect("JSON");
         assert!(!text.contains("null"), "{text}");
         // UAVs 2-3 and 3-4 lose their edge.
         assert_eq!(update.entities[7].lines[0].points.len(), 6);
+    }
+
+    #[test]
+    fn an_edge_that_is_down_is_drawn_dashed_apart_from_those_that_carry() {
+        let s = scenario();
+        let mut scene = Scene::new(&s);
+        let states: Vec<PlantState> = (0..s.uavs())
+            .map(|i| PlantState {
+                position: [2.0 * i as f64, 0.0, 1.0],
+                ..Default::default()
+            })
+            .collect();
+        let reference = Reference::default();
+        let frame = frame_at(0, &s, &states, &reference);
+        // The ring's edges in order: 1-2, 1-5, 2-3, 3-4, 4-5; 2-3 is down.
+        let links = LinkState {
+            tick: 0,
+            up: vec![true, true, false, true, true],
+            age: vec![],
+            leader_age: vec![],
+        };
+        let update = scene
+            .update(&frame, Some(&links), Time::from_ns(0))
+            .expect("tick 0");
+        let graph = &update.entities[7];
+        assert_eq!(graph.lines[0].points.len(), 8, "four edges carry");
+        // UAVs 2 and 3 are 2 m apart: dashes of 0.15 m every 0.25 m.
+        let dashed = &graph.lines[1].points;
+        assert_eq!(dashed.len(), 2 * 8, "{dashed:?}");
+        assert!(
+            dashed
+                .iter()
+                .all(|p| p.y == 0.0 && (2.0..=4.0).contains(&p.x))
+        );
+        // Without links, the graph has no dashed line at all.
+        let plain = scene
+            .update(&frame, None, Time::from_ns(0))
+            .expect("tick 0");
+        assert_eq!(plain.entities[7].lines.len(), 2);
+        assert_eq!(plain.entities[7].lines[0].points.len(), 10);
     }
 }

@@ -7,6 +7,7 @@ use std::io::BufWriter;
 
 use anyhow::{Context, Result};
 use quadswarm::Scenario;
+use quadswarm::links::LinkState;
 
 use super::foxglove::{
     FRAME_TRANSFORM, FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE, SCENE_UPDATE_SCHEMA, Time,
@@ -72,13 +73,15 @@ impl View {
         })
     }
 
-    /// Writes the transforms and the scene update of `frame`, on their ticks; `time` is the
-    /// frame's log time (Unix ns), which is also the messages' own timestamp.
+    /// Writes the transforms and the scene update of `frame`, on their ticks, the graph drawn
+    /// with the state of `links` if the run has them; `time` is the frame's log time (Unix
+    /// ns), which is also the messages' own timestamp.
     pub fn record(
         &mut self,
         writer: &mut Writer,
         buf: &mut Vec<u8>,
         frame: &SwarmFrame,
+        links: Option<&LinkState>,
         time: u64,
     ) -> Result<()> {
         let stamp = Time::from_ns(time);
@@ -94,7 +97,7 @@ impl View {
             }
             self.transform_sequence = seq.wrapping_add(1);
         }
-        if let Some(update) = self.scene.update(frame, stamp) {
+        if let Some(update) = self.scene.update(frame, links, stamp) {
             let seq = self.scene_sequence;
             write_json(writer, buf, self.scene_channel, seq, time, &update)?;
             self.scene_sequence = seq.wrapping_add(1);
