@@ -408,6 +408,29 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                     "the union of the graphs the links switch between ({} edges): Lemma 1 {lemma}",
                     union.len()
                 ));
+                let bound = s.graph.consensus_delay_bound();
+                let longest = s.dt() * links.max_delay_ticks() as f64;
+                say(format_args!(
+                    "longest delay {:.0} ms; the consensus delay bound pi / (2 lambda_max(L)) of \
+                     the graph {:.0} ms (for first-order consensus; the formation loses about \
+                     (hops + 1) x delay x leader speed in accuracy well before it: \
+                     docs/control.md)",
+                    longest * 1e3,
+                    bound * 1e3
+                ));
+                if let Some(cut) = s
+                    .link_models()
+                    .and_then(|m| m.longest_cut_off(&s.graph, s.ticks))
+                {
+                    say(format_args!(
+                        "switching cuts UAV {} off from the leader for up to {:.2} s (from t = \
+                         {:.2} s): no path of up edges to a UAV that sees it; it flies on its \
+                         own estimate of the leader's motion meanwhile",
+                        cut.uav + 1,
+                        s.time(cut.ticks),
+                        s.time(cut.from)
+                    ));
+                }
             }
             Ok(ExitCode::SUCCESS)
         }

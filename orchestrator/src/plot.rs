@@ -16,7 +16,9 @@
 //! - `formation_error_xyz`: the same error per axis, signed;
 //! - `attitude_error`: `eps_phi`, `eps_theta`, `eps_psi`;
 //! - `commands`: `U_s`, `U_p`, `U_q`, `U_r`, a column of panels per UAV;
-//! - `rotor_speeds`: a panel per UAV with its four rotors.
+//! - `rotor_speeds`: a panel per UAV with its four rotors;
+//! - with `[links]`, `links` ([`links`]): when each edge carried and how old the received data
+//!   was, from every tick, so only a run draws it (the CSV has the recorded rows only).
 //!
 //! Lines of different UAVs differ in colour, dash pattern and marker (staggered in time), so
 //! UAVs with equal errors (a symmetric formation) are all seen; noise is drawn as its

@@ -13,6 +13,7 @@
 //! | `/uav<i>/state` | `quadswarm.PlantState` | [`channels::STATE`] |
 //! | `/uav<i>/command` | `quadswarm.Command` | [`channels::COMMAND`] |
 //! | `/uav<i>/controller` | `quadswarm.ControllerTelemetry` | [`channels::CONTROLLER`] |
+//! | `/links` (with `[links]`) | `quadswarm.Links` | [`links`]: every edge and link's state |
 //!
 //! `i` is the paper's 1-based UAV id, as in `timeseries.csv`. Every message also carries
 //! `tick` and `t` (s), and the per-UAV ones `uav`. Field names are the Rust field names,

@@ -411,3 +411,78 @@ fn the_recommended_controller_meets_the_targets_on_a_sample() {
         );
     }
 }
+
+/// `battery --links`: 40 short cases hold every graph, disturbance and link class once, the
+/// link tables add up, and every row says its links and rebuilds them.
+#[test]
+fn a_small_link_battery_adds_up_by_link_class() {
+    let out = scratch("links");
+    let out_s = out.display().to_string();
+    let r = quadswarm(&[
+        "battery",
+        "--links",
+        "--count",
+        "40",
+        "--duration",
+        "2",
+        "--out",
+        &out_s,
+    ]);
+    assert!(
+        matches!(r.status.code(), Some(0 | 3)),
+        "{:?}\n{}",
+        r.status,
+        text(&r.stderr)
+    );
+    let md = std::fs::read_to_string(out.join("battery.md")).expect("battery.md");
+    assert!(md.contains("--links"), "the header names the flag");
+    let classes = [
+        "delay only",
+        "drops only",
+        "switching only",
+        "delay, drops and switching",
+    ];
+    for class in classes {
+        let n: usize = ["calm", "paper"]
+            .iter()
+            .map(|d| row(&md, &format!("{class}, {d}"))[0])
+            .sum();
+        assert_eq!(n, 10, "{class}");
+    }
+    let mut reader = csv::Reader::from_path(out.join("battery.csv")).expect("battery.csv");
+    let header: Vec<String> = reader
+        .headers()
+        .expect("a header")
+        .iter()
+        .map(String::from)
+        .collect();
+    let col = |name: &str| header.iter().position(|h| h == name).expect(name);
+    let (class, delay, drop, dwell, cut, command) = (
+        col("link_class"),
+        col("delay_ms"),
+        col("drop"),
+        col("dwell_min_s"),
+        col("longest_cut_off_s"),
+        col("command"),
+    );
+    let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.expect("a row")).collect();
+    assert_eq!(rows.len(), 40);
+    for r in &rows {
+        let has = |k: usize| !r[k].is_empty();
+        let (d, p, s) = match &r[class] {
+            "delay" => (true, false, false),
+            "drop" => (false, true, false),
+            "switching" => (false, false, true),
+            "all" => (true, true, true),
+            other => panic!("link class {other:?}"),
+        };
+        assert_eq!((has(delay), has(drop), has(dwell)), (d, p, s), "{r:?}");
+        assert_eq!(r[command].contains("--switching"), s, "{r:?}");
+        assert_eq!(r[command].contains("--delay"), d, "{r:?}");
+        // Switching with dwells of a second or more cuts some UAV off; without it, none.
+        if !s {
+            assert!(r[cut].is_empty(), "{r:?}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

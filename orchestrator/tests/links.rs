@@ -43,6 +43,10 @@ fn delays_drops_and_switching_give_the_same_bits_in_every_runtime_and_replay() {
         "{said}"
     );
     assert!(said.contains("Lemma 1 holds"), "{said}");
+    // The edge override's 30 ticks are the longest delay; switching cuts some UAV off.
+    assert!(said.contains("longest delay 30 ms"), "{said}");
+    assert!(said.contains("consensus delay bound"), "{said}");
+    assert!(said.contains("off from the leader for up to"), "{said}");
     let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
     let (inproc, threads, processes) = (dir.join("inproc"), dir.join("threads"), dir.join("procs"));
     let code = run(&config, &inproc, &["--inproc"]);

@@ -144,6 +144,16 @@ impl LinksSection {
         !self.is_active()
     }
 
+    /// The longest delay (ticks) of any neighbour, edge or leader link.
+    pub fn max_delay_ticks(&self) -> u64 {
+        self.edge
+            .iter()
+            .filter_map(|e| e.delay.as_ref().map(Delay::max))
+            .chain([self.delay.max(), self.leader.delay.max()])
+            .max()
+            .unwrap_or(0)
+    }
+
     /// The edges that carry at some time: with a schedule, those of its steps (and every edge
     /// of `[graph]` if the first step comes after time 0); otherwise all of `[graph]`.
     pub fn union_edges(&self, graph: &GraphSection) -> Vec<[usize; 2]> {

@@ -16,8 +16,9 @@
 //! - `leader` (frame `leader`): a black sphere and a label;
 //! - `slots` (frame `world`): a sphere at each slot `n + F_i(t)` in its UAV's colour, and a
 //!   thin line from each slot to its UAV (the formation error `h_i - F_i - n`);
-//! - `graph` (frame `world`): a grey line between every two neighbours of the scenario's graph,
-//!   a dark one from the leader to every UAV that sees it (`d_i > 0`);
+//! - `graph` (frame `world`): a grey line between every two neighbours of the scenario's graph
+//!   (with `[links]`, a faint red dashed one while their edge is down), a dark one from the
+//!   leader to every UAV that sees it (`d_i > 0`);
 //! - `trail/uav<i>` (frame `world`): the UAV's recent path.
 //!
 //! **Decimation**, so that the 3-D view costs a small part of the file (the 120 s paper5 run:
