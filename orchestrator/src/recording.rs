@@ -47,10 +47,10 @@
 
 pub mod attitude;
 pub mod channels;
+pub mod encoder;
 pub mod foxglove;
 pub mod links;
 pub mod scene;
-pub mod view;
 
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -61,13 +61,10 @@ use std::time::{SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result};
 use mcap::records::{MessageHeader, Metadata, op};
 use quadswarm::Scenario;
-use quadswarm::links::LinkTracker;
-use serde::Serialize;
 
 use crate::frame::SwarmFrame;
 use crate::kept::{Kept, State, TickFile, When, WriteFailed, up_to};
-use channels::{COMMAND, CONTROLLER, Channel, Message, REFERENCE, STATE, Stamp};
-use view::View;
+use encoder::{FrameEncoder, Topic};
 
 /// The file name inside the output folder.
 pub const FILE_NAME: &str = "run.mcap";
@@ -88,30 +85,10 @@ pub struct McapRecorder {
     dt: f64,
     /// Unix time (ns) of tick 0.
     start_ns: u64,
-    reference: u16,
-    uavs: Vec<UavChannels>,
-    /// Serialisation buffer, reused for every message.
-    buf: Vec<u8>,
-    /// Per-channel sequence number: every channel gets one message per recorded tick.
-    sequence: u32,
-    /// The Foxglove 3-D topics.
-    view: View,
-    /// With `[links]`: the `/links` channel and what follows the links tick by tick.
-    links: Option<LinksChannel>,
-}
-
-/// `/links` ([`links`]): its channel, the tracker, and a buffer of the positions of a tick.
-struct LinksChannel {
-    id: u16,
-    tracker: LinkTracker,
-    positions: Vec<[f64; 3]>,
-}
-
-/// Channel ids of one UAV.
-struct UavChannels {
-    state: u16,
-    command: u16,
-    controller: u16,
+    /// The messages of each frame.
+    encoder: FrameEncoder,
+    /// The file's channel id of each topic.
+    ids: BTreeMap<Topic, u16>,
 }
 
 impl McapRecorder {
@@ -158,120 +135,75 @@ impl McapRecorder {
         })?;
 
         let no_metadata = BTreeMap::new();
-        let channel = |writer: &mut mcap::Writer<_>, schema: u16, topic: &str| {
-            writer
-                .add_channel(schema, topic, MESSAGE_ENCODING, &no_metadata)
-                .with_context(|| format!("cannot add the channel {topic}"))
-        };
-        let reference_schema = add_schema(&mut writer, &REFERENCE)?;
-        let state_schema = add_schema(&mut writer, &STATE)?;
-        let command_schema = add_schema(&mut writer, &COMMAND)?;
-        let controller_schema = add_schema(&mut writer, &CONTROLLER)?;
-
-        let reference = channel(&mut writer, reference_schema, "/reference")?;
-        let mut uavs = Vec::with_capacity(scenario.uavs());
-        for i in 1..=scenario.uavs() {
-            uavs.push(UavChannels {
-                state: channel(&mut writer, state_schema, &format!("/uav{i}/state"))?,
-                command: channel(&mut writer, command_schema, &format!("/uav{i}/command"))?,
-                controller: channel(
-                    &mut writer,
-                    controller_schema,
-                    &format!("/uav{i}/controller"),
-                )?,
-            });
-        }
-        // After the quadswarm channels, so that these keep the schema and channel ids they
-        // had before the 3-D view.
-        let view = View::create(&mut writer, scenario)?;
-        // Last: a run without links keeps the ids (and bytes) it had before.
-        let links = match scenario.link_models() {
-            Some(models) => {
-                let data = serde_json::to_vec_pretty(&links::schema())?;
-                let schema = writer
-                    .add_schema(links::SCHEMA, SCHEMA_ENCODING, &data)
-                    .with_context(|| format!("cannot add the schema {}", links::SCHEMA))?;
-                let id = channel(&mut writer, schema, links::TOPIC)?;
-                Some(LinksChannel {
-                    id,
-                    tracker: LinkTracker::new(models, &scenario.graph),
-                    positions: Vec::with_capacity(scenario.uavs()),
-                })
+        let mut ids = BTreeMap::new();
+        for group in encoder::declarations(scenario)? {
+            let mut schemas = Vec::with_capacity(group.schemas.len());
+            for schema in &group.schemas {
+                schemas.push(
+                    writer
+                        .add_schema(schema.name, SCHEMA_ENCODING, &schema.data)
+                        .with_context(|| format!("cannot add the schema {}", schema.name))?,
+                );
             }
-            None => None,
-        };
+            for c in &group.channels {
+                let id = writer
+                    .add_channel(schemas[c.schema], &c.name, MESSAGE_ENCODING, &no_metadata)
+                    .with_context(|| format!("cannot add the channel {}", c.name))?;
+                ids.insert(c.topic, id);
+            }
+        }
         Ok(Self {
             writer,
             file: TickFile::new(path),
             every: scenario.spec.output.every,
             dt: scenario.dt(),
             start_ns,
-            reference,
-            uavs,
-            buf: Vec::with_capacity(4096),
-            sequence: 0,
-            view,
-            links,
+            encoder: FrameEncoder::new(scenario, start_ns),
+            ids,
         })
     }
 
     /// Log time of `tick`: the Unix time in nanoseconds, `start_ns` plus the simulated time.
     pub fn log_time(&self, tick: u64) -> u64 {
-        self.start_ns + (tick as f64 * self.dt * 1e9).round() as u64
+        self.encoder.log_time(tick)
     }
 
-    /// Records the frame if it is one of the kept ticks.
+    /// Takes every frame; records those of the kept ticks.
     pub fn record(&mut self, frame: &SwarmFrame) -> Result<(), WriteFailed> {
-        if let Some(l) = &mut self.links {
-            l.positions.clear();
-            l.positions.extend(frame.states.iter().map(|s| s.position));
-            l.tracker.step(frame.tick, &l.positions);
-        }
-        if self.file.failed || !frame.tick.is_multiple_of(self.every) {
+        if self.file.failed {
             return Ok(());
         }
-        let written = self.write_tick(frame);
-        self.file.took(frame.tick, frame.t, written)
-    }
-
-    fn write_tick(&mut self, frame: &SwarmFrame) -> Result<()> {
-        let time = self.log_time(frame.tick);
-        let stamp = Stamp {
-            tick: frame.tick,
-            t: frame.t,
-        };
-        let mut out = Out {
-            writer: &mut self.writer,
-            buf: &mut self.buf,
-            sequence: self.sequence,
-            time,
-            stamp,
-        };
-        out.write(self.reference, &REFERENCE, frame.reference)?;
-        for (i, ids) in self.uavs.iter().enumerate() {
-            out.write(ids.state, &STATE, &frame.states[i])?;
-            out.write(ids.command, &COMMAND, &frame.commands[i])?;
-            out.write(ids.controller, &CONTROLLER, &frame.telemetry[i])?;
-        }
-        let links = match &self.links {
-            Some(l) => {
-                let state = l.tracker.state();
-                let msg = links::LinksMessage::new(&l.tracker, state, frame.t);
-                write_json(
-                    &mut self.writer,
-                    &mut self.buf,
-                    l.id,
-                    self.sequence,
-                    time,
-                    &msg,
+        let kept = self.encoder.records(frame.tick);
+        let (writer, ids) = (&mut self.writer, &self.ids);
+        let written = self
+            .encoder
+            .encode(frame, &mut |topic, sequence, time, data| {
+                let channel_id = *ids
+                    .get(&topic)
+                    .with_context(|| format!("run.mcap has no channel for {topic:?}"))?;
+                writer.write_to_known_channel(
+                    &MessageHeader {
+                        channel_id,
+                        sequence,
+                        log_time: time,
+                        publish_time: time,
+                    },
+                    data,
                 )?;
-                Some(state)
-            }
-            None => None,
-        };
-        self.sequence = self.sequence.wrapping_add(1);
-        self.view
-            .record(&mut self.writer, &mut self.buf, frame, links, time)
+                Ok(())
+            });
+        if kept {
+            self.file.took(frame.tick, frame.t, written)
+        } else {
+            // Nothing is written between the kept ticks (the links are only followed).
+            written.map_err(|e| {
+                let when = When::Tick {
+                    tick: frame.tick,
+                    t: frame.t,
+                };
+                WriteFailed::new(&self.file.path, when, e.as_ref())
+            })
+        }
     }
 
     /// Writes the last chunk, the indexes and the summary, and flushes the file.
@@ -477,69 +409,6 @@ pub(crate) fn cut_and_close(path: &Path) -> io::Result<Cut> {
         data_end,
         closed,
     })
-}
-
-/// Writes `msg` as JSON on the channel `channel_id`, logged and published at `time`.
-fn write_json<T: Serialize>(
-    writer: &mut mcap::Writer<BufWriter<File>>,
-    buf: &mut Vec<u8>,
-    channel_id: u16,
-    sequence: u32,
-    time: u64,
-    msg: &T,
-) -> Result<()> {
-    buf.clear();
-    serde_json::to_writer(&mut *buf, msg)?;
-    writer.write_to_known_channel(
-        &MessageHeader {
-            channel_id,
-            sequence,
-            log_time: time,
-            publish_time: time,
-        },
-        buf,
-    )?;
-    Ok(())
-}
-
-/// Adds the schema of `channel`, pretty-printed JSON.
-fn add_schema<S: Default>(
-    writer: &mut mcap::Writer<BufWriter<File>>,
-    channel: &Channel<S>,
-) -> Result<u16> {
-    let data = serde_json::to_vec_pretty(&channel.schema_json())?;
-    writer
-        .add_schema(channel.schema, SCHEMA_ENCODING, &data)
-        .with_context(|| format!("cannot add the schema {}", channel.schema))
-}
-
-/// Where the messages of one recorded tick go: they share its sequence number and time.
-struct Out<'a> {
-    writer: &'a mut mcap::Writer<BufWriter<File>>,
-    /// Serialisation buffer, reused for every message.
-    buf: &'a mut Vec<u8>,
-    sequence: u32,
-    time: u64,
-    stamp: Stamp,
-}
-
-impl Out<'_> {
-    /// Writes `source` as a message of `channel` on the channel `channel_id`.
-    fn write<S>(&mut self, channel_id: u16, channel: &Channel<S>, source: &S) -> Result<()> {
-        let msg = Message {
-            stamp: self.stamp,
-            channel,
-            source,
-        };
-        write_json(
-            self.writer,
-            self.buf,
-            channel_id,
-            self.sequence,
-            self.time,
-            &msg,
-        )
-    }
 }
 
 #[cfg(test)]
