@@ -201,6 +201,17 @@ pub struct RunArgs {
     /// `quadswarm replay` (about 40x run.mcap's size; README, "Debugging one process").
     #[arg(long)]
     pub replayable: bool,
+    /// Watch the run in Foxglove while it flies: a Foxglove WebSocket server on ADDR (this
+    /// machine only; default 127.0.0.1:8765) with the channels of run.mcap; paced at 1x real
+    /// time unless --realtime says otherwise; the viewer's pause, play and speed reach the run.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = crate::live::DEFAULT_ADDR,
+          value_parser = crate::live::parse_addr)]
+    pub live: Option<std::net::SocketAddr>,
+    /// Pace the ticks to wall-clock time: FACTOR simulated seconds per second (default 1).
+    #[arg(long, value_name = "FACTOR", num_args = 0..=1, default_missing_value = "1",
+          value_parser = parse_factor)]
+    pub realtime: Option<f64>,
     /// How the processes wait for messages: block (sleep in the kernel), spin (poll and yield
     /// the CPU, never sleep) or spin:<duration> (poll and yield that long, then sleep). The
     /// default is the fastest measured here (BENCHMARKS.md).
@@ -226,6 +237,17 @@ pub struct RunArgs {
     /// nan:plant:4@300; KIND is kill, stop, hang, fail or nan (repeatable).
     #[arg(long, hide = true, value_parser = quadswarm::wiring::parse_targeted_fault)]
     pub inject: Vec<(ProcessId, Fault)>,
+}
+
+/// `--realtime FACTOR`: finite and above 0.
+fn parse_factor(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(f) if f.is_finite() && f > 0.0 => Ok(f),
+        Ok(f) => Err(format!(
+            "{f}: must be a number above 0 (simulated s per wall-clock s)"
+        )),
+        Err(e) => Err(format!("{text:?}: {e}")),
+    }
 }
 
 /// How the processes of a run wait by default: poll and yield the CPU for up to 1 ms, then
@@ -260,6 +282,8 @@ impl Default for RunArgs {
             quiet: false,
             outputs: crate::output::Output::EVERY.to_vec(),
             replayable: false,
+            live: None,
+            realtime: None,
             wait: DEFAULT_WAIT.parse().unwrap_or_default(),
             watchdog: DEFAULT_WATCHDOG,
             external: Vec::new(),
@@ -478,8 +502,17 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             scenario_text: text.clone(),
             faults: args.inject.clone(),
         }),
+        live: args.live,
+        realtime: args.realtime,
         ..outputs
     };
+    if let Some(addr) = args.live
+        && !args.quiet
+    {
+        say(format_args!(
+            "live view on ws://{addr}: in Foxglove, Open connection > Foxglove WebSocket"
+        ));
+    }
     let out = args
         .out
         .clone()

@@ -13,6 +13,7 @@ pub mod host;
 pub mod hosts;
 pub mod inproc;
 pub mod kept;
+pub mod live;
 pub mod monitor;
 pub mod output;
 pub mod plot;

@@ -76,6 +76,10 @@ pub struct Outputs {
     pub plots: bool,
     /// `replay.mcap` (`run --replayable`), with what it records besides the ticks.
     pub replay: Option<crate::replay::ReplaySource>,
+    /// `run --live`: the address of the live view ([`crate::live`]).
+    pub live: Option<std::net::SocketAddr>,
+    /// `run --realtime`: simulated seconds per wall-clock second.
+    pub realtime: Option<f64>,
 }
 
 impl Outputs {
@@ -84,6 +88,8 @@ impl Outputs {
         mcap: true,
         plots: true,
         replay: None,
+        live: None,
+        realtime: None,
     };
 
     /// The files named in `--outputs`; `none` alone means none of them.
@@ -97,6 +103,8 @@ impl Outputs {
                 mcap: false,
                 plots: false,
                 replay: None,
+                live: None,
+                realtime: None,
             });
         }
         Ok(Self {
@@ -104,6 +112,8 @@ impl Outputs {
             mcap: list.contains(&Output::Mcap),
             plots: list.contains(&Output::Plots),
             replay: None,
+            live: None,
+            realtime: None,
         })
     }
 }

@@ -91,6 +91,14 @@ pub struct McapRecorder {
     ids: BTreeMap<Topic, u16>,
 }
 
+/// `time` as Unix nanoseconds, the log times' origin.
+pub fn unix_ns(time: SystemTime) -> Result<u64> {
+    time.duration_since(UNIX_EPOCH)
+        .ok()
+        .and_then(|d| u64::try_from(d.as_nanos()).ok())
+        .context("the system clock is not between 1970 and 2554: cannot stamp the recording")
+}
+
 impl McapRecorder {
     /// Creates `<dir>/run.mcap` (and `dir`), with its schemas and channels, tick 0 at the
     /// current time. Ticks are kept every `scenario.spec.output.every` ticks, the same
@@ -101,11 +109,7 @@ impl McapRecorder {
 
     /// [`McapRecorder::create`] with tick 0 at `start` (a test's fixed clock).
     pub fn create_at(dir: &Path, scenario: &Scenario, start: SystemTime) -> Result<Self> {
-        let start_ns = start
-            .duration_since(UNIX_EPOCH)
-            .ok()
-            .and_then(|d| u64::try_from(d.as_nanos()).ok())
-            .context("the system clock is not between 1970 and 2554: cannot stamp run.mcap")?;
+        let start_ns = unix_ns(start)?;
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create the output folder {}", dir.display()))?;
         let path = dir.join(FILE_NAME);

@@ -12,6 +12,7 @@ use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, S
 
 use crate::frame::SwarmFrame;
 use crate::kept::{Kept, OutputFailed, State, WriteFailed};
+use crate::live::{LiveView, Pacer};
 use crate::monitor::{Summary, SwarmMonitor};
 use crate::output::{Outputs, RunFacts, RunRecorder};
 use crate::plot::FigureRecorder;
@@ -115,11 +116,25 @@ pub fn drive_until(
 ) -> Result<Driven> {
     let mut monitor = SwarmMonitor::new(scenario);
     let mut recorder = RunRecorder::with_csv(out_dir, scenario, outputs.csv, runtime.mode())?;
+    // One start for run.mcap and the live view, so that their log times are the same.
+    let start_clock = std::time::SystemTime::now();
     let mut mcap = if outputs.mcap {
-        Some(McapRecorder::create(out_dir, scenario)?)
+        Some(McapRecorder::create_at(out_dir, scenario, start_clock)?)
     } else {
         None
     };
+    let mut live = match outputs.live {
+        Some(addr) => Some(LiveView::start(
+            scenario,
+            addr,
+            crate::recording::unix_ns(start_clock)?,
+        )?),
+        None => None,
+    };
+    let mut pacer = outputs
+        .realtime
+        .or(live.as_ref().map(|_| 1.0))
+        .map(|factor| Pacer::new(factor, live.as_ref().map(LiveView::pacer_controls)));
     let mut replay = match &outputs.replay {
         Some(source) => Some(ReplayRecorder::create(out_dir, scenario, source)?),
         None => None,
@@ -150,6 +165,14 @@ pub fn drive_until(
             }
             if let Some(figures) = &mut figures {
                 figures.record(frame, monitor);
+            }
+            if let Some(live) = &mut live {
+                live.publish(frame)?;
+            }
+            if let Some(pacer) = &mut pacer
+                && frame.tick.is_multiple_of(scenario.spec.output.every)
+            {
+                pacer.pace(frame.t, interrupted);
             }
             if frame.tick % 1000 == 0 {
                 progress.set_position(frame.tick);
