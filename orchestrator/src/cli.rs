@@ -19,21 +19,7 @@ use crate::exit;
 use crate::monitor::Outcome;
 use crate::runtime::Interrupted;
 
-/// Set once stdout is closed (a pipe into `head`): later output is dropped quietly.
-static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
-
-/// Prints a line to stdout. A closed stdout is not an error of the run: the run goes on and
-/// writes its files, and nothing more is printed.
-pub fn say(args: std::fmt::Arguments) {
-    use std::io::Write;
-    if STDOUT_CLOSED.load(Ordering::Relaxed) {
-        return;
-    }
-    let mut out = std::io::stdout().lock();
-    if writeln!(out, "{args}").and_then(|()| out.flush()).is_err() {
-        STDOUT_CLOSED.store(true, Ordering::Relaxed);
-    }
-}
+pub use crate::stdout::say;
 
 /// The scenarios shipped in `configs/`, built in (`quadswarm list`).
 pub const BUNDLED: [(&str, &str); 4] = [

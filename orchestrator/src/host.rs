@@ -111,7 +111,7 @@ pub fn run(args: HostArgs) -> Result<()> {
                 },
                 Err(refusal) => {
                     let peers = connected_peers(&s);
-                    crate::cli::say(format_args!(
+                    crate::stdout::say(format_args!(
                         "host `{n}`: refused a job from {peers}: {refusal}"
                     ));
                     format!("refused: {refusal}")
@@ -121,7 +121,7 @@ pub fn run(args: HostArgs) -> Result<()> {
         })
         .wait()
         .map_err(|e| anyhow!("{e}"))?;
-    crate::cli::say(format_args!(
+    crate::stdout::say(format_args!(
         "{who}: listening on {}{}",
         args.listen,
         if credentials.is_some() {
@@ -152,7 +152,7 @@ pub fn run(args: HostArgs) -> Result<()> {
         let run_id = job.job.run_id.clone();
         let result = serve(&session, &job, &dir, &interrupted);
         if let Err(e) = &result {
-            crate::cli::say(format_args!("{who}: run {run_id}: {e:#}"));
+            crate::stdout::say(format_args!("{who}: run {run_id}: {e:#}"));
             let _ = publish(
                 &session,
                 &run_id,
@@ -162,7 +162,7 @@ pub fn run(args: HostArgs) -> Result<()> {
                 },
             );
         } else {
-            crate::cli::say(format_args!("{who}: run {run_id} done"));
+            crate::stdout::say(format_args!("{who}: run {run_id} done"));
         }
         if args.once {
             session::close_in_background(&session);
@@ -420,7 +420,7 @@ fn stop(roles: &mut Vec<(ProcessId, Child)>, ended: &AtomicBool) {
 fn remove_stale_runs() {
     if let Ok(stale) = RunNamespace::cleanup_stale() {
         for (ns, report) in stale {
-            crate::cli::say(format_args!(
+            crate::stdout::say(format_args!(
                 "removed the shared memory of run {} ({} files): its host or orchestrator died",
                 ns.run_id(),
                 report.files()

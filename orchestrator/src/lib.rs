@@ -25,5 +25,6 @@ pub mod report;
 pub mod roles;
 pub mod runtime;
 pub mod stall;
+pub mod stdout;
 pub mod summary_file;
 pub mod threads;

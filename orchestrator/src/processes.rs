@@ -285,7 +285,7 @@ impl ProcessSwarm {
                 continue;
             }
             let child = if swarm.sup.opts.external.contains(&id) {
-                crate::cli::say(format_args!(
+                crate::stdout::say(format_args!(
                     "external process {id}: start it yourself (the swarm waits for it):\n  {line}"
                 ));
                 None
