@@ -20,9 +20,12 @@
 //! vectors are JSON arrays, numbers are written in shortest round-trip form. The kept ticks
 //! are those of `timeseries.csv` (every `output.every`-th).
 //!
-//! For Foxglove's 3-D panel, [`view`] adds `foxglove.FrameTransform` topics (`/uav<i>/transform`,
+//! For Foxglove's 3-D panel, `foxglove.FrameTransform` topics (`/uav<i>/transform`,
 //! `/leader/transform`) and a `foxglove.SceneUpdate` topic (`/scene`) with Foxglove's own schemas
 //! ([`foxglove`]), at the lower rates of [`scene`].
+//!
+//! Which channels there are and what each frame's messages are is [`encoder`]'s, so the live
+//! view (`run --live`, [`crate::live`]) carries the same channels and the same bytes.
 //!
 //! Log and publish times are wall-clock: `start_ns + round(tick * dt * 1e9)`, where `start_ns`
 //! is the Unix time (ns) at which the recorder was created (the metadata record's `start_ns`),
