@@ -245,6 +245,9 @@ impl Drop for LiveView {
         // Stopped, not waited for: a viewer that does not read would hold the shutdown for
         // its close handshake's timeout (45 s measured), and the run is over.
         if let Some(server) = self.server.take() {
+            let mut end = self.controls.state(None);
+            end.status = PlaybackStatus::Ended;
+            server.broadcast_playback_state(end);
             drop(server.stop());
         }
     }
