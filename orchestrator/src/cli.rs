@@ -935,7 +935,8 @@ fn write_new_file(path: &std::path::Path, text: &str, force: bool) -> Result<()>
 )]
 pub struct BatteryArgs {
     /// Number of cases (graph, path and disturbance cycle through every combination every
-    /// 40 cases; the rest is drawn).
+    /// 50 cases, and with --links graph, disturbance and link class every 40; the rest is
+    /// drawn).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
     pub count: u64,
     /// Seed of every drawn value: the same seed gives the same cases and tables everywhere.
