@@ -132,3 +132,68 @@ impl SwarmRuntime for InProcessSwarm {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadswarm::links::LinkTracker;
+
+    /// What `/links` of run.mcap says each receiver holds (the link tracker's state) is what the agents' own link receivers hold, tick
+    /// by tick, on a run whose links delay (randomly), drop, switch and reach only so far.
+    #[test]
+    fn the_recorded_link_state_is_what_the_agents_received() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/paper5-calm.toml");
+        let text = std::fs::read_to_string(&path).expect("paper5-calm");
+        let links = "[links]\nseed = 4\ndelay = { min = 0, max = 30 }\ndrop = 0.2\n\
+                     range = 6.0\nmissing = \"drop\"\nswitching = { dwell = [0.2, 1.0] }\n\
+                     leader = { delay = { min = 5, max = 15 }, drop = 0.3 }\n";
+        let text = format!("{text}\n{links}");
+        let sets = ["duration=4".to_owned(), "check.settle_time=3".to_owned()];
+        let text = quadswarm::config::overrides::apply(&text, &path, &sets).expect("--set");
+        let s = Scenario::from_toml(&text, &path).expect("a scenario");
+        let mut swarm = InProcessSwarm::new(&s);
+        let mut out = FrameBuffers::default();
+        let mut tracker = LinkTracker::new(s.link_models().expect("links"), &s.graph);
+        let (mut checked, mut down, mut old) = (0, 0, 0);
+        for k in 0..s.ticks {
+            swarm.tick(k, &mut out).expect("a tick");
+            let positions: Vec<[f64; 3]> = out.states.iter().map(|st| st.position).collect();
+            let state = tracker.step(k, &positions).clone();
+            for (agent_index, agent) in swarm.agents().iter().enumerate() {
+                let rx = agent.link_receiver().expect("a link receiver");
+                let (neighbours, leader) = rx.newest_received();
+                for (j, newest) in neighbours {
+                    let l = tracker
+                        .links()
+                        .iter()
+                        .position(|l| l.to == agent_index && l.from == j)
+                        .expect("the link");
+                    assert_eq!(
+                        state.age[l],
+                        newest.map(|n| k - n),
+                        "tick {k}: {j} -> {agent_index}"
+                    );
+                    checked += 1;
+                    old += usize::from(state.age[l].is_some_and(|a| a > 30));
+                }
+                if let Some(l) = tracker
+                    .leader_links()
+                    .iter()
+                    .position(|&i| i == agent_index)
+                {
+                    assert_eq!(
+                        state.leader_age[l],
+                        leader.map(|n| k - n),
+                        "tick {k}: leader"
+                    );
+                }
+            }
+            down += state.up.iter().filter(|u| !**u).count();
+        }
+        assert!(
+            checked > 10_000 && down > 1000 && old > 100,
+            "{checked} {down} {old}"
+        );
+    }
+}

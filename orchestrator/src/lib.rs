@@ -2,24 +2,20 @@
 //! (in process, as one thread per role, or as one OS process per role), writes the outputs
 //! and gives the verdict.
 
+// What a run leaves and shows lives in its own crate; its modules keep their paths here.
+pub use quadswarm_output::{columns, frame, kept, live, monitor, plot, recording};
+
 pub mod battery;
 pub mod bench;
 pub mod cli;
-pub mod columns;
 pub mod conductor;
 pub mod exit;
-pub mod frame;
 pub mod host;
 pub mod hosts;
 pub mod inproc;
-pub mod kept;
-pub mod live;
-pub mod monitor;
 pub mod output;
-pub mod plot;
 pub mod processes;
 pub mod progress;
-pub mod recording;
 pub mod replay;
 pub mod report;
 pub mod roles;

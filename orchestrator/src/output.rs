@@ -607,4 +607,56 @@ mod tests {
             );
         }
     }
+
+    /// The figures of a run draw the same data from its frames as from its `timeseries.csv`
+    /// read back, also once the rows are reduced.
+    #[test]
+    fn figures_from_the_frames_equal_figures_from_the_csv() {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/paper5-calm.toml");
+        let text = std::fs::read_to_string(&file).expect("paper5-calm");
+        let sets = ["duration=25".to_owned(), "check.settle_time=20".to_owned()];
+        let text = quadswarm::config::overrides::apply(&text, &file, &sets).expect("--set");
+        let scenario = quadswarm::Scenario::from_toml(&text, &file).expect("a scenario");
+        let dir = std::env::temp_dir().join(format!("qs-figrec-{}", std::process::id()));
+        let mut swarm = crate::inproc::InProcessSwarm::new(&scenario);
+        let mut monitor = crate::monitor::SwarmMonitor::new(&scenario);
+        let mut csv = RunRecorder::create(&dir, &scenario).expect("csv");
+        let mut figures = crate::plot::FigureRecorder::new(&scenario);
+        let ran = crate::runtime::run_ticks(
+            &scenario,
+            &mut swarm,
+            &mut monitor,
+            &std::sync::atomic::AtomicBool::new(false),
+            |frame, monitor| {
+                csv.record(frame, monitor)?;
+                figures.record(frame, monitor);
+                Ok(())
+            },
+        )
+        .expect("the rows are written");
+        ran.expect("every tick runs");
+        csv.finish(&monitor.finish(true)).expect("summary.json");
+        assert!(
+            figures.rows().width() > 1,
+            "{} rows: not reduced",
+            figures.rows().rows()
+        );
+        let live = crate::plot::data::RunData::from_rows(&dir, scenario.uavs(), figures.rows())
+            .expect("live");
+        let read = crate::plot::data::RunData::load(&dir).expect("from the CSV");
+        let bits = |s: &crate::plot::data::Series| -> Vec<u64> {
+            let mut v: Vec<u64> = s.t.iter().map(|x| x.to_bits()).collect();
+            for i in 1..=scenario.uavs() {
+                for k in 0..crate::plot::data::PER_UAV.len() {
+                    v.extend(s.uav(i, k).iter().map(|x| x.to_bits()));
+                }
+            }
+            v.extend(s.leader.iter().flatten().map(|x| x.to_bits()));
+            v
+        };
+        assert_eq!(bits(&live.lines), bits(&read.lines));
+        assert_eq!(bits(&live.rows), bits(&read.rows));
+        assert_eq!(live.status, read.status);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -299,7 +299,7 @@ impl McapRecorder {
 /// write to it has failed. `Err` when it is to be cut instead ([`cut_and_close`]), with the
 /// failure to finish it if that is why; what is still buffered would land after the cut, so it
 /// is dropped unwritten.
-pub(crate) fn finish_file(
+pub fn finish_file(
     mut writer: mcap::Writer<BufWriter<File>>,
     file: &TickFile,
     when: When,
@@ -325,7 +325,7 @@ pub(crate) fn finish_file(
 }
 
 /// What [`cut_and_close`] left.
-pub(crate) struct Cut {
+pub struct Cut {
     /// The file starts with the MCAP magic (else it is now empty).
     pub magic: bool,
     /// The log time of the last message of the last whole chunk.
@@ -341,7 +341,7 @@ pub(crate) struct Cut {
 /// no summary section, and the magic. The records are walked by their headers (opcode and
 /// length), reading only the times at the start of each chunk, so this is quick however large
 /// the file. A chunk still being written has the writer's placeholder length (all ones).
-pub(crate) fn cut_and_close(path: &Path) -> io::Result<Cut> {
+pub fn cut_and_close(path: &Path) -> io::Result<Cut> {
     let mut file = OpenOptions::new().read(true).write(true).open(path)?;
     let len = file.metadata()?.len();
     let mut r = BufReader::new(&file);
@@ -421,8 +421,7 @@ pub(crate) fn cut_and_close(path: &Path) -> io::Result<Cut> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::inproc::InProcessSwarm;
-    use crate::runtime::{FrameBuffers, SwarmRuntime};
+    use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
 
     /// The tick of every message `bytes` holds, read as a stream from the start; the error,
     /// if the stream does not end cleanly.
@@ -458,13 +457,44 @@ mod tests {
         let scenario = Scenario::from_toml(&text, &file).expect("a scenario");
         let dir = std::env::temp_dir().join(format!("qs-mcap-cut-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        let mut swarm = InProcessSwarm::new(&scenario);
         let mut mcap = McapRecorder::create(&dir, &scenario).expect("run.mcap");
         let (start_ns, every) = (mcap.start_ns, scenario.spec.output.every);
-        let mut buf = FrameBuffers::default();
+        // Frames whose values change every tick, as a flight's do (what a chunk holds depends
+        // on their length, not on the physics).
+        let n = scenario.uavs();
+        let mut states = vec![PlantState::default(); n];
+        let mut commands = vec![Command::default(); n];
+        let mut telemetry = vec![ControllerTelemetry::default(); n];
+        let reference = Reference::default();
+        // Full-length numbers that differ everywhere: a multiplicative congruential stream.
+        let mut x = 0x9E37_79B9_7F4A_7C15_u64;
+        let mut next = || {
+            x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
         for tick in 0..scenario.ticks {
-            swarm.tick(tick, &mut buf).expect("a tick");
-            let frame = buf.frame(tick, scenario.time(tick));
+            for i in 0..n {
+                let s = &mut states[i];
+                s.tick = tick;
+                s.uav = i as u32 + 1;
+                s.position = std::array::from_fn(|_| next());
+                s.velocity = std::array::from_fn(|_| next());
+                s.attitude = std::array::from_fn(|_| next());
+                s.rotor_speeds = std::array::from_fn(|_| next());
+                commands[i].thrust = next();
+                commands[i].torque = std::array::from_fn(|_| next());
+                telemetry[i].chi = std::array::from_fn(|_| next());
+                telemetry[i].theta_hat = std::array::from_fn(|_| next());
+            }
+            let frame = SwarmFrame {
+                tick,
+                t: scenario.time(tick),
+                states: &states,
+                reference: &reference,
+                shared: &[],
+                commands: &commands,
+                telemetry: &telemetry,
+            };
             mcap.record(&frame).expect("recorded");
         }
         mcap.finish().expect("finished");

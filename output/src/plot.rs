@@ -28,11 +28,11 @@
 //! maximum, so peaks survive) and split where a value is NaN or infinite. When 1 % of a linear
 //! panel's values (a start-up spike) would squash the rest into a tenth of its height, the axis
 //! covers the bulk and the panel says so, with the full range. Text uses the embedded DejaVu Sans
-//! (`orchestrator/assets/`), so no system font is needed.
+//! (`output/assets/`), so no system font is needed.
 
-mod data;
+pub mod data;
 pub mod decimate;
-pub(crate) mod draw;
+pub mod draw;
 mod figures;
 pub mod links;
 
@@ -53,7 +53,7 @@ use draw::FONT;
 use figures::{Cx, Figure};
 
 /// The plots' colour of UAV `i` (1-based), so that the 3-D view of `run.mcap` matches them.
-pub(crate) fn palette_rgb(i: usize) -> (u8, u8, u8) {
+pub fn palette_rgb(i: usize) -> (u8, u8, u8) {
     let c = draw::palette(i);
     (c.0, c.1, c.2)
 }
@@ -77,7 +77,7 @@ pub const FIGURES: [&str; 7] = [
 static DEJAVU_SANS: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
 
 /// Registers the embedded font with plotters, once.
-pub(crate) fn register_font() -> Result<()> {
+pub fn register_font() -> Result<()> {
     static DONE: OnceLock<Result<(), String>> = OnceLock::new();
     DONE.get_or_init(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, DEJAVU_SANS)
@@ -126,6 +126,11 @@ impl FigureRecorder {
             crate::columns::row(frame, monitor, &mut self.row);
             self.rows.push(&self.row);
         }
+    }
+
+    /// The rows taken so far, reduced.
+    pub fn rows(&self) -> &Decimator {
+        &self.rows
     }
 
     /// Draws the figures into `<out_dir>/plots/`, with the outcome from
@@ -197,57 +202,6 @@ fn render(fig: Figure, data: &RunData, dir: &Path) -> Result<Vec<PathBuf>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The figures of a run draw the same data from its frames as from its `timeseries.csv`
-    /// read back, also once the rows are reduced.
-    #[test]
-    fn figures_from_the_frames_equal_figures_from_the_csv() {
-        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/paper5-calm.toml");
-        let text = std::fs::read_to_string(&file).expect("paper5-calm");
-        let sets = ["duration=25".to_owned(), "check.settle_time=20".to_owned()];
-        let text = quadswarm::config::overrides::apply(&text, &file, &sets).expect("--set");
-        let scenario = Scenario::from_toml(&text, &file).expect("a scenario");
-        let dir = std::env::temp_dir().join(format!("qs-figrec-{}", std::process::id()));
-        let mut swarm = crate::inproc::InProcessSwarm::new(&scenario);
-        let mut monitor = SwarmMonitor::new(&scenario);
-        let mut csv = crate::output::RunRecorder::create(&dir, &scenario).expect("csv");
-        let mut figures = FigureRecorder::new(&scenario);
-        let ran = crate::runtime::run_ticks(
-            &scenario,
-            &mut swarm,
-            &mut monitor,
-            &std::sync::atomic::AtomicBool::new(false),
-            |frame, monitor| {
-                csv.record(frame, monitor)?;
-                figures.record(frame, monitor);
-                Ok(())
-            },
-        )
-        .expect("the rows are written");
-        ran.expect("every tick runs");
-        csv.finish(&monitor.finish(true)).expect("summary.json");
-        assert!(
-            figures.rows.width() > 1,
-            "{} rows: not reduced",
-            figures.rows.rows()
-        );
-        let live = RunData::from_rows(&dir, scenario.uavs(), &figures.rows).expect("live");
-        let read = RunData::load(&dir).expect("from the CSV");
-        let bits = |s: &data::Series| -> Vec<u64> {
-            let mut v: Vec<u64> = s.t.iter().map(|x| x.to_bits()).collect();
-            for i in 1..=scenario.uavs() {
-                for k in 0..data::PER_UAV.len() {
-                    v.extend(s.uav(i, k).iter().map(|x| x.to_bits()));
-                }
-            }
-            v.extend(s.leader.iter().flatten().map(|x| x.to_bits()));
-            v
-        };
-        assert_eq!(bits(&live.lines), bits(&read.lines));
-        assert_eq!(bits(&live.rows), bits(&read.rows));
-        assert_eq!(live.status, read.status);
-        let _ = std::fs::remove_dir_all(&dir);
-    }
 
     #[test]
     fn the_figure_list_matches_what_is_drawn() {
