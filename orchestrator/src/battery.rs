@@ -682,15 +682,8 @@ pub fn targets_met(results: &[CaseResult]) -> bool {
 pub fn markdown(spec: &BatterySpec, results: &[CaseResult]) -> String {
     let mut md = header(spec, results.len());
     md.push_str(&targets(results));
-    let by_class: Vec<(String, Vec<&CaseResult>)> = GraphKind::ALL
-        .iter()
-        .flat_map(|&g| DISTURBANCES.iter().map(move |&d| (g, d)))
-        .map(|(g, d)| {
-            let label = format!("{g}, {}", disturbance_label(d));
-            (label, pick(results, |c| c.graph == g && c.disturbance == d))
-        })
-        .chain([("all".to_string(), results.iter().collect())])
-        .collect();
+    let mut by_class = by_graph(results, |_| true);
+    by_class.push(("all".to_string(), results.iter().collect()));
     md.push_str(&table("By graph and disturbance", "class", &by_class));
     let by_disturbance: Vec<_> = DISTURBANCES
         .iter()
@@ -780,18 +773,7 @@ fn speed_tables(results: &[CaseResult]) -> String {
         &by_acceleration,
     ));
     for (k, b) in SPEED_BUCKETS.iter().enumerate() {
-        let rows: Vec<_> = GraphKind::ALL
-            .iter()
-            .flat_map(|&g| DISTURBANCES.iter().map(move |&d| (g, d)))
-            .map(|(g, d)| {
-                (
-                    format!("{g}, {}", disturbance_label(d)),
-                    pick(results, |c| {
-                        c.speed_bucket() == Some(k) && c.graph == g && c.disturbance == d
-                    }),
-                )
-            })
-            .collect();
+        let rows = by_graph(results, |c| c.speed_bucket() == Some(k));
         md.push_str(&table(
             &format!("Leader speed {}", band_label(*b, "m/s")),
             "class",
@@ -803,6 +785,24 @@ fn speed_tables(results: &[CaseResult]) -> String {
 
 fn pick(results: &[CaseResult], keep: impl Fn(&BatteryCase) -> bool) -> Vec<&CaseResult> {
     results.iter().filter(|r| keep(&r.case)).collect()
+}
+
+/// A table's rows, one per graph and disturbance (`ring, calm`, ...), of the cases `keep`
+/// takes.
+fn by_graph(
+    results: &[CaseResult],
+    keep: impl Fn(&BatteryCase) -> bool,
+) -> Vec<(String, Vec<&CaseResult>)> {
+    GraphKind::ALL
+        .iter()
+        .flat_map(|&g| DISTURBANCES.iter().map(move |&d| (g, d)))
+        .map(|(g, d)| {
+            (
+                format!("{g}, {}", disturbance_label(d)),
+                pick(results, |c| c.graph == g && c.disturbance == d && keep(c)),
+            )
+        })
+        .collect()
 }
 
 fn header(spec: &BatterySpec, cases: usize) -> String {

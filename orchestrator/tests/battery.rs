@@ -211,29 +211,25 @@ fn a_csv_command_rebuilds_its_case() {
     assert_eq!(text(&r.stdout), generate(&spec).expect("generates"));
 }
 
-/// Runs a 20-case, 2 s battery into `out`; its exit code is 0 or 2, never an error.
-fn small_battery(out: &Path, jobs: &str) -> Output {
+/// Runs `quadswarm battery` with `args`, 2 s a case, into `out`; its exit code is 0 (the
+/// targets met) or 3 (missed), never an error.
+fn short_battery(out: &Path, args: &[&str]) -> Output {
     let out_s = out.display().to_string();
-    let r = quadswarm(&[
-        "battery",
-        "--count",
-        "20",
-        "--duration",
-        "2",
-        "--seed",
-        "3",
-        "--jobs",
-        jobs,
-        "--out",
-        &out_s,
-    ]);
+    let mut all = vec!["battery", "--duration", "2", "--out", &out_s];
+    all.extend_from_slice(args);
+    let r = quadswarm(&all);
     assert!(
         matches!(r.status.code(), Some(0 | 3)),
-        "--jobs {jobs}: {:?}\n{}",
+        "{args:?}: {:?}\n{}",
         r.status,
         text(&r.stderr)
     );
     r
+}
+
+/// A 20-case battery of seed 3 on `jobs` threads.
+fn small_battery(out: &Path, jobs: &str) -> Output {
+    short_battery(out, &["--count", "20", "--seed", "3", "--jobs", jobs])
 }
 
 /// The numbers of a table row `| label | cases | converged | not converged | diverged | ...`.
@@ -417,23 +413,7 @@ fn the_recommended_controller_meets_the_targets_on_a_sample() {
 #[test]
 fn a_small_link_battery_adds_up_by_link_class() {
     let out = scratch("links");
-    let out_s = out.display().to_string();
-    let r = quadswarm(&[
-        "battery",
-        "--links",
-        "--count",
-        "40",
-        "--duration",
-        "2",
-        "--out",
-        &out_s,
-    ]);
-    assert!(
-        matches!(r.status.code(), Some(0 | 3)),
-        "{:?}\n{}",
-        r.status,
-        text(&r.stderr)
-    );
+    short_battery(&out, &["--links", "--count", "40"]);
     let md = std::fs::read_to_string(out.join("battery.md")).expect("battery.md");
     assert!(md.contains("--links"), "the header names the flag");
     let classes = [

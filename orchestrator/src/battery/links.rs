@@ -8,7 +8,7 @@
 
 use std::fmt::Write as _;
 
-use quadswarm::generate::{GenerateSpec, GraphKind};
+use quadswarm::generate::GenerateSpec;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -168,18 +168,7 @@ pub fn tables(results: &[CaseResult]) -> String {
     }
     let mut md = table("By link class", "links", &by_class);
     for class in LinkClass::ALL {
-        let rows: Vec<_> = GraphKind::ALL
-            .iter()
-            .flat_map(|&g| DISTURBANCES.iter().map(move |&d| (g, d)))
-            .map(|(g, d)| {
-                (
-                    format!("{g}, {}", disturbance_label(d)),
-                    pick(results, |c| {
-                        class_of(c) == Some(class) && c.graph == g && c.disturbance == d
-                    }),
-                )
-            })
-            .collect();
+        let rows = super::by_graph(results, |c| class_of(c) == Some(class));
         md.push_str(&table(
             &format!("Links: {}, by graph", class.describe()),
             "class",
