@@ -345,7 +345,7 @@ struct Seen {
 }
 
 /// While the run of `out` flies: every shared memory segment of it, on both hosts, is 0600
-/// and its folders (each host's iceoryx2 root, the host's run folder, the output folder) are
+/// (or 0200 while iceoryx2 initialises it) and its folders (each host's iceoryx2 root, the host's run folder, the output folder) are
 /// 0700.
 fn owner_only_while_it_runs(out: &Path, host_dir: &Path) -> Seen {
     use std::os::unix::fs::MetadataExt;
@@ -371,7 +371,14 @@ fn owner_only_while_it_runs(out: &Path, host_dir: &Path) -> Seen {
                     continue;
                 }
                 if let Ok(m) = e.metadata() {
-                    assert_eq!(m.mode() & 0o777, 0o600, "{}", e.path().display());
+                    // Owner-only. iceoryx2 creates a segment write-only (0200) and opens it
+                    // to its owner's reads (0600) once it is initialised, so either is seen.
+                    let mode = m.mode() & 0o777;
+                    assert!(
+                        mode == 0o600 || mode == 0o200,
+                        "{} is {mode:o}",
+                        e.path().display()
+                    );
                     seen.shm += 1;
                 }
             }
