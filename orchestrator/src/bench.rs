@@ -52,6 +52,8 @@ pub struct BenchOptions {
 
 /// A process run of the bench.
 struct ProcessRun {
+    /// From the first spawn until every process had joined the swarm.
+    startup: Duration,
     wall: Duration,
     tick_ns: hdrhistogram::Histogram<u64>,
     usage: Vec<(String, ProcUsage)>,
@@ -130,7 +132,9 @@ fn process_run(
         grant_cap: Some(opts.ticks),
         deploy: opts.deploy.clone(),
     };
+    let started = Instant::now();
     let mut swarm = ProcessSwarm::start(scenario, config, out, popts, opts.interrupted.clone())?;
+    let startup = started.elapsed();
     if opts.hops {
         latency::enable();
     }
@@ -177,6 +181,7 @@ fn process_run(
         .map(|((name, a), (_, b))| (name, a.since(&b)))
         .collect();
     Ok(ProcessRun {
+        startup,
         wall,
         tick_ns,
         usage,

@@ -356,6 +356,14 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
     ) {
         init_role_logging();
     }
+    if matches!(
+        cli.command,
+        Some(
+            Command::Agent(_) | Command::Plant(_) | Command::Leader(_) | Command::BenchPong { .. }
+        )
+    ) {
+        crate::processes::die_with_parent()?;
+    }
     match cli.command.unwrap_or(Command::Run(RunArgs::default())) {
         Command::Agent(a) => role(crate::roles::agent::run(a)),
         Command::Plant(a) => role(crate::roles::plant::run(a)),

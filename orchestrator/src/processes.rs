@@ -291,6 +291,8 @@ impl ProcessSwarm {
                 None
             } else {
                 tracing::info!("spawn {line}");
+                let wrapped = swarm.sup.opts.wrap.iter().any(|(w, _)| *w == id);
+                let spawn = if wrapped { spawn_wrapped } else { spawn };
                 Some(
                     spawn(&words, &log)
                         .with_context(|| format!("cannot start {id} ({})", words[0]))?,
@@ -609,9 +611,29 @@ impl Supervisor {
     }
 }
 
+/// The variable that tells a spawned role the orchestrator's pid, so that it dies with it
+/// ([`die_with_parent`]).
+const PARENT_PID_VAR: &str = "QUADSWARM_PARENT_PID";
+
 /// Spawns one role with its output into `log`. The child gets SIGKILL when the orchestrator
 /// dies (PR_SET_PDEATHSIG), however it dies, so no role outlives its run.
+///
+/// A role sets that up itself, first thing ([`die_with_parent`]): a spawn without code to run
+/// between fork and exec is a `posix_spawn` (a vfork), where a fork would copy the page
+/// tables of every shared memory segment the orchestrator has mapped, once per child, and
+/// unmap them again at the exec: that was most of the start-up of a large swarm. A role under
+/// a wrapper (`--wrap`) is not the spawned process; there the wrapper gets the signal, set
+/// between fork and exec as before.
 pub(crate) fn spawn(words: &[String], log: &Path) -> Result<Child> {
+    spawn_as(words, log, false)
+}
+
+/// [`spawn`] for a command that is a wrapper around the role (`--wrap`).
+pub(crate) fn spawn_wrapped(words: &[String], log: &Path) -> Result<Child> {
+    spawn_as(words, log, true)
+}
+
+fn spawn_as(words: &[String], log: &Path, wrapped: bool) -> Result<Child> {
     let file = File::create(log).with_context(|| format!("cannot create {}", log.display()))?;
     let parent = std::process::id() as libc::pid_t;
     let mut cmd = Process::new(&words[0]);
@@ -622,6 +644,11 @@ pub(crate) fn spawn(words: &[String], log: &Path) -> Result<Child> {
         .stdin(Stdio::null())
         .stdout(file.try_clone()?)
         .stderr(file);
+    if !wrapped {
+        cmd.env(PARENT_PID_VAR, parent.to_string());
+        return Ok(cmd.spawn()?);
+    }
+    cmd.env_remove(PARENT_PID_VAR);
     // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid, kill).
     unsafe {
         cmd.pre_exec(move || {
@@ -636,6 +663,29 @@ pub(crate) fn spawn(words: &[String], log: &Path) -> Result<Child> {
         });
     }
     Ok(cmd.spawn()?)
+}
+
+/// In a role spawned by an orchestrator or a host ([`spawn`]): asks for SIGKILL when that
+/// parent dies, and exits at once if it is gone already. A role started by hand has no such
+/// parent and is left alone.
+pub(crate) fn die_with_parent() -> Result<()> {
+    let Some(value) = std::env::var_os(PARENT_PID_VAR) else {
+        return Ok(());
+    };
+    let parent: libc::pid_t = value
+        .to_str()
+        .and_then(|v| v.parse().ok())
+        .with_context(|| format!("{PARENT_PID_VAR} is not a process id: {value:?}"))?;
+    // SAFETY: prctl and getppid have no memory preconditions.
+    unsafe {
+        if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL as libc::c_ulong) != 0 {
+            return Err(std::io::Error::last_os_error()).context("cannot set PR_SET_PDEATHSIG");
+        }
+        if libc::getppid() != parent {
+            bail!("the process that started this role (pid {parent}) is gone");
+        }
+    }
+    Ok(())
 }
 
 /// "was killed by SIGKILL", "exited with code 1".

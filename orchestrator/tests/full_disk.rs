@@ -110,7 +110,7 @@ fn run(args: &[&str], env: &[(&str, &str)]) -> (u32, Output) {
     (pid, child.wait_with_output().expect("quadswarm ends"))
 }
 
-/// Files in /dev/shm and run folders under /tmp/quadswarm of the runs of the orchestrator
+/// Files in /dev/shm and run folders under the iceoryx2 root base of the runs of the orchestrator
 /// `pid` (a run id starts with its orchestrator's pid).
 fn leftovers_of(pid: u32) -> Vec<PathBuf> {
     let matching = |dir: &str, prefix: String| -> Vec<PathBuf> {
@@ -124,7 +124,10 @@ fn leftovers_of(pid: u32) -> Vec<PathBuf> {
             .unwrap_or_default()
     };
     let mut left = matching("/dev/shm", format!("qs{pid}-"));
-    left.extend(matching("/tmp/quadswarm", format!("{pid}-")));
+    left.extend(matching(
+        quadswarm_runtime::iceoryx::ROOT_BASE,
+        format!("{pid}-"),
+    ));
     left
 }
 

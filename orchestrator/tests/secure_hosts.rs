@@ -384,8 +384,8 @@ fn owner_only_while_it_runs(out: &Path, host_dir: &Path) -> Seen {
             }
         }
         for d in [
-            PathBuf::from(format!("/tmp/quadswarm/{id}")),
-            PathBuf::from(format!("/tmp/quadswarm/{id}-h1")),
+            Path::new(quadswarm_runtime::iceoryx::ROOT_BASE).join(&id),
+            Path::new(quadswarm_runtime::iceoryx::ROOT_BASE).join(format!("{id}-h1")),
             host_dir.join(&id),
             out.to_path_buf(),
         ] {

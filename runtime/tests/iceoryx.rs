@@ -438,7 +438,7 @@ fn run_id_validation() {
     }
     let ns = RunNamespace::new("x1").unwrap();
     assert_eq!(ns.prefix(), "qsx1_");
-    assert_eq!(ns.root_path().to_str(), Some("/tmp/quadswarm/x1/"));
+    assert_eq!(ns.root_path().to_str(), Some("/dev/shm/quadswarm/x1/"));
 }
 
 /// Run id of the helper process of [`sigterm_kills_a_blocked_wait`].
@@ -505,4 +505,43 @@ fn sigterm_kills_a_blocked_wait() {
     let report = ns.cleanup().unwrap();
     eprintln!("after SIGTERM: {report:?}");
     assert!(ns.leftovers().is_empty(), "{:?}", ns.leftovers());
+}
+
+/// A process killed with SIGKILL and started again under the same name takes its dead
+/// predecessor's inbox and ports (each inbox has one listener: without the dead process's
+/// removal the second start would be refused).
+#[test]
+fn a_process_killed_and_started_again_takes_its_place() {
+    let ns = NsGuard::new("restart");
+    let mut child = Process::new(std::env::current_exe().unwrap())
+        .args(["sigterm_child", "--exact", "--ignored", "--nocapture"])
+        .env(CHILD_ENV, ns.run_id())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let ready = lines.any(|l| l.is_ok_and(|l| l.contains("READY")));
+    assert!(ready, "child never became ready");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let again = Endpoint::new(&ns, "child", sizing()).expect("the restarted process's endpoint");
+    let inlet = again
+        .subscriber::<Command>("cmd/0")
+        .expect("the restarted process's subscriber");
+    let sender = Endpoint::new(&ns, "sender", sizing()).unwrap();
+    let outlet = sender.publisher::<Command>("cmd/0", &["child"]).unwrap();
+    wait_until("the subscriber", || outlet.subscriber_count() == 1);
+    let cmd = Command {
+        tick: 7,
+        ..Default::default()
+    };
+    outlet.send(cmd).unwrap();
+    let got = recv_one(
+        &again,
+        &inlet,
+        WaitStrategy::Block,
+        "command to the restarted process",
+    );
+    assert_eq!(got.tick, 7);
 }

@@ -71,8 +71,12 @@ pub struct BenchReport {
     pub ticks: u64,
     pub dt_s: f64,
     pub wait: String,
+    /// Starting the processes, until every one had joined the swarm.
+    pub startup_s: f64,
     pub wall_s: f64,
     pub ticks_per_s: f64,
+    /// Wall time per tick over the UAVs: flat if a tick's cost is linear in N.
+    pub us_per_uav_tick: f64,
     pub real_time_factor: f64,
     /// Wall time per tick at the orchestrator, each grant stride's shared out over its ticks.
     pub tick: Quantiles,
@@ -121,8 +125,10 @@ pub(super) fn build(
         ticks: opts.ticks,
         dt_s: scenario.dt(),
         wait: opts.wait.to_string(),
+        startup_s: run.startup.as_secs_f64(),
         wall_s: wall,
         ticks_per_s: ticks / wall,
+        us_per_uav_tick: wall * 1e6 / ticks / scenario.uavs() as f64,
         real_time_factor: ticks * scenario.dt() / wall,
         tick: Quantiles::of(&run.tick_ns),
         hops: run
@@ -154,10 +160,13 @@ impl fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "  {:.0} ticks/s ({:.1}x real time), {:.3} s wall; identical to in process: {}",
+            "  {:.0} ticks/s ({:.1}x real time, {:.2} us per UAV-tick), {:.3} s wall after {:.2} s \
+             of start-up; identical to in process: {}",
             self.ticks_per_s,
             self.real_time_factor,
+            self.us_per_uav_tick,
             self.wall_s,
+            self.startup_s,
             if self.identical_to_inproc {
                 "yes"
             } else {

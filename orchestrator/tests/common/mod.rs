@@ -79,7 +79,7 @@ pub fn leftovers(id: &str) -> Vec<PathBuf> {
                 .collect()
         })
         .unwrap_or_default();
-    let root = Path::new("/tmp/quadswarm").join(id);
+    let root = Path::new(quadswarm_runtime::iceoryx::ROOT_BASE).join(id);
     if root.exists() {
         out.push(root);
     }

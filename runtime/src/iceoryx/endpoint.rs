@@ -146,15 +146,17 @@ impl Endpoint {
             );
         }
         let inbox = inbox_name(process_name);
-        let inbox_service =
-            open_event(&node, process_name, &inbox, &sizing, &limits, process_name)?;
-        let listener = inbox_service.listener_builder().create().map_err(|e| {
-            service_error(
-                process_name,
-                &inbox,
-                "create inbox listener (is the process name used twice?)",
-                e,
-            )
+        let (inbox_service, listener) = after_dead_processes(&node, || {
+            let service = open_event(&node, process_name, &inbox, &sizing, &limits, process_name)?;
+            let listener = service.listener_builder().create().map_err(|e| {
+                service_error(
+                    process_name,
+                    &inbox,
+                    "create inbox listener (is the process name used twice?)",
+                    e,
+                )
+            })?;
+            Ok((service, listener))
         })?;
         Ok(Self {
             listener,
@@ -190,17 +192,20 @@ impl Endpoint {
     /// [`Outlet::send`] then notifies the inboxes of the processes named in `wake`
     /// (their [`Endpoint`] names; they need not exist yet).
     pub fn publisher<T: Message>(&self, service: &str, wake: &[&str]) -> Result<Outlet<T>> {
-        let factory = self.open_pubsub::<T>(service)?;
-        let publisher = factory
-            .publisher_builder()
-            // With safe overflow off, a full subscriber buffer means a receiver is more than
-            // `buffer_size` ticks behind (or dead): a lockstep violation. Do not block (the
-            // receiver may be waiting for us) and do not drop silently: deliver to everyone
-            // else and report it (`SendError::UnableToDeliver`).
-            .backpressure_strategy(BackpressureStrategy::DiscardData)
-            .set_backpressure_handler(|_| BackpressureAction::DiscardDataAndFail)
-            .create()
-            .map_err(|e| service_error(&self.name, service, "create publisher", e))?;
+        let (factory, publisher) = after_dead_processes(&self.node, || {
+            let factory = self.open_pubsub::<T>(service)?;
+            let publisher = factory
+                .publisher_builder()
+                // With safe overflow off, a full subscriber buffer means a receiver is more
+                // than `buffer_size` ticks behind (or dead): a lockstep violation. Do not block
+                // (the receiver may be waiting for us) and do not drop silently: deliver to
+                // everyone else and report it (`SendError::UnableToDeliver`).
+                .backpressure_strategy(BackpressureStrategy::DiscardData)
+                .set_backpressure_handler(|_| BackpressureAction::DiscardDataAndFail)
+                .create()
+                .map_err(|e| service_error(&self.name, service, "create publisher", e))?;
+            Ok((factory, publisher))
+        })?;
         let mut targets: Vec<Rc<Wake>> = Vec::with_capacity(wake.len());
         for receiver in wake {
             let w = self.wake_for(receiver)?;
@@ -221,11 +226,14 @@ impl Endpoint {
     /// publishers send after it was created (no history); use
     /// [`Outlet::subscriber_count`] as a start-up barrier.
     pub fn subscriber<T: Message>(&self, service: &str) -> Result<Inlet<T>> {
-        let factory = self.open_pubsub::<T>(service)?;
-        let subscriber = factory
-            .subscriber_builder()
-            .create()
-            .map_err(|e| service_error(&self.name, service, "create subscriber", e))?;
+        let (factory, subscriber) = after_dead_processes(&self.node, || {
+            let factory = self.open_pubsub::<T>(service)?;
+            let subscriber = factory
+                .subscriber_builder()
+                .create()
+                .map_err(|e| service_error(&self.name, service, "create subscriber", e))?;
+            Ok((factory, subscriber))
+        })?;
         Ok(Inlet {
             subscriber,
             factory,
@@ -391,18 +399,21 @@ impl Endpoint {
             return Ok(Rc::clone(w));
         }
         let inbox = inbox_name(receiver);
-        let service = open_event(
-            &self.node,
-            &self.name,
-            &inbox,
-            &self.sizing,
-            &self.limits,
-            receiver,
-        )?;
-        let notifier = service
-            .notifier_builder()
-            .create()
-            .map_err(|e| service_error(&self.name, &inbox, "create notifier", e))?;
+        let (service, notifier) = after_dead_processes(&self.node, || {
+            let service = open_event(
+                &self.node,
+                &self.name,
+                &inbox,
+                &self.sizing,
+                &self.limits,
+                receiver,
+            )?;
+            let notifier = service
+                .notifier_builder()
+                .create()
+                .map_err(|e| service_error(&self.name, &inbox, "create notifier", e))?;
+            Ok((service, notifier))
+        })?;
         let w = Rc::new(Wake {
             notifier,
             _service: service,
@@ -420,6 +431,32 @@ impl Endpoint {
             name: service.to_owned(),
             reason: format!("not a valid service name: {e:?}"),
         })
+    }
+}
+
+/// Runs `open` (a service and a port on it), and once more if it failed and a dead process of
+/// the run held a place in it: a process killed and started again (by hand, under a
+/// debugger) takes its dead predecessor's ports.
+///
+/// iceoryx2 can look for dead processes at every node creation and service opening; each
+/// look opens the files of every node of the run, so a swarm of 2N + 1 processes made
+/// O(N^2) file operations to start (a ring of 256 UAVs spent 40 of its 59 s of start-up on
+/// them). The namespace turns those looks off (`RunNamespace::iceoryx_config`); this is the
+/// one left, where it is needed.
+fn after_dead_processes<T>(node: &Node<Svc>, mut open: impl FnMut() -> Result<T>) -> Result<T> {
+    match open() {
+        Ok(v) => Ok(v),
+        Err(e) => {
+            let cleaned = node.try_cleanup_dead_nodes();
+            if cleaned.cleanups == 0 {
+                return Err(e);
+            }
+            tracing::info!(
+                processes = cleaned.cleanups,
+                "removed what dead processes of this run held, and tried again: {e}"
+            );
+            open()
+        }
     }
 }
 

@@ -25,8 +25,11 @@ use iceoryx2::prelude::{Path as IoxPath, SemanticString};
 
 use crate::error::{Result, TransportError};
 
-/// Directory under which every run has its root directory.
-pub const ROOT_BASE: &str = "/tmp/quadswarm";
+/// Directory under which every run has its root directory: iceoryx2's static service files,
+/// node files and locks. On tmpfs beside the segments: on a disk's file system (ext4 here)
+/// creating and deleting the thousands of files of a large swarm was most of its start-up
+/// (a ring of 256 UAVs started in 13.6 s with the root under /tmp, 5.9 s on tmpfs).
+pub const ROOT_BASE: &str = "/dev/shm/quadswarm";
 /// Where Linux keeps POSIX shared memory.
 const SHM_DIR: &str = "/dev/shm";
 /// How iceoryx2 0.10 ends the name of a prefix's management segment (its node counter).
@@ -42,7 +45,7 @@ const UNOWNED_MIN_AGE: Duration = Duration::from_secs(60);
 /// with our root and prefix, and a Unix socket path must fit in 108 bytes.
 pub const MAX_RUN_ID_LEN: usize = 20;
 
-/// The namespace of one run: root path `/tmp/quadswarm/<run_id>/` and file prefix
+/// The namespace of one run: root path `/dev/shm/quadswarm/<run_id>/` and file prefix
 /// `qs<run_id>_`.
 ///
 /// A run id is 1 to [`MAX_RUN_ID_LEN`] characters from `[A-Za-z0-9-]`. `_` is not allowed:
@@ -109,7 +112,7 @@ impl RunNamespace {
         &self.run_id
     }
 
-    /// `/tmp/quadswarm/<run_id>/` (with the trailing slash iceoryx2 wants).
+    /// `/dev/shm/quadswarm/<run_id>/` (with the trailing slash iceoryx2 wants).
     pub fn root_path(&self) -> PathBuf {
         PathBuf::from(format!("{ROOT_BASE}/{}/", self.run_id))
     }
@@ -129,11 +132,14 @@ impl RunNamespace {
         let root = IoxPath::new(root.to_string_lossy().as_bytes())
             .map_err(|e| format!("root path not accepted by iceoryx2: {e:?}"))?;
         cfg.global.set_root_path(&root);
-        // Defaults, spelled out: a process restarted after kill -9 cleans up after its dead
-        // predecessor.
-        cfg.global.node.cleanup_dead_nodes_on_creation = true;
-        cfg.global.node.cleanup_dead_nodes_on_destruction = true;
-        cfg.global.service.cleanup_dead_nodes_on_open = true;
+        // No look for dead processes at every node and service: each opens the files of every
+        // node of the run, O(N^2) at the start of a swarm. A process restarted after kill -9
+        // still takes its dead predecessor's ports: the endpoint looks once, when a port
+        // cannot be had (`endpoint::after_dead_processes`); the orchestrator removes the
+        // whole namespace at the end of the run.
+        cfg.global.node.cleanup_dead_nodes_on_creation = false;
+        cfg.global.node.cleanup_dead_nodes_on_destruction = false;
+        cfg.global.service.cleanup_dead_nodes_on_open = false;
         Ok(cfg)
     }
 
@@ -304,12 +310,18 @@ impl RunNamespace {
     pub fn restrict_shared_memory(&self) -> io::Result<usize> {
         use std::os::unix::fs::PermissionsExt;
         let mut changed = 0;
-        // Only the management segment is looked at: the others are 0600 already, and a large
-        // swarm has thousands of them for every process to stat at its start.
-        for path in self.shm_files()? {
-            if !path.to_string_lossy().ends_with(GLOBAL_MGMT_SUFFIX) {
+        // Only the management segment is looked at, by its name: the others are 0600 already,
+        // and a large swarm has thousands of them for every process to stat (or to sort) at
+        // its start.
+        let prefix = self.prefix();
+        for entry in std::fs::read_dir(SHM_DIR)? {
+            let entry = entry?;
+            let name = entry.file_name();
+            let Some(name) = name.to_str() else { continue };
+            if !(name.starts_with(&prefix) && name.ends_with(GLOBAL_MGMT_SUFFIX)) {
                 continue;
             }
+            let path = entry.path();
             let Ok(meta) = std::fs::metadata(&path) else {
                 continue; // removed meanwhile
             };
