@@ -89,10 +89,43 @@ impl AlphaArgs<'_> {
     }
 }
 
+/// The sines and cosines of roll and pitch that the coupling (29) and its Jacobian read: one
+/// step of the attitude loop needs them five times for the same angles, and `sin_cos` was a
+/// fifth of a step's time.
+#[derive(Debug, Clone, Copy)]
+pub struct RollPitchTrig {
+    sphi: f64,
+    cphi: f64,
+    sth: f64,
+    cth: f64,
+}
+
+impl RollPitchTrig {
+    pub fn of(m: [f64; 3]) -> Self {
+        let (sphi, cphi) = m[0].sin_cos();
+        let (sth, cth) = m[1].sin_cos();
+        Self {
+            sphi,
+            cphi,
+            sth,
+            cth,
+        }
+    }
+}
+
 /// The kinematic coupling `f_i` of (29): `m' = n + f(m, n) + w_m`.
 pub fn kinematic_coupling(m: [f64; 3], n: [f64; 3]) -> [f64; 3] {
-    let (sphi, cphi) = m[0].sin_cos();
-    let (sth, cth) = m[1].sin_cos();
+    kinematic_coupling_at(&RollPitchTrig::of(m), n)
+}
+
+/// [`kinematic_coupling`] from the angles' sines and cosines.
+pub fn kinematic_coupling_at(trig: &RollPitchTrig, n: [f64; 3]) -> [f64; 3] {
+    let RollPitchTrig {
+        sphi,
+        cphi,
+        sth,
+        cth,
+    } = *trig;
     let tth = sth / cth;
     [
         tth * sphi * n[1] + tth * cphi * n[2],
@@ -103,8 +136,17 @@ pub fn kinematic_coupling(m: [f64; 3], n: [f64; 3]) -> [f64; 3] {
 
 /// Jacobian `d f_l / d m_k` (rows `l`, columns `k`; `f` does not depend on `psi`).
 pub fn kinematic_coupling_jacobian(m: [f64; 3], n: [f64; 3]) -> [[f64; 3]; 3] {
-    let (sphi, cphi) = m[0].sin_cos();
-    let (sth, cth) = m[1].sin_cos();
+    kinematic_coupling_jacobian_at(&RollPitchTrig::of(m), n)
+}
+
+/// [`kinematic_coupling_jacobian`] from the angles' sines and cosines.
+pub fn kinematic_coupling_jacobian_at(trig: &RollPitchTrig, n: [f64; 3]) -> [[f64; 3]; 3] {
+    let RollPitchTrig {
+        sphi,
+        cphi,
+        sth,
+        cth,
+    } = *trig;
     let tth = sth / cth;
     let sec2 = 1.0 / (cth * cth);
     let a = sphi * n[1] + cphi * n[2];
@@ -151,8 +193,12 @@ impl BetaArgs {
 
     /// `beta_i` (34).
     pub fn beta(&self) -> [f64; 3] {
+        self.beta_with(&kinematic_coupling(self.m, self.n))
+    }
+
+    /// [`beta`](Self::beta) with the coupling `f = kinematic_coupling(m, n)` given.
+    pub fn beta_with(&self, f: &[f64; 3]) -> [f64; 3] {
         let eps = self.eps();
-        let f = kinematic_coupling(self.m, self.n);
         std::array::from_fn(|l| {
             -self.k_m * eps[l] - f[l] - smooth_sign(eps[l], self.delta) * self.mu_m[l]
                 + self.feedforward[l]
@@ -160,8 +206,13 @@ impl BetaArgs {
     }
 
     pub fn partials(&self, l: usize) -> BetaPartials {
+        self.partials_with(l, &kinematic_coupling_jacobian(self.m, self.n))
+    }
+
+    /// [`partials`](Self::partials) with the coupling's Jacobian
+    /// `jf = kinematic_coupling_jacobian(m, n)` given.
+    pub fn partials_with(&self, l: usize, jf: &[[f64; 3]; 3]) -> BetaPartials {
         let eps = self.eps()[l];
-        let jf = kinematic_coupling_jacobian(self.m, self.n);
         let d_eps = -self.k_m - self.mu_m[l] * smooth_sign_dx(eps, self.delta);
         BetaPartials {
             m: std::array::from_fn(|k| -jf[l][k] + if k == l { d_eps } else { 0.0 }),

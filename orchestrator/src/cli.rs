@@ -155,6 +155,10 @@ pub struct RunArgs {
     /// Run the whole swarm inside this process instead of one process per role.
     #[arg(long, conflicts_with = "threads")]
     pub inproc: bool,
+    /// With --inproc: step the UAVs of each tick on this many cores, the same bits on any
+    /// number (default: every core from 24 UAVs up, one below)
+    #[arg(long, value_name = "N", requires = "inproc", value_parser = clap::value_parser!(u16).range(1..))]
+    pub cores: Option<u16>,
     /// Run every role as a thread of this process, in the same lockstep as the processes but
     /// over the in-process transport instead of shared memory.
     #[arg(long)]
@@ -261,6 +265,7 @@ impl Default for RunArgs {
         Self {
             config: None,
             inproc: false,
+            cores: None,
             threads: false,
             deploy: None,
             keys: None,
@@ -525,8 +530,15 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         if let Some((id, f)) = args.inject.iter().find(|(_, f)| f.kind != FaultKind::Nan) {
             anyhow::bail!("--inject {f} for {id}: only nan faults exist in process");
         }
-        let mut swarm = crate::inproc::InProcessSwarm::with_faults(&scenario, &args.inject)?;
-        crate::runtime::drive_until(&scenario, &mut swarm, &out, &outputs, show, &interrupted)
+        let cores = args.cores.map_or_else(
+            || crate::inproc::default_cores(scenario.uavs()),
+            usize::from,
+        );
+        let swarm = crate::inproc::InProcessSwarm::with_faults(&scenario, &args.inject)?;
+        let mut swarm = swarm.in_parallel(cores > 1);
+        crate::inproc::on_cores(cores, || {
+            crate::runtime::drive_until(&scenario, &mut swarm, &out, &outputs, show, &interrupted)
+        })?
     } else if args.threads {
         let watchdog = Duration::from_secs_f64(args.watchdog.max(0.1));
         crate::threads::ThreadSwarm::start(

@@ -2,30 +2,70 @@
 //! (docs/model.md §9.1): plants report, the leader publishes, agents share, agents command,
 //! plants integrate. Each agent reads what the run's wiring gives it, as over a transport.
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use quadswarm::Scenario;
 use quadswarm::fault::{Fault, FaultKind};
-use quadswarm::messages::{Reference, SharedData};
+use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
 use quadswarm::wiring::{ProcessId, Wiring};
-use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
+use quadswarm_agent::{Agent, AgentConfig, AgentError, AgentInputs};
 use quadswarm_leader::VirtualLeader;
 use quadswarm_plant::QuadrotorPlant;
+use rayon::prelude::*;
 
 use crate::runtime::{FrameBuffers, SwarmRuntime};
+
+/// The swarm size from which `run --inproc` steps the UAVs on every core unless told
+/// otherwise: below it a tick's math (about 1 us per UAV) is too short to share out, since
+/// handing half a tick to another core costs a few microseconds (BENCHMARKS.md, "In process
+/// on every core").
+pub const EVERY_CORE_FROM_UAVS: usize = 24;
+
+/// The cores `run --inproc` uses for `uavs` UAVs when `--cores` is not given.
+pub fn default_cores(uavs: usize) -> usize {
+    if uavs >= EVERY_CORE_FROM_UAVS {
+        std::thread::available_parallelism().map_or(1, usize::from)
+    } else {
+        1
+    }
+}
+
+/// Runs `f` with the swarms it ticks stepped on `cores` threads: a pool of that many, with
+/// `f` on one of them, so that a tick's parallel steps start without waking a thread from
+/// outside the pool. With `cores` 1, `f` runs on this thread and the ticks are serial.
+pub fn on_cores<R: Send>(cores: usize, f: impl FnOnce() -> R + Send) -> Result<R> {
+    if cores <= 1 {
+        return Ok(f());
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(cores)
+        .thread_name(|i| format!("inproc-{i}"))
+        .build()
+        .with_context(|| format!("cannot start {cores} threads for the in-process swarm"))?;
+    Ok(pool.install(f))
+}
 
 pub struct InProcessSwarm {
     plants: Vec<QuadrotorPlant>,
     agents: Vec<Agent>,
     leader: VirtualLeader,
     dt: f64,
-    shared: Vec<SharedData>,
-    neighbour_buf: Vec<SharedData>,
     /// Per agent (0-based), the agents whose shared data it reads (0-based) and whether it
     /// reads the reference, from the wiring.
     inputs: Vec<(Vec<usize>, bool)>,
     /// NaN faults (tests), per UAV: of the plant's state, of the agent's estimates.
     plant_nan: Vec<Option<Fault>>,
     agent_nan: Vec<Option<Fault>>,
+    /// Step the UAVs of a tick in parallel (on the rayon pool the caller runs in, see
+    /// [`on_cores`]).
+    parallel: bool,
+    /// Per agent, its step's error this tick.
+    errors: Vec<Option<AgentError>>,
+}
+
+/// The state of one UAV's roles at the start of a tick, handed to both phases of the tick.
+struct Uav<'a> {
+    plant: &'a mut QuadrotorPlant,
+    agent: &'a mut Agent,
 }
 
 impl InProcessSwarm {
@@ -48,11 +88,19 @@ impl InProcessSwarm {
                 .collect(),
             leader: VirtualLeader::new(s),
             dt: s.dt(),
-            shared: Vec::with_capacity(n),
-            neighbour_buf: Vec::new(),
             plant_nan: vec![None; n],
             agent_nan: vec![None; n],
+            parallel: false,
+            errors: vec![None; n],
         }
+    }
+
+    /// Steps the UAVs of each tick in parallel, on the threads of the rayon pool that
+    /// [`tick`](SwarmRuntime::tick) is called in (run it inside [`on_cores`]). The results
+    /// are the same bits: each UAV's steps read only the tick's inputs, as in series.
+    pub fn in_parallel(mut self, parallel: bool) -> Self {
+        self.parallel = parallel;
+        self
     }
 
     /// The agents, UAV `i + 1` at `i` (for tests that look inside them).
@@ -80,54 +128,166 @@ impl InProcessSwarm {
     }
 }
 
+/// The first phase of a tick for one UAV: faults due, the plant's report, the agent's shared
+/// data (docs/model.md §9.1: plants report, agents share).
+fn report_and_share(
+    uav: Uav<'_>,
+    faults: (Option<Fault>, Option<Fault>),
+    tick: u64,
+    state: &mut PlantState,
+    shared: &mut SharedData,
+) {
+    if Fault::nan_at(faults.0, tick) {
+        uav.plant.inject_nan();
+    }
+    if Fault::nan_at(faults.1, tick) {
+        uav.agent.inject_nan();
+    }
+    *state = uav.plant.report();
+    *shared = uav.agent.shared_data(state);
+}
+
+/// What the second phase of a tick reads, the same for every UAV.
+struct TickInputs<'a> {
+    shared: &'a [SharedData],
+    reference: &'a Reference,
+    t: f64,
+    dt: f64,
+}
+
+/// The second phase of a tick for one UAV: the agent commands from its own state, its
+/// neighbours' shared data and (if it sees the leader) the reference; the plant integrates.
+#[allow(clippy::too_many_arguments)]
+fn command_and_integrate(
+    uav: Uav<'_>,
+    (neighbours, sees_leader): &(Vec<usize>, bool),
+    tick: &TickInputs<'_>,
+    state: &PlantState,
+    buf: &mut Vec<SharedData>,
+    command: &mut Command,
+    telemetry: &mut ControllerTelemetry,
+    error: &mut Option<AgentError>,
+) {
+    buf.clear();
+    buf.extend(neighbours.iter().map(|&j| tick.shared[j]));
+    let leader = sees_leader.then_some(tick.reference);
+    match uav.agent.step(&AgentInputs {
+        own: state,
+        neighbours: buf,
+        leader,
+    }) {
+        Ok(o) => {
+            *command = o.command;
+            *telemetry = o.telemetry;
+            *error = None;
+        }
+        Err(e) => *error = Some(e),
+    }
+    uav.plant.step(command, tick.t, tick.dt);
+}
+
+/// Below this many UAVs a parallel phase is not split further: each piece of work handed to
+/// another thread should outweigh the hand-over.
+const MIN_UAVS_PER_JOB: usize = 8;
+
 impl SwarmRuntime for InProcessSwarm {
     fn mode(&self) -> &'static str {
         "inproc"
     }
 
     fn tick(&mut self, tick: u64, out: &mut FrameBuffers) -> Result<()> {
-        let t = tick as f64 * self.dt;
-        for (plant, &f) in self.plants.iter_mut().zip(&self.plant_nan) {
-            if Fault::nan_at(f, tick) {
-                plant.inject_nan();
+        let n = self.plants.len();
+        out.states.resize(n, PlantState::default());
+        out.shared.resize(n, SharedData::default());
+        out.commands.resize(n, Command::default());
+        out.telemetry.resize(n, ControllerTelemetry::default());
+        let faults = self
+            .plant_nan
+            .iter()
+            .copied()
+            .zip(self.agent_nan.iter().copied());
+        let uavs = self.plants.iter_mut().zip(self.agents.iter_mut());
+        if self.parallel {
+            let faults: Vec<_> = faults.collect();
+            (
+                self.plants.par_iter_mut(),
+                self.agents.par_iter_mut(),
+                faults.par_iter(),
+                out.states.par_iter_mut(),
+                out.shared.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(MIN_UAVS_PER_JOB)
+                .for_each(|(plant, agent, &f, state, shared)| {
+                    report_and_share(Uav { plant, agent }, f, tick, state, shared)
+                });
+        } else {
+            for (((plant, agent), f), (state, shared)) in uavs
+                .zip(faults)
+                .zip(out.states.iter_mut().zip(out.shared.iter_mut()))
+            {
+                report_and_share(Uav { plant, agent }, f, tick, state, shared);
             }
         }
-        for (agent, &f) in self.agents.iter_mut().zip(&self.agent_nan) {
-            if Fault::nan_at(f, tick) {
-                agent.inject_nan();
-            }
-        }
-        out.states.clear();
-        out.states
-            .extend(self.plants.iter().map(QuadrotorPlant::report));
         out.reference = self.leader.reference(tick);
-        self.shared.clear();
-        self.shared.extend(
-            self.agents
-                .iter()
-                .zip(&out.states)
-                .map(|(a, s)| a.shared_data(s)),
-        );
-        out.shared.clear();
-        out.shared.extend_from_slice(&self.shared);
-        out.commands.clear();
-        out.telemetry.clear();
-        let agents = self.agents.iter_mut().zip(&out.states).zip(&self.inputs);
-        for ((agent, state), (neighbours, sees_leader)) in agents {
-            self.neighbour_buf.clear();
-            self.neighbour_buf
-                .extend(neighbours.iter().map(|&j| self.shared[j]));
-            let leader: Option<&Reference> = sees_leader.then_some(&out.reference);
-            let o = agent.step(&AgentInputs {
-                own: state,
-                neighbours: &self.neighbour_buf,
-                leader,
-            })?;
-            out.commands.push(o.command);
-            out.telemetry.push(o.telemetry);
+        let inputs = TickInputs {
+            shared: &out.shared,
+            reference: &out.reference,
+            t: tick as f64 * self.dt,
+            dt: self.dt,
+        };
+        if self.parallel {
+            (
+                self.plants.par_iter_mut(),
+                self.agents.par_iter_mut(),
+                self.inputs.par_iter(),
+                out.states.par_iter(),
+                out.commands.par_iter_mut(),
+                out.telemetry.par_iter_mut(),
+                self.errors.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(MIN_UAVS_PER_JOB)
+                .for_each_init(
+                    Vec::new,
+                    |buf, (plant, agent, wiring, state, c, tel, e)| {
+                        command_and_integrate(
+                            Uav { plant, agent },
+                            wiring,
+                            &inputs,
+                            state,
+                            buf,
+                            c,
+                            tel,
+                            e,
+                        )
+                    },
+                );
+        } else {
+            let mut buf = Vec::new();
+            let uavs = self.plants.iter_mut().zip(self.agents.iter_mut());
+            let per_uav = self.inputs.iter().zip(&out.states).zip(
+                out.commands
+                    .iter_mut()
+                    .zip(out.telemetry.iter_mut())
+                    .zip(self.errors.iter_mut()),
+            );
+            for ((plant, agent), ((wiring, state), ((c, tel), e))) in uavs.zip(per_uav) {
+                command_and_integrate(
+                    Uav { plant, agent },
+                    wiring,
+                    &inputs,
+                    state,
+                    &mut buf,
+                    c,
+                    tel,
+                    e,
+                );
+            }
         }
-        for (plant, cmd) in self.plants.iter_mut().zip(&out.commands) {
-            plant.step(cmd, t, self.dt);
+        // The first agent's error, whichever thread met it.
+        if let Some(e) = self.errors.iter_mut().find_map(Option::take) {
+            return Err(e.into());
         }
         Ok(())
     }

@@ -100,6 +100,54 @@ fn a_swarm_of_40_over_processes_equals_inproc() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The in-process runtime steps a tick's UAVs on several threads: the same bytes on one
+/// core, on two, and on more threads than the machine has cores, on a disturbed swarm whose
+/// links delay, drop and switch (the links' draws are each agent's own).
+#[test]
+fn in_process_on_every_core_gives_the_bytes_of_one_core() {
+    let dir = out_dir("cores");
+    let config = generated(
+        &dir,
+        "random30",
+        &[
+            "--uavs",
+            "30",
+            "--graph",
+            "random",
+            "--seed",
+            "5",
+            "--disturbance",
+            "paper",
+            "--delay",
+            "5",
+            "--drop",
+            "0.1",
+            "--switching",
+            "0.5,1",
+            "--duration",
+            "3",
+            "--offset",
+            "0.3",
+        ],
+    );
+    let config_s = config.display().to_string();
+    let csv = |cores: &str| {
+        let out = dir.join(format!("cores{cores}"));
+        let out_s = out.display().to_string();
+        let r = common::quadswarm(&[
+            "run", &config_s, "--inproc", "--cores", cores, "--out", &out_s, "--quiet",
+        ]);
+        assert_ne!(r.status.code(), Some(1), "{}", common::text(&r.stderr));
+        assert_eq!(common::summary(&out)["ticks_run"].as_u64(), Some(3000));
+        std::fs::read(out.join("timeseries.csv")).expect("timeseries.csv")
+    };
+    let one = csv("1");
+    for cores in ["2", "5"] {
+        assert!(csv(cores) == one, "--cores {cores} differs from --cores 1");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// However the processes are scheduled, the same bytes: pinned to one core, spinning instead
 /// of blocking, and with every process niced differently, a deep graph gives the in-process
 /// series.
