@@ -202,8 +202,9 @@ pub struct RunArgs {
     #[arg(long, value_name = "FACTOR", num_args = 0..=1, default_missing_value = "1",
           value_parser = parse_factor)]
     pub realtime: Option<f64>,
-    /// How the processes wait for messages: block (sleep in the kernel), spin (poll and yield
-    /// the CPU, never sleep) or spin:<duration> (poll and yield that long, then sleep). The
+    /// How the processes wait for messages: auto (poll and yield the CPU as long as this
+    /// process's waits usually last, then sleep), block (sleep in the kernel), spin (poll and
+    /// yield, never sleep) or spin:<duration> (poll and yield that long, then sleep). The
     /// default is the fastest measured here (BENCHMARKS.md).
     #[arg(long, default_value = DEFAULT_WAIT)]
     pub wait: WaitStrategy,
@@ -240,11 +241,12 @@ fn parse_factor(text: &str) -> Result<f64, String> {
     }
 }
 
-/// How the processes of a run wait by default: poll and yield the CPU for up to 1 ms, then
-/// sleep. On 2 vCPUs it gave paper5 2.3x the ticks/s of sleeping at once, and more on every
-/// swarm of the sweep up to 40 UAVs (BENCHMARKS.md); after 1 ms without input (a stalled or
-/// debugged swarm) everyone sleeps.
-pub const DEFAULT_WAIT: &str = "spin:1ms";
+/// How the processes of a run wait by default: each polls and yields the CPU for as long as
+/// its waits usually last, many times over (at least 1 ms, at most 20 ms), then sleeps
+/// (`SpinBudget`). On 2 vCPUs it was as fast as never sleeping from 5 to 128 UAVs, and faster
+/// than sleeping at once or after a fixed 1 ms at every size (BENCHMARKS.md); a stalled or
+/// debugged swarm sleeps.
+pub const DEFAULT_WAIT: &str = "auto";
 
 /// Seconds without a completed tick before a run is stopped.
 pub const DEFAULT_WATCHDOG: f64 = 5.0;
@@ -1017,7 +1019,7 @@ pub struct BenchArgs {
     /// Ticks to run (at most the scenario's).
     #[arg(long, default_value_t = 10_000)]
     pub ticks: u64,
-    /// How the processes wait for messages: block, spin, or spin:<duration> (see `run`).
+    /// How the processes wait for messages: auto, block, spin, or spin:<duration> (see `run`).
     #[arg(long, default_value = DEFAULT_WAIT)]
     pub wait: WaitStrategy,
     /// Run every process on these CPUs, e.g. 0 or 0-1 (default: wherever the scheduler puts
@@ -1030,6 +1032,15 @@ pub struct BenchArgs {
     /// Bench generated ring and random swarms of these sizes instead, e.g. 5,10,20,40,64.
     #[arg(long, value_name = "N,N,...", value_delimiter = ',')]
     pub sweep: Vec<usize>,
+    /// With --sweep: bench every swarm with each of these wait strategies in turn, e.g.
+    /// auto,block,spin (default: the one of --wait).
+    #[arg(
+        long,
+        value_name = "W,W,...",
+        value_delimiter = ',',
+        requires = "sweep"
+    )]
+    pub waits: Vec<WaitStrategy>,
     /// Round trips of the transport floor per wait strategy (0: skip it).
     #[arg(long, default_value_t = 20_000)]
     pub rounds: u64,
@@ -1114,11 +1125,16 @@ fn bench(args: &BenchArgs) -> Result<ExitCode> {
             hops: false,
             ..opts
         };
-        let rows = crate::bench::sweep::sweep(&args.sweep, &out, &opts, |r| {
+        let waits = if args.waits.is_empty() {
+            vec![args.wait]
+        } else {
+            args.waits.clone()
+        };
+        let rows = crate::bench::sweep::sweep(&args.sweep, &waits, &out, &opts, |r| {
             if show {
                 eprintln!(
-                    "{} {}: {:.0} ticks/s, p50 {:.1} us",
-                    r.graph, r.uavs, r.ticks_per_s, r.tick_p50_us
+                    "{} {} --wait {}: {:.0} ticks/s, {:.1} us per UAV-tick, started in {:.1} s",
+                    r.graph, r.uavs, r.wait, r.ticks_per_s, r.us_per_uav_tick, r.startup_s
                 );
             }
         })?;

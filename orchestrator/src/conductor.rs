@@ -3,7 +3,7 @@
 //! (processes.rs) and the threads runtime (threads.rs) differ only in how they start and
 //! supervise their roles.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::Result;
 use quadswarm::lockstep;
@@ -13,6 +13,7 @@ use quadswarm::messages::{
 };
 use quadswarm::wiring::{Port, ProcessId, Topic};
 use quadswarm_runtime::lockstep::{LockstepError, TickInlet, wait};
+use quadswarm_runtime::transport::SpinBudget;
 use quadswarm_runtime::transport::{Endpoint, Publish, Subscribe, WaitStrategy};
 
 use crate::runtime::FrameBuffers;
@@ -37,6 +38,8 @@ pub struct Conductor<E: Endpoint> {
     /// What has arrived of the tick being gathered; empty between ticks (kept, not
     /// reallocated, since `gather` runs every tick).
     got: Gathered,
+    /// How long the orchestrator's waits for a tick last (`--wait auto`).
+    budget: SpinBudget,
 }
 
 /// What has arrived of one tick.
@@ -116,6 +119,7 @@ impl<E: Endpoint> Conductor<E> {
             endpoint,
             grant_cap: u64::MAX,
             got: Gathered::new(uavs),
+            budget: SpinBudget::default(),
         })
     }
 
@@ -174,6 +178,7 @@ impl<E: Endpoint> Conductor<E> {
         mut supervise: impl FnMut(&dyn Fn() -> TickProgress) -> Result<()>,
     ) -> Result<()> {
         let got = &mut self.got;
+        let start = Instant::now();
         loop {
             let a = fill(&mut self.states, &mut got.states, k)?;
             let b = fill(&mut self.shared, &mut got.shared, k)?;
@@ -186,8 +191,13 @@ impl<E: Endpoint> Conductor<E> {
                 break;
             }
             supervise(&|| got.progress())?;
-            wait(&self.endpoint, strategy, slice)?;
+            wait(
+                &self.endpoint,
+                self.budget.strategy(strategy, start.elapsed()),
+                slice,
+            )?;
         }
+        self.budget.observe(start.elapsed());
         self.grant_after(k + 1)?;
         // Taking empties the slots for the next tick.
         let got = &mut self.got;

@@ -89,28 +89,49 @@ fn bench_reports_every_section_and_matches_inproc() {
 }
 
 #[test]
-fn sweep_writes_a_row_per_size_and_graph_and_a_figure() {
+fn sweep_writes_a_row_per_size_graph_and_wait_and_a_figure() {
     let out = out_dir("bench-sweep");
     let out_s = out.display().to_string();
     let r = quadswarm(&[
-        "bench", "--sweep", "3,4", "--ticks", "300", "--quiet", "--out", &out_s,
+        "bench",
+        "--sweep",
+        "3,4",
+        "--waits",
+        "auto,block",
+        "--ticks",
+        "300",
+        "--quiet",
+        "--out",
+        &out_s,
     ]);
     assert_eq!(r.status.code(), Some(0), "{}", text(&r.stderr));
     let rows: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("sweep.json")).expect("json"))
             .expect("sweep.json");
     let rows = rows.as_array().expect("rows");
-    assert_eq!(rows.len(), 4, "ring and random, 3 and 4 UAVs");
+    assert_eq!(
+        rows.len(),
+        8,
+        "ring and random, 3 and 4 UAVs, auto and block"
+    );
     for row in rows {
         assert_eq!(row["identical_to_inproc"], true, "{row}");
         assert_eq!(
             row["processes"].as_u64(),
             row["uavs"].as_u64().map(|n| 2 * n + 1)
         );
-        assert!(num(row, "ticks_per_s") > 0.0);
+        let per_uav_tick = 1e6 / num(row, "ticks_per_s") / num(row, "uavs");
+        assert!(
+            (num(row, "us_per_uav_tick") - per_uav_tick).abs() < 1e-6 * per_uav_tick,
+            "{row}"
+        );
+        assert!(num(row, "startup_s") > 0.0);
     }
+    let waits: Vec<&str> = rows.iter().filter_map(|r| r["wait"].as_str()).collect();
+    assert_eq!(waits.iter().filter(|&&w| w == "auto").count(), 4);
+    assert_eq!(waits.iter().filter(|&&w| w == "block").count(), 4);
     let table = std::fs::read_to_string(out.join("sweep.md")).expect("sweep.md");
-    assert_eq!(table.lines().count(), 2 + 4, "{table}");
+    assert_eq!(table.lines().count(), 2 + 8, "{table}");
     let png = std::fs::read(out.join("sweep.png")).expect("sweep.png");
     assert!(png.starts_with(b"\x89PNG"), "not a PNG");
     assert_cleaned_up(&out.join("ring3"));

@@ -226,6 +226,10 @@ impl transport::Endpoint for LocalEndpoint {
                 WaitOutcome::Polled
             }
             WaitStrategy::Block => self.collect(deadline(timeout)),
+            WaitStrategy::Auto => {
+                let spin = crate::wait::SpinBudget::MIN;
+                return self.wait(WaitStrategy::SpinThenBlock { spin }, timeout);
+            }
             WaitStrategy::SpinThenBlock { spin } => {
                 let start = Instant::now();
                 loop {

@@ -10,6 +10,7 @@ use quadswarm::messages::{Message, Ready, RunControl, Stamped};
 use quadswarm::wiring::{Port, ProcessId, Topic};
 
 use crate::latency::{self, Hop};
+use crate::transport::SpinBudget;
 use crate::transport::{Endpoint, Publish, Subscribe, TransportError, WaitStrategy};
 
 #[derive(Debug, thiserror::Error)]
@@ -128,6 +129,8 @@ pub struct RoleLink<E: Endpoint> {
     opts: RoleOptions,
     granted: u64,
     stopped: bool,
+    /// How long this role's waits last (`--wait auto`).
+    budget: SpinBudget,
 }
 
 impl<E: Endpoint> RoleLink<E> {
@@ -142,6 +145,7 @@ impl<E: Endpoint> RoleLink<E> {
             opts,
             granted: 0,
             stopped: false,
+            budget: SpinBudget::default(),
         })
     }
 
@@ -176,6 +180,7 @@ impl<E: Endpoint> RoleLink<E> {
                 return Ok(None);
             }
             if let Some(x) = poll(self)? {
+                self.budget.observe(start.elapsed());
                 return Ok(Some(x));
             }
             if let Some(limit) = self.opts.watchdog
@@ -193,7 +198,8 @@ impl<E: Endpoint> RoleLink<E> {
                 Some(_) => Duration::from_millis(500),
                 None => Duration::MAX,
             };
-            wait(&self.endpoint, self.opts.wait, slice)?;
+            let strategy = self.budget.strategy(self.opts.wait, start.elapsed());
+            wait(&self.endpoint, strategy, slice)?;
         }
     }
 

@@ -37,7 +37,7 @@ use quadswarm::messages::Message;
 use quadswarm::wiring::{Node, Port};
 
 pub use crate::error::{BackendError, Result, TransportError};
-pub use crate::wait::{ParseWaitStrategyError, WaitOutcome, WaitStrategy};
+pub use crate::wait::{ParseWaitStrategyError, SpinBudget, WaitOutcome, WaitStrategy};
 
 /// One run of one swarm on one backend.
 pub trait Transport {

@@ -5,8 +5,8 @@ use std::str::FromStr;
 use std::time::Duration;
 
 /// How [`Endpoint::wait`](crate::transport::Endpoint::wait) waits. Parsed from and printed as
-/// `block`, `spin` or `spin:<duration>` (e.g. `spin:20us`; units `ns`, `us`/`µs`, `ms`, `s`),
-/// for a CLI flag like `--wait block|spin|spin:20us`.
+/// `auto`, `block`, `spin` or `spin:<duration>` (e.g. `spin:20us`; units `ns`, `us`/`µs`,
+/// `ms`, `s`), for a CLI flag like `--wait auto|block|spin|spin:20us`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum WaitStrategy {
     /// Sleep in the kernel until a sender notifies the inbox or the timeout expires. The
@@ -19,6 +19,60 @@ pub enum WaitStrategy {
     /// Poll the inbox for up to `spin`, yielding the CPU between polls (a sender on the same
     /// CPU runs, and its send needs no wake-up), then block for the rest of the timeout.
     SpinThenBlock { spin: Duration },
+    /// Spin (as [`Spin`](Self::Spin)) while a wait has lasted less than what this process's
+    /// waits usually last, several times over, then block: [`SpinBudget`]. A swarm that
+    /// flies spins, whatever its size; a swarm that waits (for a debugger, a stalled process)
+    /// sleeps. Only the lockstep's wait loops, which know when a wait started, adapt; an
+    /// endpoint told `Auto` directly spins for [`SpinBudget::MIN`], then blocks.
+    Auto,
+}
+
+/// What [`WaitStrategy::Auto`] measures in one process: how long its waits for an input
+/// usually last (a running mean), and so how long a wait may spin before it blocks.
+///
+/// Measured on 2 vCPUs (BENCHMARKS.md, "Against swarm size"): spinning (polling and yielding
+/// the CPU) beat sleeping at every size from 5 to 256 UAVs, while a fixed spin of 1 ms lost
+/// to sleeping from 128 UAVs on, whose inputs come after more than a millisecond: their
+/// waits spun, slept anyway and then paid the wake-up.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SpinBudget {
+    /// Running mean of the waits' lengths (ns), each capped at [`SpinBudget::MAX`].
+    typical_ns: f64,
+}
+
+impl SpinBudget {
+    /// The shortest spin: a small swarm's inputs come within tens of microseconds.
+    pub const MIN: Duration = Duration::from_millis(1);
+    /// The longest: a process that waits longer is waiting for something that is not
+    /// flying (a debugger), and sleeps.
+    pub const MAX: Duration = Duration::from_millis(20);
+    /// A wait spins up to this many times the typical wait.
+    const MARGIN: f64 = 16.0;
+    /// Weight of the newest wait in the running mean.
+    const WEIGHT: f64 = 1.0 / 16.0;
+
+    /// How long a wait may spin before it blocks.
+    pub fn budget(&self) -> Duration {
+        let ns = (self.typical_ns * Self::MARGIN).min(Self::MAX.as_nanos() as f64);
+        Duration::from_nanos(ns as u64).max(Self::MIN)
+    }
+
+    /// The strategy of the next wait of an episode that has lasted `waited` so far, under
+    /// the process's strategy `s`: for [`WaitStrategy::Auto`], spin within the budget and
+    /// block after it; any other strategy as it is.
+    pub fn strategy(&self, s: WaitStrategy, waited: Duration) -> WaitStrategy {
+        match s {
+            WaitStrategy::Auto if waited < self.budget() => WaitStrategy::Spin,
+            WaitStrategy::Auto => WaitStrategy::Block,
+            s => s,
+        }
+    }
+
+    /// An episode of waiting ended after `waited`: its input arrived.
+    pub fn observe(&mut self, waited: Duration) {
+        let w = waited.min(Self::MAX).as_nanos() as f64;
+        self.typical_ns += (w - self.typical_ns) * Self::WEIGHT;
+    }
 }
 
 /// What [`Endpoint::wait`](crate::transport::Endpoint::wait) saw. Whatever it is, the caller drains all
@@ -44,7 +98,9 @@ impl WaitOutcome {
 
 /// Error of [`WaitStrategy::from_str`].
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("invalid wait strategy {input:?}: {reason} (expected block, spin or spin:<n>ns|us|ms|s)")]
+#[error(
+    "invalid wait strategy {input:?}: {reason} (expected auto, block, spin or spin:<n>ns|us|ms|s)"
+)]
 pub struct ParseWaitStrategyError {
     input: String,
     reason: &'static str,
@@ -59,6 +115,7 @@ impl FromStr for WaitStrategy {
             reason,
         };
         match s.trim() {
+            "auto" => Ok(WaitStrategy::Auto),
             "block" => Ok(WaitStrategy::Block),
             "spin" => Ok(WaitStrategy::Spin),
             other => {
@@ -87,6 +144,7 @@ impl FromStr for WaitStrategy {
 impl fmt::Display for WaitStrategy {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            WaitStrategy::Auto => f.write_str("auto"),
             WaitStrategy::Block => f.write_str("block"),
             WaitStrategy::Spin => f.write_str("spin"),
             WaitStrategy::SpinThenBlock { spin } => {
@@ -102,5 +160,57 @@ impl fmt::Display for WaitStrategy {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: Duration = Duration::from_millis(1);
+
+    #[test]
+    fn a_fresh_process_spins_for_the_shortest_budget_then_blocks() {
+        let b = SpinBudget::default();
+        assert_eq!(b.budget(), SpinBudget::MIN);
+        let auto = WaitStrategy::Auto;
+        assert_eq!(b.strategy(auto, Duration::ZERO), WaitStrategy::Spin);
+        assert_eq!(b.strategy(auto, SpinBudget::MIN / 2), WaitStrategy::Spin);
+        assert_eq!(b.strategy(auto, SpinBudget::MIN), WaitStrategy::Block);
+        // Other strategies are left as they are.
+        for s in [WaitStrategy::Block, WaitStrategy::Spin] {
+            assert_eq!(b.strategy(s, 10 * SpinBudget::MAX), s);
+        }
+    }
+
+    #[test]
+    fn the_budget_follows_the_waits_and_stays_within_its_bounds() {
+        // Waits of 2 ms (a large swarm): the budget settles at 16 times that, capped at 20 ms.
+        let mut b = SpinBudget::default();
+        for _ in 0..500 {
+            b.observe(2 * MS);
+        }
+        assert_eq!(b.budget(), SpinBudget::MAX);
+        assert_eq!(b.strategy(WaitStrategy::Auto, 19 * MS), WaitStrategy::Spin);
+        // Waits of 0.5 ms: 8 ms.
+        let mut b = SpinBudget::default();
+        for _ in 0..500 {
+            b.observe(MS / 2);
+        }
+        let budget = b.budget().as_secs_f64();
+        assert!((budget - 8e-3).abs() < 1e-5, "{budget}");
+        // Short waits (a small swarm): back to the shortest.
+        for _ in 0..500 {
+            b.observe(Duration::from_micros(10));
+        }
+        assert_eq!(b.budget(), SpinBudget::MIN);
+        // A stall of an hour counts as the longest spin: the next waits still sleep after
+        // at most 20 ms.
+        b.observe(Duration::from_secs(3600));
+        assert!(b.budget() <= SpinBudget::MAX);
+        assert_eq!(
+            b.strategy(WaitStrategy::Auto, SpinBudget::MAX),
+            WaitStrategy::Block
+        );
     }
 }

@@ -375,6 +375,7 @@ fn wait_timeouts() {
 #[test]
 fn wait_strategy_parse_and_display() {
     let cases = [
+        ("auto", WaitStrategy::Auto),
         ("block", WaitStrategy::Block),
         ("spin", WaitStrategy::Spin),
         (

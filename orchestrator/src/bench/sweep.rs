@@ -1,6 +1,6 @@
-//! `quadswarm bench --sweep 5,10,20`: the bench over generated swarms of growing size, on a
-//! ring and on a random connected graph, as a table and a figure: how the cost of a tick grows
-//! with N and with the edges.
+//! `quadswarm bench --sweep 5,10,20 [--waits auto,block,spin]`: the bench over generated
+//! swarms of growing size, on a ring and on a random connected graph, with each wait strategy
+//! in turn, as a table and a figure: how the cost of a tick grows with N and with the edges.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -11,6 +11,8 @@ use quadswarm::Scenario;
 use quadswarm::generate::{GenerateSpec, GraphKind, generate};
 use serde::Serialize;
 
+use quadswarm_runtime::transport::WaitStrategy;
+
 use super::{BenchOptions, bench};
 
 /// One swarm of the sweep.
@@ -18,9 +20,14 @@ use super::{BenchOptions, bench};
 pub struct SweepRow {
     pub graph: String,
     pub uavs: usize,
+    pub wait: String,
     pub processes: usize,
     pub edges: usize,
+    /// Starting the processes, until every one had joined.
+    pub startup_s: f64,
     pub ticks_per_s: f64,
+    /// Wall time per tick over the UAVs: flat if a tick's cost is linear in N.
+    pub us_per_uav_tick: f64,
     pub tick_p50_us: f64,
     pub tick_p99_us: f64,
     /// Median tick over the role processes: flat if the cost is linear in N.
@@ -32,10 +39,12 @@ pub struct SweepRow {
 /// The graphs of the sweep.
 const GRAPHS: [GraphKind; 2] = [GraphKind::Ring, GraphKind::Random];
 
-/// Benches every size in `sizes` on every graph of [`GRAPHS`], `opts.ticks` ticks each;
-/// scenarios, logs, `sweep.md`, `sweep.json` and `sweep.png` go into `out`.
+/// Benches every size in `sizes` on every graph of [`GRAPHS`] with every strategy of `waits`
+/// (one after the other for each swarm, so that a noisy minute hits them alike), `opts.ticks`
+/// ticks each; scenarios, logs, `sweep.md`, `sweep.json` and `sweep.png` go into `out`.
 pub fn sweep(
     sizes: &[usize],
+    waits: &[WaitStrategy],
     out: &Path,
     opts: &BenchOptions,
     mut progress: impl FnMut(&SweepRow),
@@ -59,22 +68,35 @@ pub fn sweep(
                 .with_context(|| format!("cannot write {}", file.display()))?;
             let scenario = Scenario::load(&file)?;
             let file = std::fs::canonicalize(&file).unwrap_or(file);
-            let r = bench(&scenario, &file, &dir, opts, false)
-                .with_context(|| format!("bench of {}", file.display()))?;
-            let row = SweepRow {
-                graph: graph.to_string(),
-                uavs,
-                processes: r.processes,
-                edges: scenario.graph.edge_count(),
-                ticks_per_s: r.ticks_per_s,
-                tick_p50_us: r.tick.p50_us,
-                tick_p99_us: r.tick.p99_us,
-                p50_us_per_process: r.tick.p50_us / r.processes as f64,
-                switches_per_tick: r.total_switches_per_tick,
-                identical_to_inproc: r.identical_to_inproc,
-            };
-            progress(&row);
-            rows.push(row);
+            for &wait in waits {
+                let opts = BenchOptions {
+                    ticks: opts.ticks,
+                    wait,
+                    pingpong_rounds: opts.pingpong_rounds,
+                    hops: opts.hops,
+                    interrupted: opts.interrupted.clone(),
+                    deploy: None,
+                };
+                let r = bench(&scenario, &file, &dir, &opts, false)
+                    .with_context(|| format!("bench of {} --wait {wait}", file.display()))?;
+                let row = SweepRow {
+                    graph: graph.to_string(),
+                    uavs,
+                    wait: wait.to_string(),
+                    processes: r.processes,
+                    edges: scenario.graph.edge_count(),
+                    startup_s: r.startup_s,
+                    ticks_per_s: r.ticks_per_s,
+                    us_per_uav_tick: r.us_per_uav_tick,
+                    tick_p50_us: r.tick.p50_us,
+                    tick_p99_us: r.tick.p99_us,
+                    p50_us_per_process: r.tick.p50_us / r.processes as f64,
+                    switches_per_tick: r.total_switches_per_tick,
+                    identical_to_inproc: r.identical_to_inproc,
+                };
+                progress(&row);
+                rows.push(row);
+            }
         }
     }
     let table = table(&rows);
@@ -94,18 +116,21 @@ fn write(path: PathBuf, text: &str) -> Result<()> {
 /// The sweep as a Markdown table.
 pub fn table(rows: &[SweepRow]) -> String {
     let mut s = String::from(
-        "| graph | UAVs | processes | edges | ticks/s | tick p50 (us) | tick p99 (us) | p50 per process (us) | switches/tick | identical |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+        "| graph | UAVs | wait | processes | edges | start-up (s) | ticks/s | us per UAV-tick | tick p50 (us) | tick p99 (us) | p50 per process (us) | switches/tick | identical |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {:.0} | {:.1} | {:.1} | {:.2} | {:.1} | {} |",
+            "| {} | {} | {} | {} | {} | {:.2} | {:.0} | {:.1} | {:.1} | {:.1} | {:.2} | {:.1} | {} |",
             r.graph,
             r.uavs,
+            r.wait,
             r.processes,
             r.edges,
+            r.startup_s,
             r.ticks_per_s,
+            r.us_per_uav_tick,
             r.tick_p50_us,
             r.tick_p99_us,
             r.p50_us_per_process,
@@ -116,16 +141,17 @@ pub fn table(rows: &[SweepRow]) -> String {
     s
 }
 
-/// Median and p99 tick against N, one line per graph and quantile.
+/// The cost per UAV-tick against N, one line per graph and wait strategy: flat where a tick's
+/// cost is linear in the swarm's size.
 fn figure(rows: &[SweepRow], path: &Path) -> Result<()> {
     crate::plot::register_font()?;
     let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
     root.fill(&WHITE)?;
     let n_max = rows.iter().map(|r| r.uavs).max().unwrap_or(1) as f64;
-    let y_max = rows.iter().map(|r| r.tick_p99_us).fold(1.0, f64::max) * 1.1;
+    let y_max = rows.iter().map(|r| r.us_per_uav_tick).fold(1.0, f64::max) * 1.1;
     let mut chart = ChartBuilder::on(&root)
         .caption(
-            "quadswarm bench --sweep: tick wall time against swarm size",
+            "quadswarm bench --sweep: wall time per UAV-tick against swarm size",
             ("sans-serif", 20),
         )
         .margin(15)
@@ -135,28 +161,37 @@ fn figure(rows: &[SweepRow], path: &Path) -> Result<()> {
     chart
         .configure_mesh()
         .x_desc("UAVs (2N + 1 role processes)")
-        .y_desc("tick (us)")
+        .y_desc("us per UAV-tick")
         .label_style(("sans-serif", 14))
         .draw()?;
-    let colours = [RGBColor(31, 119, 180), RGBColor(214, 39, 40)];
-    for (g, colour) in GRAPHS.iter().zip(colours) {
-        let of: Vec<&SweepRow> = rows.iter().filter(|r| r.graph == g.to_string()).collect();
-        for (q, dashed) in [("p50", false), ("p99", true)] {
-            let pts: Vec<(f64, f64)> = of
+    let colours = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+    ];
+    let mut waits: Vec<&str> = Vec::new();
+    for r in rows {
+        if !waits.contains(&r.wait.as_str()) {
+            waits.push(&r.wait);
+        }
+    }
+    for (w, colour) in waits.iter().zip(colours.iter().cycle()) {
+        for (g, faint) in GRAPHS.iter().zip([false, true]) {
+            let pts: Vec<(f64, f64)> = rows
                 .iter()
-                .map(|r| {
-                    let y = if dashed { r.tick_p99_us } else { r.tick_p50_us };
-                    (r.uavs as f64, y)
-                })
+                .filter(|r| r.graph == g.to_string() && r.wait == *w)
+                .map(|r| (r.uavs as f64, r.us_per_uav_tick))
                 .collect();
-            let style = if dashed {
+            let style = if faint {
                 colour.mix(0.5).stroke_width(2)
             } else {
                 colour.stroke_width(2)
             };
             chart
                 .draw_series(LineSeries::new(pts.clone(), style))?
-                .label(format!("{g} {q}"))
+                .label(format!("{g}, --wait {w}"))
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
             chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
         }

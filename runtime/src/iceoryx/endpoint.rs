@@ -262,6 +262,10 @@ impl Endpoint {
                 Ok(WaitOutcome::Polled)
             }
             WaitStrategy::Block => self.block(timeout),
+            WaitStrategy::Auto => {
+                let spin = crate::wait::SpinBudget::MIN;
+                self.wait(WaitStrategy::SpinThenBlock { spin }, timeout)
+            }
             WaitStrategy::SpinThenBlock { spin } => {
                 let start = Instant::now();
                 let spin = spin.min(timeout);
