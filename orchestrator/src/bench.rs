@@ -48,6 +48,8 @@ pub struct BenchOptions {
     pub interrupted: Arc<AtomicBool>,
     /// Across hosts (`bench --deploy`).
     pub deploy: Option<crate::processes::DeployOptions>,
+    /// Each UAV's processes pinned to a CPU by a cut of the graph (`--pin-by-cut`).
+    pub pin_by_cut: bool,
 }
 
 /// A process run of the bench.
@@ -131,6 +133,7 @@ fn process_run(
         // The roles stop, alive, after the bench's ticks: their CPU time is read then.
         grant_cap: Some(opts.ticks),
         deploy: opts.deploy.clone(),
+        pin_by_cut: opts.pin_by_cut,
     };
     let started = Instant::now();
     let mut swarm = ProcessSwarm::start(scenario, config, out, popts, opts.interrupted.clone())?;

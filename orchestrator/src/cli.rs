@@ -568,6 +568,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             latency_dir: None,
             grant_cap: None,
             deploy,
+            pin_by_cut: false,
         };
         let config_abs = std::fs::canonicalize(&config_copy).unwrap_or(config_copy);
         crate::processes::ProcessSwarm::start(
@@ -1026,6 +1027,11 @@ pub struct BenchArgs {
     /// them).
     #[arg(long, value_name = "CPUS")]
     pub pin: Option<crate::bench::CpuList>,
+    /// Pin each UAV's agent and plant to one CPU by a cut of the graph, neighbours together
+    /// (the UAVs in order of their hops from the leader, in equal runs per CPU); the leader
+    /// with the first run, the orchestrator unpinned.
+    #[arg(long, conflicts_with = "pin")]
+    pub pin_by_cut: bool,
     /// Print the report as one JSON object (ticks per second under `ticks_per_s`).
     #[arg(long)]
     pub json: bool,
@@ -1115,6 +1121,7 @@ fn bench(args: &BenchArgs) -> Result<ExitCode> {
         hops: !args.no_hops,
         interrupted,
         deploy: None,
+        pin_by_cut: args.pin_by_cut,
     };
     if !args.sweep.is_empty() {
         if let Some(n) = args.sweep.iter().find(|&&n| n < 3) {

@@ -43,6 +43,43 @@ pub struct ProcessOptions {
     pub grant_cap: Option<u64>,
     /// Run across the hosts of this deployment (`run --deploy`).
     pub deploy: Option<DeployOptions>,
+    /// Pin each UAV's agent and plant to a CPU by a cut of the graph, neighbours together
+    /// ([`cores_by_cut`]; `quadswarm bench --pin-by-cut`).
+    pub pin_by_cut: bool,
+}
+
+/// Per UAV (0-based), the CPU (an index into `cpus`) of a cut of `graph` into as many parts:
+/// the UAVs in order of their hops from the leader, in equal runs. A ring falls into arcs, a
+/// tree into subtrees near each other; each part's edges to the others are few, so most
+/// messages stay on one CPU.
+pub fn cores_by_cut(graph: &quadswarm::CommGraph, cpus: usize) -> Vec<usize> {
+    let hops = graph.hops_from_leader();
+    let mut order: Vec<usize> = (0..graph.len()).collect();
+    order.sort_by_key(|&i| (hops[i], i));
+    let mut part = vec![0; graph.len()];
+    let cpus = cpus.max(1);
+    for (rank, &i) in order.iter().enumerate() {
+        part[i] = rank * cpus / graph.len().max(1);
+    }
+    part
+}
+
+/// Pins process `pid` to CPU `cpu`; a failure is logged, not fatal (a measurement option).
+fn pin_process(pid: u32, cpu: usize) {
+    // SAFETY: a zeroed cpu_set_t is the empty set; sched_setaffinity gets a valid pointer to
+    // it and its size.
+    let ok = unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(
+            pid as libc::pid_t,
+            std::mem::size_of::<libc::cpu_set_t>(),
+            &set,
+        ) == 0
+    };
+    if !ok {
+        tracing::warn!(pid, cpu, "cannot pin: {}", std::io::Error::last_os_error());
+    }
 }
 
 /// A run across hosts: the deployment file (sent to every host) and where each role runs.
@@ -307,6 +344,17 @@ impl ProcessSwarm {
                 host: None,
                 exited: None,
             });
+        }
+        if swarm.sup.opts.pin_by_cut {
+            let cpus = std::thread::available_parallelism().map_or(1, usize::from);
+            let part = cores_by_cut(&scenario.graph, cpus);
+            for role in &swarm.sup.roles {
+                let Some(pid) = role.child.as_ref().map(Child::id) else {
+                    continue;
+                };
+                // The leader beside the UAVs that see it (the first of the order).
+                pin_process(pid, role.id.uav().map_or(0, |i| part[i - 1]));
+            }
         }
         // Every command line, complete: any process can be started by hand from it.
         let _ = std::fs::write(out_dir.join("commands.txt"), commands);
@@ -778,5 +826,27 @@ impl SwarmRuntime for ProcessSwarm {
         })?;
         sup.last_tick_reached = Some(k);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::cores_by_cut;
+
+    /// A ring of 8 cut for 2 CPUs falls into two arcs of 4: two of its eight edges cross.
+    #[test]
+    fn a_ring_is_cut_into_arcs_of_equal_size() {
+        let n = 8;
+        let edges: Vec<[usize; 2]> = (1..=n).map(|i| [i, i % n + 1]).collect();
+        let g = quadswarm::CommGraph::new(n, &edges, &[1]).expect("a ring");
+        let part = cores_by_cut(&g, 2);
+        assert_eq!(part.iter().filter(|&&p| p == 0).count(), 4, "{part:?}");
+        let crossing = edges
+            .iter()
+            .filter(|&&[a, b]| part[a - 1] != part[b - 1])
+            .count();
+        assert_eq!(crossing, 2, "{part:?}");
+        // The leader's UAV in the first part.
+        assert_eq!(part[0], 0);
     }
 }

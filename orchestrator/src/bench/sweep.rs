@@ -76,6 +76,7 @@ pub fn sweep(
                     hops: opts.hops,
                     interrupted: opts.interrupted.clone(),
                     deploy: None,
+                    pin_by_cut: opts.pin_by_cut,
                 };
                 let r = bench(&scenario, &file, &dir, &opts, false)
                     .with_context(|| format!("bench of {} --wait {wait}", file.display()))?;
