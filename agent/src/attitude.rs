@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::adaptive::AdaptiveEstimate;
 use crate::estimators::{CommandFilter, DisturbanceObserver};
-use crate::laws::{BetaArgs, RollPitchTrig, kinematic_coupling_at, kinematic_coupling_jacobian_at};
+use crate::laws::{BetaArgs, RollPitchTrig};
 
 /// What the attitude loop sees at one tick.
 #[derive(Debug, Clone, Copy)]
@@ -93,7 +93,7 @@ impl AttitudeController {
     /// Computes `U_n` for this tick, then advances every state of the loop by one Euler step.
     pub fn step(&mut self, inp: &AttitudeInputs, dt: f64) -> AttitudeOutput {
         let trig = RollPitchTrig::of(inp.m);
-        let f = kinematic_coupling_at(&trig, inp.n);
+        let f = trig.coupling(inp.n);
         let w_m = self.observer.as_ref().map(|o| o.estimate(inp.m));
         // Remedy: track a command-filtered reference with its rate as feed-forward.
         let (reference, ref_rate, ref_accel) = match self.filter.as_mut() {
@@ -120,7 +120,7 @@ impl AttitudeController {
         };
         let eps = args.eps();
         let beta = args.beta_with(&f);
-        let jf = kinematic_coupling_jacobian_at(&trig, inp.n);
+        let jf = trig.coupling_jacobian(inp.n);
         let xi = regressors(inp.n, inp.rotor_imbalance);
         // Known rate of the angles: n + f (+ w_m_hat with the observer).
         let m_dot: [f64; 3] = std::array::from_fn(|k| inp.n[k] + f[k] + w_m.map_or(0.0, |w| w[k]));

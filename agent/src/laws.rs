@@ -111,51 +111,51 @@ impl RollPitchTrig {
             cth,
         }
     }
+
+    /// [`kinematic_coupling`] at these angles.
+    pub fn coupling(&self, n: [f64; 3]) -> [f64; 3] {
+        let Self {
+            sphi,
+            cphi,
+            sth,
+            cth,
+        } = *self;
+        let tth = sth / cth;
+        [
+            tth * sphi * n[1] + tth * cphi * n[2],
+            cphi * n[1] - sphi * n[2] - n[1],
+            (sphi / cth) * n[1] + (cphi / cth) * n[2] - n[2],
+        ]
+    }
+
+    /// [`kinematic_coupling_jacobian`] at these angles.
+    pub fn coupling_jacobian(&self, n: [f64; 3]) -> [[f64; 3]; 3] {
+        let Self {
+            sphi,
+            cphi,
+            sth,
+            cth,
+        } = *self;
+        let tth = sth / cth;
+        let sec2 = 1.0 / (cth * cth);
+        let a = sphi * n[1] + cphi * n[2];
+        let b = cphi * n[1] - sphi * n[2];
+        [
+            [tth * b, sec2 * a, 0.0],
+            [-sphi * n[1] - cphi * n[2], 0.0, 0.0],
+            [b / cth, a * sth * sec2, 0.0],
+        ]
+    }
 }
 
 /// The kinematic coupling `f_i` of (29): `m' = n + f(m, n) + w_m`.
 pub fn kinematic_coupling(m: [f64; 3], n: [f64; 3]) -> [f64; 3] {
-    kinematic_coupling_at(&RollPitchTrig::of(m), n)
-}
-
-/// [`kinematic_coupling`] from the angles' sines and cosines.
-pub fn kinematic_coupling_at(trig: &RollPitchTrig, n: [f64; 3]) -> [f64; 3] {
-    let RollPitchTrig {
-        sphi,
-        cphi,
-        sth,
-        cth,
-    } = *trig;
-    let tth = sth / cth;
-    [
-        tth * sphi * n[1] + tth * cphi * n[2],
-        cphi * n[1] - sphi * n[2] - n[1],
-        (sphi / cth) * n[1] + (cphi / cth) * n[2] - n[2],
-    ]
+    RollPitchTrig::of(m).coupling(n)
 }
 
 /// Jacobian `d f_l / d m_k` (rows `l`, columns `k`; `f` does not depend on `psi`).
 pub fn kinematic_coupling_jacobian(m: [f64; 3], n: [f64; 3]) -> [[f64; 3]; 3] {
-    kinematic_coupling_jacobian_at(&RollPitchTrig::of(m), n)
-}
-
-/// [`kinematic_coupling_jacobian`] from the angles' sines and cosines.
-pub fn kinematic_coupling_jacobian_at(trig: &RollPitchTrig, n: [f64; 3]) -> [[f64; 3]; 3] {
-    let RollPitchTrig {
-        sphi,
-        cphi,
-        sth,
-        cth,
-    } = *trig;
-    let tth = sth / cth;
-    let sec2 = 1.0 / (cth * cth);
-    let a = sphi * n[1] + cphi * n[2];
-    let b = cphi * n[1] - sphi * n[2];
-    [
-        [tth * b, sec2 * a, 0.0],
-        [-sphi * n[1] - cphi * n[2], 0.0, 0.0],
-        [b / cth, a * sth * sec2, 0.0],
-    ]
+    RollPitchTrig::of(m).coupling_jacobian(n)
 }
 
 /// What the virtual control `beta_i` (34) depends on.

@@ -464,11 +464,8 @@ fn sigterm_child() {
     }
 }
 
-#[test]
-fn sigterm_kills_a_blocked_wait() {
-    use std::os::unix::process::ExitStatusExt;
-
-    let ns = NsGuard::new("sigterm");
+/// Starts [`sigterm_child`] in namespace `ns` and waits until its endpoint exists.
+fn start_child(ns: &RunNamespace) -> std::process::Child {
     let mut child = Process::new(std::env::current_exe().unwrap())
         .args(["sigterm_child", "--exact", "--ignored", "--nocapture"])
         .env(CHILD_ENV, ns.run_id())
@@ -479,6 +476,15 @@ fn sigterm_kills_a_blocked_wait() {
     let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
     let ready = lines.any(|l| l.is_ok_and(|l| l.contains("READY")));
     assert!(ready, "child never became ready");
+    child
+}
+
+#[test]
+fn sigterm_kills_a_blocked_wait() {
+    use std::os::unix::process::ExitStatusExt;
+
+    let ns = NsGuard::new("sigterm");
+    let mut child = start_child(&ns);
     assert!(ns.is_alive().unwrap());
     // Let the child reach the blocking wait.
     std::thread::sleep(Duration::from_millis(200));
@@ -514,16 +520,7 @@ fn sigterm_kills_a_blocked_wait() {
 #[test]
 fn a_process_killed_and_started_again_takes_its_place() {
     let ns = NsGuard::new("restart");
-    let mut child = Process::new(std::env::current_exe().unwrap())
-        .args(["sigterm_child", "--exact", "--ignored", "--nocapture"])
-        .env(CHILD_ENV, ns.run_id())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    let ready = lines.any(|l| l.is_ok_and(|l| l.contains("READY")));
-    assert!(ready, "child never became ready");
+    let mut child = start_child(&ns);
     child.kill().unwrap();
     child.wait().unwrap();
     let again = Endpoint::new(&ns, "child", sizing()).expect("the restarted process's endpoint");
