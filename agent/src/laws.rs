@@ -114,13 +114,8 @@ impl RollPitchTrig {
 
     /// [`kinematic_coupling`] at these angles.
     pub fn coupling(&self, n: [f64; 3]) -> [f64; 3] {
-        let Self {
-            sphi,
-            cphi,
-            sth,
-            cth,
-        } = *self;
-        let tth = sth / cth;
+        let (sphi, cphi, cth) = (self.sphi, self.cphi, self.cth);
+        let tth = self.sth / cth;
         [
             tth * sphi * n[1] + tth * cphi * n[2],
             cphi * n[1] - sphi * n[2] - n[1],
