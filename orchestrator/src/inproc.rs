@@ -53,8 +53,7 @@ pub struct InProcessSwarm {
     /// reads the reference, from the wiring.
     inputs: Vec<(Vec<usize>, bool)>,
     /// NaN faults (tests), per UAV: of the plant's state, of the agent's estimates.
-    plant_nan: Vec<Option<Fault>>,
-    agent_nan: Vec<Option<Fault>>,
+    nan_faults: Vec<(Option<Fault>, Option<Fault>)>,
     /// Step the UAVs of a tick in parallel (on the rayon pool the caller runs in, see
     /// [`on_cores`]).
     parallel: bool,
@@ -88,8 +87,7 @@ impl InProcessSwarm {
                 .collect(),
             leader: VirtualLeader::new(s),
             dt: s.dt(),
-            plant_nan: vec![None; n],
-            agent_nan: vec![None; n],
+            nan_faults: vec![(None, None); n],
             parallel: false,
             errors: vec![None; n],
         }
@@ -115,8 +113,8 @@ impl InProcessSwarm {
         let mut swarm = Self::new(s);
         for &(id, f) in faults {
             let slot = match id {
-                ProcessId::Plant(i) if i <= s.uavs() => &mut swarm.plant_nan[i - 1],
-                ProcessId::Agent(i) if i <= s.uavs() => &mut swarm.agent_nan[i - 1],
+                ProcessId::Plant(i) if i <= s.uavs() => &mut swarm.nan_faults[i - 1].0,
+                ProcessId::Agent(i) if i <= s.uavs() => &mut swarm.nan_faults[i - 1].1,
                 _ => bail!("--inject {f} for {id}: no such UAV process in this scenario"),
             };
             if f.kind != FaultKind::Nan {
@@ -201,18 +199,11 @@ impl SwarmRuntime for InProcessSwarm {
         out.shared.resize(n, SharedData::default());
         out.commands.resize(n, Command::default());
         out.telemetry.resize(n, ControllerTelemetry::default());
-        let faults = self
-            .plant_nan
-            .iter()
-            .copied()
-            .zip(self.agent_nan.iter().copied());
-        let uavs = self.plants.iter_mut().zip(self.agents.iter_mut());
         if self.parallel {
-            let faults: Vec<_> = faults.collect();
             (
                 self.plants.par_iter_mut(),
                 self.agents.par_iter_mut(),
-                faults.par_iter(),
+                self.nan_faults.par_iter(),
                 out.states.par_iter_mut(),
                 out.shared.par_iter_mut(),
             )
@@ -222,8 +213,9 @@ impl SwarmRuntime for InProcessSwarm {
                     report_and_share(Uav { plant, agent }, f, tick, state, shared)
                 });
         } else {
-            for (((plant, agent), f), (state, shared)) in uavs
-                .zip(faults)
+            let uavs = self.plants.iter_mut().zip(self.agents.iter_mut());
+            for (((plant, agent), &f), (state, shared)) in uavs
+                .zip(&self.nan_faults)
                 .zip(out.states.iter_mut().zip(out.shared.iter_mut()))
             {
                 report_and_share(Uav { plant, agent }, f, tick, state, shared);
