@@ -54,12 +54,23 @@ pub struct LinkModels {
     leader: Model,
     /// Per edge (0-based, smaller id first) that overrides the above.
     edges: BTreeMap<(usize, usize), Model>,
-    /// From each tick on, the edges that carry (before the first, all do).
-    schedule: Vec<(u64, BTreeSet<(usize, usize)>)>,
+    /// The schedule's steps (before the first, every edge and leader link carries).
+    schedule: Vec<Step>,
     /// Random switching: per edge, the ticks at which it goes down, up, down, ... in turn.
     toggles: BTreeMap<(usize, usize), Vec<u64>>,
+    /// The same per leader link (0-based UAV).
+    leader_toggles: BTreeMap<usize, Vec<u64>>,
     pub missing: MissingPolicy,
     max_delay: u64,
+}
+
+/// A step of a schedule: from tick `from` on, the edges that carry, and the UAVs whose leader
+/// link carries (`None`: all).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct Step {
+    from: u64,
+    edges: BTreeSet<(usize, usize)>,
+    leader: Option<BTreeSet<usize>>,
 }
 
 /// A stretch of ticks in which one UAV has no path of up edges to the leader.
@@ -90,9 +101,15 @@ fn edge(a: usize, b: usize) -> (usize, usize) {
 }
 
 impl LinkModels {
-    /// The links of `[links]` for a graph of 1-based `edges`, ticks of `dt` s, a run of
-    /// `ticks`; `None` when the section changes nothing.
-    pub fn new(spec: &LinksSection, edges: &[[usize; 2]], dt: f64, ticks: u64) -> Option<Self> {
+    /// The links of `[links]` for a graph of 1-based `edges` and `leaders` (the UAVs that see
+    /// the leader), ticks of `dt` s, a run of `ticks`; `None` when the section changes nothing.
+    pub fn new(
+        spec: &LinksSection,
+        edges: &[[usize; 2]],
+        leaders: &[usize],
+        dt: f64,
+        ticks: u64,
+    ) -> Option<Self> {
         if !spec.is_active() {
             return None;
         }
@@ -118,26 +135,49 @@ impl LinkModels {
         let schedule = spec
             .schedule
             .iter()
-            .map(|s| (tick_of(s.at), s.edges.iter().map(|&e| zero(e)).collect()))
+            .map(|s| Step {
+                from: tick_of(s.at),
+                edges: s.edges.iter().map(|&e| zero(e)).collect(),
+                leader: s
+                    .leader
+                    .as_ref()
+                    .map(|ids| ids.iter().map(|&i| i - 1).collect()),
+            })
             .collect();
-        let mut toggles = BTreeMap::new();
-        if let Some(s) = &spec.switching {
-            for &e in edges {
-                let key = zero(e);
-                let mut at = Vec::new();
-                let mut t = 0.0;
-                for n in 0.. {
-                    let u = uniform(spec.seed, Draw::Dwell, key.0 as u64, key.1 as u64, n);
-                    t += s.dwell[0] + (s.dwell[1] - s.dwell[0]) * u;
-                    let k = tick_of(t);
-                    if k >= ticks {
-                        break;
-                    }
-                    at.push(k);
+        // The ticks at which a link goes down, up, down, ... for dwell times drawn in turn.
+        let toggles_of = |dwell: [f64; 2], a: u64, b: u64| {
+            let mut at = Vec::new();
+            let mut t = 0.0;
+            for n in 0.. {
+                let u = uniform(spec.seed, Draw::Dwell, a, b, n);
+                t += dwell[0] + (dwell[1] - dwell[0]) * u;
+                let k = tick_of(t);
+                if k >= ticks {
+                    break;
                 }
-                toggles.insert(key, at);
+                at.push(k);
             }
-        }
+            at
+        };
+        let toggles = spec.switching.as_ref().map_or_else(BTreeMap::new, |s| {
+            edges
+                .iter()
+                .map(|&e| {
+                    let key = zero(e);
+                    (key, toggles_of(s.dwell, key.0 as u64, key.1 as u64))
+                })
+                .collect()
+        });
+        let leader_toggles = spec
+            .leader
+            .switching
+            .as_ref()
+            .map_or_else(BTreeMap::new, |s| {
+                leaders
+                    .iter()
+                    .map(|&i| (i - 1, toggles_of(s.dwell, LEADER, (i - 1) as u64)))
+                    .collect()
+            });
         let max_delay = std::iter::once(spec.delay.max())
             .chain(std::iter::once(spec.leader.delay.max()))
             .chain(overrides.values().map(|m| m.delay[1]))
@@ -149,11 +189,12 @@ impl LinkModels {
             leader: Model {
                 delay: delay_ticks(spec.leader.delay),
                 drop: spec.leader.drop,
-                range: None,
+                range: spec.leader.range,
             },
             edges: overrides,
             schedule,
             toggles,
+            leader_toggles,
             missing: spec.missing,
             max_delay,
         })
@@ -167,15 +208,31 @@ impl LinkModels {
     /// Whether the edge between UAVs `a` and `b` (0-based) carries at tick `k` (switching).
     pub fn edge_up(&self, a: usize, b: usize, k: u64) -> bool {
         let key = edge(a, b);
-        let scheduled = match self.schedule.iter().rev().find(|(from, _)| *from <= k) {
-            Some((_, set)) => set.contains(&key),
-            None => true,
-        };
-        let switched = self
-            .toggles
-            .get(&key)
-            .is_none_or(|at| at.partition_point(|&t| t <= k).is_multiple_of(2));
-        scheduled && switched
+        let scheduled = self.schedule_at(k).is_none_or(|s| s.edges.contains(&key));
+        scheduled && Self::not_toggled(self.toggles.get(&key), k)
+    }
+
+    /// Whether UAV `i`'s (0-based) leader link carries at tick `k` (switching).
+    pub fn leader_up(&self, i: usize, k: u64) -> bool {
+        let scheduled = self
+            .schedule_at(k)
+            .and_then(|s| s.leader.as_ref())
+            .is_none_or(|set| set.contains(&i));
+        scheduled && Self::not_toggled(self.leader_toggles.get(&i), k)
+    }
+
+    /// The leader links' range (m), if they have one.
+    pub fn leader_range(&self) -> Option<f64> {
+        self.leader.range
+    }
+
+    fn schedule_at(&self, k: u64) -> Option<&Step> {
+        self.schedule.iter().rev().find(|s| s.from <= k)
+    }
+
+    /// Up at tick `k` after toggling at `at` (down, up, down, ...); up without toggles.
+    fn not_toggled(at: Option<&Vec<u64>>, k: u64) -> bool {
+        at.is_none_or(|at| at.partition_point(|&t| t <= k).is_multiple_of(2))
     }
 
     /// The range (m) of the edge between UAVs `a` and `b`, if it has one.
@@ -219,8 +276,9 @@ impl LinkModels {
     /// The ticks from which on the switching may change which edges carry (schedule steps and
     /// random toggles), ascending, tick 0 first: between two of them the up edges are fixed.
     pub fn switch_ticks(&self) -> Vec<u64> {
-        let mut at: BTreeSet<u64> = self.schedule.iter().map(|(k, _)| *k).collect();
+        let mut at: BTreeSet<u64> = self.schedule.iter().map(|s| s.from).collect();
         at.extend(self.toggles.values().flatten());
+        at.extend(self.leader_toggles.values().flatten());
         at.insert(0);
         at.into_iter().collect()
     }
@@ -266,7 +324,9 @@ impl LinkModels {
     /// Per UAV, whether a path of edges up at tick `k` joins it to a UAV that sees the leader.
     fn reaches_leader(&self, graph: &CommGraph, k: u64) -> Vec<bool> {
         let n = graph.len();
-        let mut reached: Vec<bool> = (0..n).map(|i| graph.sees_leader(i)).collect();
+        let mut reached: Vec<bool> = (0..n)
+            .map(|i| graph.sees_leader(i) && self.leader_up(i, k))
+            .collect();
         let mut queue: Vec<usize> = (0..n).filter(|&i| reached[i]).collect();
         while let Some(i) = queue.pop() {
             for &j in graph.neighbours(i) {
@@ -279,8 +339,12 @@ impl LinkModels {
         reached
     }
 
-    /// When the leader's reference of tick `sent` reaches UAV `to` (0-based); `None`: never.
-    pub fn leader_arrival(&self, to: usize, sent: u64) -> Option<u64> {
+    /// When the leader's reference of tick `sent` reaches UAV `to` (0-based), `distance` m from
+    /// the leader's position then; `None`: never (dropped, out of range, or the link was down).
+    pub fn leader_arrival(&self, to: usize, sent: u64, distance: f64) -> Option<u64> {
+        if !self.leader_up(to, sent) || self.leader.range.is_some_and(|r| distance >= r) {
+            return None;
+        }
         let b = to as u64;
         if self.dropped(&self.leader, LEADER, b, sent) {
             return None;
@@ -297,12 +361,12 @@ mod tests {
     const EDGES: [[usize; 2]; 3] = [[1, 2], [2, 3], [3, 1]];
 
     fn models(spec: LinksSection) -> LinkModels {
-        LinkModels::new(&spec, &EDGES, 0.001, 100_000).expect("active")
+        LinkModels::new(&spec, &EDGES, &[1], 0.001, 100_000).expect("active")
     }
 
     #[test]
     fn no_section_is_no_model_and_the_draws_are_the_same_every_time() {
-        assert!(LinkModels::new(&LinksSection::default(), &EDGES, 0.001, 10).is_none());
+        assert!(LinkModels::new(&LinksSection::default(), &EDGES, &[1], 0.001, 10).is_none());
         let spec = LinksSection {
             seed: 3,
             drop: 0.3,
@@ -406,10 +470,12 @@ mod tests {
                 ScheduleStep {
                     at: 1.0,
                     edges: vec![[1, 2]],
+                    leader: None,
                 },
                 ScheduleStep {
                     at: 2.0,
                     edges: vec![[2, 3], [3, 1]],
+                    leader: None,
                 },
             ],
             ..Default::default()
@@ -433,6 +499,7 @@ mod tests {
         let step = |at: f64, edges: &[[usize; 2]]| ScheduleStep {
             at,
             edges: edges.to_vec(),
+            leader: None,
         };
         let spec = LinksSection {
             schedule: vec![
@@ -443,7 +510,7 @@ mod tests {
             ],
             ..Default::default()
         };
-        let l = LinkModels::new(&spec, &path, 0.001, 10_000).expect("active");
+        let l = LinkModels::new(&spec, &path, &[1], 0.001, 10_000).expect("active");
         assert_eq!(l.switch_ticks(), [0, 1000, 3000, 5000, 5500]);
         let cut = l.longest_cut_off(&graph, 10_000).expect("cut off");
         assert_eq!((cut.uav, cut.from, cut.ticks), (2, 1000, 2000));
@@ -452,7 +519,7 @@ mod tests {
             schedule: vec![step(9.0, &[[1, 2]])],
             ..Default::default()
         };
-        let l = LinkModels::new(&spec, &path, 0.001, 10_000).expect("active");
+        let l = LinkModels::new(&spec, &path, &[1], 0.001, 10_000).expect("active");
         let cut = l.longest_cut_off(&graph, 12_000).expect("cut off");
         assert_eq!((cut.uav, cut.from, cut.ticks), (2, 9000, 3000));
         // Every edge always up: nobody is cut off.
@@ -462,5 +529,80 @@ mod tests {
         });
         let triangle = CommGraph::new(3, &EDGES, &[2]).expect("a triangle");
         assert_eq!(l.longest_cut_off(&triangle, 100_000), None);
+    }
+    /// The leader links take the same models as the edges: a range to the leader's position,
+    /// seeded random switching with its own dwell times, and a schedule naming which carry.
+    #[test]
+    fn the_leader_links_switch_and_reach_as_far_as_their_range() {
+        let path = [[1, 2], [2, 3]];
+        let graph = CommGraph::new(3, &path, &[1, 3]).expect("a path");
+        let spec = LinksSection {
+            leader: crate::config::LeaderLinks {
+                delay: Delay::Fixed(2),
+                range: Some(4.0),
+                switching: Some(RandomSwitching { dwell: [1.0, 3.0] }),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let l = LinkModels::new(&spec, &path, &[1, 3], 0.001, 100_000).expect("active");
+        assert_eq!(l.leader_range(), Some(4.0));
+        let states: Vec<bool> = (0..100_000).map(|k| l.leader_up(0, k)).collect();
+        assert!(states[0], "every leader link starts up");
+        let mut runs = Vec::new();
+        let mut start = 0;
+        for k in 1..states.len() {
+            if states[k] != states[k - 1] {
+                runs.push(k - start);
+                start = k;
+            }
+        }
+        assert!(runs.len() >= 30, "{} switches in 100 s", runs.len());
+        assert!(runs.iter().all(|r| (999..=3001).contains(r)), "{runs:?}");
+        // Each leader link on its own, and the edges stay up: they have no switching.
+        assert!((0..100_000).any(|k| l.leader_up(0, k) != l.leader_up(2, k)));
+        assert!((0..100_000).all(|k| l.edge_up(0, 1, k)));
+        let up = (0..100_000)
+            .find(|&k| l.leader_up(0, k) && k > 5000)
+            .expect("up again");
+        let down = (0..100_000)
+            .find(|&k| !l.leader_up(0, k))
+            .expect("down once");
+        assert_eq!(l.leader_arrival(0, up, 3.9), Some(up + 2));
+        assert_eq!(l.leader_arrival(0, up, 4.0), None, "out of range");
+        assert_eq!(l.leader_arrival(0, down, 0.0), None, "switched off");
+        // A UAV is cut off while both leader links are down; their toggles are switch ticks.
+        assert!(l.switch_ticks().contains(&down));
+        assert!(l.longest_cut_off(&graph, 100_000).is_some());
+
+        // A schedule names the UAVs whose leader link carries from each step on.
+        let spec = LinksSection {
+            schedule: vec![
+                ScheduleStep {
+                    at: 1.0,
+                    edges: path.to_vec(),
+                    leader: Some(vec![3]),
+                },
+                ScheduleStep {
+                    at: 2.0,
+                    edges: path.to_vec(),
+                    leader: None,
+                },
+            ],
+            ..Default::default()
+        };
+        let l = LinkModels::new(&spec, &path, &[1, 3], 0.001, 10_000).expect("active");
+        assert!(l.leader_up(0, 999) && !l.leader_up(0, 1000) && l.leader_up(2, 1000));
+        assert!(
+            l.leader_up(0, 2000),
+            "a step without `leader`: every leader link"
+        );
+        assert_eq!(l.leader_arrival(0, 1500, 0.0), None);
+        assert_eq!(l.leader_arrival(2, 1500, 0.0), Some(1500));
+        assert_eq!(
+            l.longest_cut_off(&graph, 10_000),
+            None,
+            "UAV 3 still sees the leader"
+        );
     }
 }

@@ -35,9 +35,24 @@
 //! is sized with [`QUEUE_DEPTH`], the largest of these, whatever the graph, and for its own
 //! readers and wakers (from the wiring), so the memory of a run grows linearly with its size.
 //!
-//! Links that delay messages (`[links]`, [`crate::links`]) change none of this: the transport
-//! still carries every message at its own tick, and a receiving agent keeps what it needs of
-//! the last `max_delay` ticks itself.
+//! # Delayed messages
+//!
+//! Links that delay messages (`[links]`, [`crate::links`]) by up to `D = max_delay` ticks
+//! change none of the above, and the bound for them follows from it:
+//!
+//! * The transport still carries every message at its own tick: `shared/j` of tick `s` is
+//!   published and read in tick `s`, as without links. What the link model says arrives at
+//!   `s + d` (`0 <= d <= D`) is a decision of the receiving agent's link receiver, not a
+//!   message in flight.
+//! * So the agent acting on tick `k` needs the messages sent in ticks `k - D ..= k`. Those of
+//!   `k` it waits for exactly as without links; the older ones it read in earlier ticks. No
+//!   process ever waits for a tick other than its own, the grant bound `G <= r + WINDOW` and
+//!   the queue depths hold as derived, and `D` may exceed `WINDOW` (a 30-tick delay with a
+//!   window of 8 is flown over processes in `orchestrator/tests/links.rs`).
+//! * The receiver's memory is `D + 1` messages per neighbour and for the leader: the messages
+//!   of ticks `k - D ..= k`. A message delayed by exactly `D` is the oldest of them at the
+//!   tick it arrives and is read then; a tick later it is pushed out. That edge is tested
+//!   (`quadswarm_agent`'s `a_message_delayed_by_the_longest_delay_arrives_exactly_then`).
 //!
 //! Granting in strides keeps the cost of the bound low: the grant wakes every process, but only
 //! once per [`GRANT_STRIDE`] ticks, and `WINDOW = 2 * GRANT_STRIDE` lets everyone run

@@ -114,12 +114,13 @@ impl LinkReceiver {
             .leader_sent
             .iter()
             .rev()
-            .find(|m| {
+            .zip(self.own.iter().rev())
+            .find(|(m, own)| {
                 self.models
-                    .leader_arrival(self.me, m.tick)
+                    .leader_arrival(self.me, m.tick, distance(m.n, **own))
                     .is_some_and(|at| at <= k)
             })
-            .copied();
+            .map(|(m, _)| *m);
         let new = newest.filter(|n| self.leader_freshest.is_none_or(|f| n.tick > f.tick));
         if new.is_some() {
             self.leader_freshest = new;
@@ -135,7 +136,8 @@ mod tests {
     use quadswarm::messages::PlantState;
 
     fn receiver(spec: LinksSection) -> LinkReceiver {
-        let models = LinkModels::new(&spec, &[[1, 2], [1, 3]], 0.001, 10_000).expect("active");
+        let models =
+            LinkModels::new(&spec, &[[1, 2], [1, 3]], &[1], 0.001, 10_000).expect("active");
         LinkReceiver::new(models, 0, vec![1, 2])
     }
 
@@ -180,7 +182,7 @@ mod tests {
             delay: Delay::Fixed(7),
             leader: quadswarm::config::LeaderLinks {
                 delay: Delay::Fixed(3),
-                drop: 0.0,
+                ..Default::default()
             },
             ..Default::default()
         });

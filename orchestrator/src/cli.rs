@@ -422,7 +422,8 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                 say(format_args!("{}", links.describe(s.dt())));
                 let graph = &s.spec.graph;
                 let union = links.union_edges(graph);
-                let lemma = match quadswarm::CommGraph::new(graph.uavs, &union, &graph.leader) {
+                let leaders = links.union_leaders(graph);
+                let lemma = match quadswarm::CommGraph::new(graph.uavs, &union, &leaders) {
                     Ok(g) => format!(
                         "holds (smallest eigenvalue of L + D {:.4})",
                         g.lemma1_min_eigenvalue()

@@ -311,7 +311,7 @@ mod tests {
         for k in 0..s.ticks {
             swarm.tick(k, &mut out).expect("a tick");
             let positions: Vec<[f64; 3]> = out.states.iter().map(|st| st.position).collect();
-            let state = tracker.step(k, &positions).clone();
+            let state = tracker.step(k, &positions, out.reference.n).clone();
             for (agent_index, agent) in swarm.agents().iter().enumerate() {
                 let rx = agent.link_receiver().expect("a link receiver");
                 let (neighbours, leader) = rx.newest_received();

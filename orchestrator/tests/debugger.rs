@@ -3,9 +3,10 @@
 //! controller's fields, and after `continue` the run is byte-identical to the in-process run
 //! of the release build.
 //!
-//! It needs gdb and the debugger build (`target/debugger/quadswarm`, about 11 minutes to build
-//! on 2 cores, so the test suite does not build it itself); without either it says why and
-//! passes.
+//! It builds the debugger build itself (`target/debugger/quadswarm`, about 4 minutes on 2 cores
+//! the first time, a second once built), so a change to the law is always what gdb sees; a
+//! failed build fails the test. Without gdb on the machine it says why and passes (with
+//! `QS_GDB` set, as CI sets it, it fails).
 
 mod common;
 
@@ -13,21 +14,44 @@ use std::path::{Path, PathBuf};
 
 use common::{out_dir, quadswarm, repo, shortened, text};
 
-/// The debugger build's binary beside this test's release build, or why there is none.
-fn debugger_build() -> Result<PathBuf, String> {
-    let bin = Path::new(common::BIN)
-        .parent()
-        .and_then(Path::parent)
-        .map(|target| target.join("debugger/quadswarm"))
-        .ok_or("no target folder")?;
-    if bin.exists() {
-        Ok(bin)
-    } else {
-        Err(format!(
-            "{} is not built (cargo build --profile debugger)",
-            bin.display()
-        ))
-    }
+/// The debugger build's binary beside this test's release build, built (or brought up to
+/// date) once for both tests by the cargo that runs them.
+fn debugger_build() -> PathBuf {
+    static BUILT: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            let target = Path::new(common::BIN)
+                .parent()
+                .and_then(Path::parent)
+                .expect("the release build's target folder");
+            let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+            let started = std::time::Instant::now();
+            let r = std::process::Command::new(cargo)
+                .args([
+                    "build",
+                    "--profile",
+                    "debugger",
+                    "--bin",
+                    "quadswarm",
+                    "--manifest-path",
+                ])
+                .arg(repo().join("Cargo.toml"))
+                .arg("--target-dir")
+                .arg(target)
+                .output()
+                .expect("cargo runs");
+            assert!(
+                r.status.success(),
+                "cargo build --profile debugger failed:\n{}",
+                text(&r.stderr)
+            );
+            eprintln!(
+                "the debugger build is up to date ({:.0} s)",
+                started.elapsed().as_secs_f64()
+            );
+            target.join("debugger/quadswarm")
+        })
+        .clone()
 }
 
 /// The line of the agent's step to break on: where the step's time `t` is known.
@@ -86,9 +110,13 @@ fn assert_stopped_at(log: &str, config: &Path, tick: u64) {
 fn gdb_and_build() -> Result<PathBuf, String> {
     let gdb = std::process::Command::new("gdb").arg("--version").output();
     if !gdb.is_ok_and(|o| o.status.success()) {
+        assert!(
+            std::env::var_os("QS_GDB").is_none(),
+            "QS_GDB is set and gdb is not on this machine"
+        );
         return Err("gdb is not on this machine".into());
     }
-    debugger_build()
+    Ok(debugger_build())
 }
 
 #[test]

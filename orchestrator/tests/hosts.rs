@@ -289,7 +289,8 @@ fn two_hosts_on_loopback_give_the_in_process_bytes() {
 
 /// A generated swarm (7 UAVs, a random graph, links that delay, drop and switch) split over
 /// two hosts on loopback: its roles, the leader among them, placed without regard to the
-/// graph, so that many topics cross.
+/// graph, so that many topics cross. The generated links are made richer: delays drawn per
+/// message, a range, an edge of its own, and leader links with a range and switching.
 #[test]
 fn a_generated_swarm_with_link_models_across_two_hosts_gives_the_in_process_bytes() {
     let dir = out_dir("hosts-generated");
@@ -312,6 +313,27 @@ fn a_generated_swarm_with_link_models_across_two_hosts_gives_the_in_process_byte
         ],
     );
     let config = shortened(&generated.display().to_string(), 2.0, &dir.join("short"));
+    let text = std::fs::read_to_string(&config).expect("config");
+    let richer = [
+        (
+            "delay = 8   # ticks: 8.0 ms\n",
+            "delay = { min = 0, max = 12 }\nrange = 8.0\n",
+        ),
+        (
+            "leader = { delay = 8, drop = 0.1 }\n",
+            "leader = { delay = { min = 2, max = 8 }, drop = 0.1, range = 40.0, \
+             switching = { dwell = [0.3, 0.8] } }\n",
+        ),
+    ]
+    .iter()
+    .fold(text, |t, (from, to)| {
+        assert!(t.contains(from), "the generated [links] lacks {from:?}");
+        t.replacen(from, to, 1)
+    });
+    // The generated [links] is the file's last section: an edge of the graph of its own.
+    assert!(richer.contains("edges = [[1, 6], [2, 7], [3, 7], [4, 5], [4, 6], [6, 7]]"));
+    let richer = richer + "[[links.edge]]\nbetween = [6, 7]\ndelay = 20\n";
+    std::fs::write(&config, richer).expect("write");
     let port = 18_000 + (std::process::id() % 1000) as u16;
     let roles = r#""leader", "agent:2", "plant:3", "agent:3", "agent:6", "plant:6", "plant:7""#;
     assert_loopback_equals_inproc(&dir, &config, port, roles);

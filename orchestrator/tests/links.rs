@@ -32,7 +32,8 @@ fn delays_drops_and_switching_give_the_same_bits_in_every_runtime_and_replay() {
         &dir,
         4.0,
         "seed = 11\ndelay = { min = 0, max = 15 }\ndrop = 0.1\nrange = 5.0\n\
-         missing = \"drop\"\nleader = { delay = { min = 1, max = 4 }, drop = 0.05 }\n\
+         missing = \"drop\"\nleader = { delay = { min = 1, max = 4 }, drop = 0.05, range = 3.0, \
+         switching = { dwell = [0.2, 0.6] } }\n\
          switching = { dwell = [0.3, 1.0] }\n\
          [[links.edge]]\nbetween = [3, 4]\ndelay = 30\n",
     );
@@ -137,4 +138,68 @@ fn the_formation_holds_under_modest_delays_drops_and_switching_and_not_under_lon
     // 50 ms of delay on every neighbour link: the consensus no longer settles within 5 cm.
     let (code, worst) = verdict("links-delay50", "delay = 50\n");
     assert_ne!(code, 0, "50 ticks of delay: worst {worst} m");
+}
+
+/// A `[links]` section whose models change nothing (a seed, no delay, no drops, every edge and
+/// leader link up, in range) flies through every agent's link receiver, yet gives the bits of
+/// the same scenario without the section, in process and over processes.
+#[test]
+fn links_that_change_nothing_give_the_bits_of_no_links() {
+    let dir = out_dir("links-identity");
+    let config = with_links(
+        &dir,
+        3.0,
+        "seed = 7\nrange = 1000.0\nleader = { range = 1000.0 }\n\
+         [[links.schedule]]\nat = 1.0\nedges = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 1]]\n\
+         leader = [1]\n",
+    );
+    let plain = shortened("configs/paper5.toml", 3.0, &dir.join("plain"));
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
+    let (with, without) = (dir.join("with"), dir.join("without"));
+    let code = run(&plain, &without, &["--inproc"]);
+    assert_eq!(run(&config, &with, &["--inproc"]), code);
+    assert!(
+        csv(&with) == csv(&without),
+        "links that change nothing changed the flight"
+    );
+    let procs = dir.join("procs");
+    assert_eq!(run(&config, &procs, &[]), code);
+    assert!(csv(&procs) == csv(&without), "over processes, too");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `check` tells whether the union of the graphs a schedule switches between satisfies
+/// Lemma 1, leader links included: a schedule that never joins UAV 3 to the rest, or never
+/// lets the leader be heard, breaks it.
+#[test]
+fn check_says_when_the_union_of_the_switching_graphs_breaks_lemma_1() {
+    let dir = out_dir("links-union");
+    for (links, holds) in [
+        (
+            "[[links.schedule]]\nat = 0.0\nedges = [[1, 2], [4, 5]]\n\
+             [[links.schedule]]\nat = 1.0\nedges = [[5, 1]]\n",
+            false,
+        ),
+        (
+            "[[links.schedule]]\nat = 0.0\nedges = [[1, 2], [3, 4]]\n\
+             [[links.schedule]]\nat = 1.0\nedges = [[2, 3], [4, 5]]\n",
+            true,
+        ),
+        (
+            "[[links.schedule]]\nat = 0.0\nedges = [[1, 2], [2, 3], [3, 4], [4, 5]]\nleader = []\n",
+            false,
+        ),
+    ] {
+        let config = with_links(&dir, 2.0, links);
+        let r = quadswarm(&["check", &config.display().to_string()]);
+        let said = text(&r.stdout) + &text(&r.stderr);
+        assert_eq!(r.status.code(), Some(0), "{said}");
+        let verdict = if holds {
+            "Lemma 1 holds"
+        } else {
+            "Lemma 1 does NOT hold"
+        };
+        assert!(said.contains(verdict), "{links}: {said}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }

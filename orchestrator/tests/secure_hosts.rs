@@ -216,6 +216,10 @@ fn a_host_refuses_everyone_but_its_orchestrator_then_flies_a_real_run() {
         ("not_json", "not a job"),
         ("other_host", "the job is for host `air2`"),
         ("huge_scenario", "more than the 262144"),
+        ("bad_scenario", "the scenario does not check"),
+        ("bad_deployment", "the deployment does not check"),
+        ("deployment_without_host", "it has no host `air1`"),
+        ("host_first", "`air1` is its first host"),
         ("bad_wait", "invalid wait strategy"),
     ];
     for (case, why) in crafted {

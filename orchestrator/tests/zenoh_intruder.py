@@ -64,6 +64,19 @@ def payload(case, host, scenario, deployment):
         "other_host": job(**{**real, "host": "air2"}),
         "huge_scenario": job(**{**real, "scenario": "#" * (300 * 1024)}),
         "bad_scenario": job(**{**real, "scenario": 'name = "x"\n'}),
+        "bad_deployment": job(**{**real, "deployment": "[[host]\nname = "}),
+        "deployment_without_host": job(
+            **{**real, "deployment": '[[host]]\nname = "ground"\n'}
+        ),
+        # The host as the deployment's first host, the orchestrator's own: it would run the
+        # leader and every role not placed elsewhere.
+        "host_first": job(
+            **{
+                **real,
+                "deployment": '[[host]]\nname = "air1"\n\n[[host]]\nname = "ground"\n'
+                'endpoint = "tcp/127.0.0.1:1"\nroles = ["agent:2"]\n',
+            }
+        ),
         "bad_wait": job(**{**real, "wait": "sleep 10; rm -rf /"}),
         "plain": job(**real),
     }

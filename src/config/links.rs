@@ -26,7 +26,8 @@ pub struct LinksSection {
     /// What an agent does with a neighbour whose message of this tick is late or missing.
     #[serde(default)]
     pub missing: MissingPolicy,
-    /// The leader links (`d_i > 0`): their own delay and drops (default: none).
+    /// The leader links (`d_i > 0`): their own delay, drops, range and random switching
+    /// (default: none); a schedule step may also name which of them carry.
     #[serde(default)]
     pub leader: LeaderLinks,
     /// Per-edge delay, drops and range, overriding the above for that edge (both directions).
@@ -97,6 +98,13 @@ pub struct LeaderLinks {
     pub delay: Delay,
     #[serde(default)]
     pub drop: f64,
+    /// A leader link carries the reference only while the UAV is closer than this (m) to the
+    /// leader's position `n`, the UAV's true position at the send.
+    #[serde(default)]
+    pub range: Option<f64>,
+    /// Seeded random switching of each leader link, as `switching` is for the edges.
+    #[serde(default)]
+    pub switching: Option<RandomSwitching>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -119,6 +127,9 @@ pub struct ScheduleStep {
     pub at: f64,
     /// The edges that carry, each an edge of `[graph]`.
     pub edges: Vec<[usize; 2]>,
+    /// The UAVs whose leader link carries, each in `[graph] leader` (default: all of them).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub leader: Option<Vec<usize>>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -170,6 +181,24 @@ impl LinksSection {
         union
     }
 
+    /// The UAVs whose leader link carries at some time: with a schedule whose every step names
+    /// them (from time 0 on), those it names; otherwise all of `[graph] leader`.
+    pub fn union_leaders(&self, graph: &GraphSection) -> Vec<usize> {
+        let named = self.schedule.first().is_some_and(|s| s.at <= 0.0)
+            && self.schedule.iter().all(|s| s.leader.is_some());
+        if !named {
+            return graph.leader.clone();
+        }
+        let mut union: Vec<usize> = self
+            .schedule
+            .iter()
+            .flat_map(|s| s.leader.iter().flatten().copied())
+            .collect();
+        union.sort_unstable();
+        union.dedup();
+        union
+    }
+
     /// One paragraph for `check`: every model, with the delays also in seconds.
     pub fn describe(&self, dt: f64) -> String {
         let delay = |d: &Delay| match *d {
@@ -193,10 +222,19 @@ impl LinksSection {
             }
         );
         s.push_str(&format!(
-            "\nleader links: delay {}, drop {:.1} %",
+            "\nleader links: delay {}, drop {:.1} %, range {}",
             delay(&self.leader.delay),
-            self.leader.drop * 100.0
+            self.leader.drop * 100.0,
+            self.leader
+                .range
+                .map_or("none".into(), |r| format!("{r} m")),
         ));
+        if let Some(sw) = &self.leader.switching {
+            s.push_str(&format!(
+                ", switching: random, every leader link up and down for {}-{} s in turn",
+                sw.dwell[0], sw.dwell[1]
+            ));
+        }
         for e in &self.edge {
             s.push_str(&format!(
                 "\nedge {}-{}: delay {}, drop {}, range {}",
@@ -221,6 +259,10 @@ impl LinksSection {
                 .map(|e| format!("{}-{}", e[0], e[1]))
                 .collect();
             s.push_str(&format!("\nfrom {} s: edges {}", st.at, edges.join(", ")));
+            if let Some(leader) = &st.leader {
+                let ids: Vec<String> = leader.iter().map(|i| i.to_string()).collect();
+                s.push_str(&format!("; leader links of UAVs {}", ids.join(", ")));
+            }
         }
         s
     }
@@ -233,6 +275,14 @@ impl LinksSection {
         }
     }
 
+    fn dwell(v: &Validator, s: &RandomSwitching) -> Result<(), ConfigError> {
+        v.all_positive(field!(s.dwell))?;
+        if s.dwell[1] < s.dwell[0] {
+            return Err(v.invalid("dwell", "needs [min, max] with min <= max"));
+        }
+        Ok(())
+    }
+
     pub(super) fn validate(&self, v: &Validator, graph: &GraphSection) -> Result<(), ConfigError> {
         self.delay.validate(v, "delay")?;
         Self::probability(v, "drop", self.drop)?;
@@ -240,6 +290,17 @@ impl LinksSection {
         let leader = v.at("leader");
         self.leader.delay.validate(&leader, "delay")?;
         Self::probability(&leader, "drop", self.leader.drop)?;
+        let own = &self.leader;
+        leader.positive_if_set(field!(own.range))?;
+        if let Some(s) = &own.switching {
+            let v = leader.at("switching");
+            Self::dwell(&v, s)?;
+            if self.schedule.iter().any(|st| st.leader.is_some()) {
+                return Err(v.invalid_here(
+                    "is random switching of the leader links: drop `leader` from `schedule` or this",
+                ));
+            }
+        }
         let uavs = graph.uavs;
         let check_edge = |v: &Validator, name: &str, e: [usize; 2]| {
             if let Some(&bad) = e.iter().find(|&&i| i == 0 || i > uavs) {
@@ -278,13 +339,21 @@ impl LinksSection {
             for e in &step.edges {
                 check_edge(&v, "edges", *e)?;
             }
+            for &i in step.leader.iter().flatten() {
+                if !graph.leader.contains(&i) {
+                    return Err(v.invalid(
+                        "leader",
+                        format!(
+                            "names UAV {i}, which has no leader link (`[graph] leader` is {:?})",
+                            graph.leader
+                        ),
+                    ));
+                }
+            }
         }
         if let Some(s) = &self.switching {
             let v = v.at("switching");
-            v.all_positive(field!(s.dwell))?;
-            if s.dwell[1] < s.dwell[0] {
-                return Err(v.invalid("dwell", "needs [min, max] with min <= max"));
-            }
+            Self::dwell(&v, s)?;
             if !self.schedule.is_empty() {
                 return Err(v.invalid_here("is random switching: drop `schedule` or this"));
             }
@@ -347,6 +416,21 @@ mod tests {
                 "switching = { dwell = [3.0, 1.0] }\n",
                 "links.switching.dwell",
                 "min <= max",
+            ),
+            (
+                "leader = { range = -2.0 }\n",
+                "links.leader.range",
+                "must be > 0",
+            ),
+            (
+                "leader = { switching = { dwell = [0.0, 1.0] } }\n",
+                "links.leader.switching.dwell",
+                "must be > 0",
+            ),
+            (
+                "[[links.schedule]]\nat = 1.0\nedges = [[1, 2]]\nleader = [3]\n",
+                "links.schedule[0].leader",
+                "names UAV 3, which has no leader link",
             ),
         ] {
             let e = with_links(links).expect_err(links);

@@ -81,6 +81,7 @@ impl Scenario {
         crate::links::LinkModels::new(
             &self.spec.links,
             &self.spec.graph.edges,
+            &self.spec.graph.leader,
             self.spec.dt,
             self.ticks,
         )

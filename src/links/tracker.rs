@@ -28,6 +28,9 @@ pub struct LinkState {
     pub age: Vec<Option<u64>>,
     /// Per UAV of [`LinkTracker::leader_links`]: the same for the leader's reference.
     pub leader_age: Vec<Option<u64>>,
+    /// Per UAV of [`LinkTracker::leader_links`]: whether its leader link carries a reference
+    /// sent now (switching, and the range to the leader's position).
+    pub leader_up: Vec<bool>,
 }
 
 /// Follows every message of a run through the link models.
@@ -88,6 +91,7 @@ impl LinkTracker {
                 up: vec![true; edges.len()],
                 age: vec![None; links.len()],
                 leader_age: vec![None; leader_links.len()],
+                leader_up: vec![true; leader_links.len()],
             },
             models,
             edges,
@@ -116,10 +120,10 @@ impl LinkTracker {
         &self.leader_links
     }
 
-    /// Tick `k`, every UAV's true position then (`positions[i]` for UAV `i + 1`): sends this
-    /// tick's messages, delivers those arriving now, and returns the state. Ticks must come in
-    /// order, every one.
-    pub fn step(&mut self, k: u64, positions: &[[f64; 3]]) -> &LinkState {
+    /// Tick `k`, every UAV's true position then (`positions[i]` for UAV `i + 1`) and the
+    /// leader's (`n`): sends this tick's messages, delivers those arriving now, and returns the
+    /// state. Ticks must come in order, every one.
+    pub fn step(&mut self, k: u64, positions: &[[f64; 3]], leader: [f64; 3]) -> &LinkState {
         let slots = self.models.max_delay() + 1;
         let slot = (k % slots) as usize;
         for (l, link) in self.links.iter().enumerate() {
@@ -133,13 +137,16 @@ impl LinkTracker {
             self.state.age[l] = self.newest[l].map(|s| k - s);
         }
         for (l, &to) in self.leader_links.iter().enumerate() {
-            if let Some(at) = self.models.leader_arrival(to, k) {
+            let d = distance(positions[to], leader);
+            if let Some(at) = self.models.leader_arrival(to, k, d) {
                 note(&mut self.leader_pending[l][(at % slots) as usize], k);
             }
             if let Some(sent) = self.leader_pending[l][slot].take() {
                 note(&mut self.leader_newest[l], sent);
             }
             self.state.leader_age[l] = self.leader_newest[l].map(|s| k - s);
+            self.state.leader_up[l] =
+                self.models.leader_up(to, k) && self.models.leader_range().is_none_or(|r| d < r);
         }
         for (e, &(a, b)) in self.edges.iter().enumerate() {
             let in_range = self
@@ -162,7 +169,7 @@ mod tests {
 
     fn tracker(spec: LinksSection) -> LinkTracker {
         let graph = CommGraph::new(4, &RING, &[1]).expect("a ring");
-        let models = LinkModels::new(&spec, &RING, 0.001, 20_000).expect("active");
+        let models = LinkModels::new(&spec, &RING, &[1], 0.001, 20_000).expect("active");
         LinkTracker::new(models, &graph)
     }
 
@@ -172,14 +179,14 @@ mod tests {
             delay: Delay::Fixed(7),
             leader: crate::config::LeaderLinks {
                 delay: Delay::Fixed(3),
-                drop: 0.0,
+                ..Default::default()
             },
             ..Default::default()
         });
         assert_eq!(t.links().len(), 8);
         let at = [[0.0; 3]; 4];
         for k in 0..100 {
-            let s = t.step(k, &at);
+            let s = t.step(k, &at, [0.0; 3]);
             let expected = (k >= 7).then_some(7);
             assert!(s.age.iter().all(|&a| a == expected), "tick {k}: {s:?}");
             assert_eq!(s.leader_age, [(k >= 3).then_some(3)], "tick {k}");
@@ -196,10 +203,10 @@ mod tests {
             ..Default::default()
         };
         let mut t = tracker(spec.clone());
-        let models = LinkModels::new(&spec, &RING, 0.001, 20_000).expect("active");
+        let models = LinkModels::new(&spec, &RING, &[1], 0.001, 20_000).expect("active");
         let at = [[0.0; 3]; 4];
         for k in 0..5000 {
-            let s = t.step(k, &at).clone();
+            let s = t.step(k, &at, [0.0; 3]).clone();
             for (l, link) in t.links().iter().enumerate() {
                 // Independently: the newest send tick s <= k whose arrival is at most k.
                 let newest = (0..=k).rev().take(13).find(|&sent| {
@@ -222,6 +229,11 @@ mod tests {
         let mut t = tracker(LinksSection {
             range: Some(5.0),
             switching: Some(RandomSwitching { dwell: [0.5, 1.0] }),
+            leader: crate::config::LeaderLinks {
+                range: Some(3.0),
+                switching: Some(RandomSwitching { dwell: [0.2, 0.4] }),
+                ..Default::default()
+            },
             ..Default::default()
         });
         let near = [[0.0; 3], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
@@ -229,15 +241,29 @@ mod tests {
         far[2] = [100.0, 0.0, 0.0];
         let models = t.models.clone();
         let mut downs = 0;
+        let mut leader_downs = 0;
         for k in 0..20_000 {
             let positions = if k % 2 == 0 { near } else { far };
-            let s = t.step(k, &positions).clone();
+            // UAV 1, the one that sees the leader, is 2 m from it, and 4 m every third tick.
+            let leader = [0.0, if k % 3 == 0 { 4.0 } else { 2.0 }, 0.0];
+            let s = t.step(k, &positions, leader).clone();
             for (e, &(a, b)) in t.edges().iter().enumerate() {
                 let out = k % 2 == 1 && (a == 2 || b == 2);
                 assert_eq!(s.up[e], models.edge_up(a, b, k) && !out, "tick {k} {a}-{b}");
                 downs += usize::from(!s.up[e]);
             }
+            let up = models.leader_up(0, k) && k % 3 != 0;
+            assert_eq!(s.leader_up, [up], "tick {k}: the leader link");
+            leader_downs += usize::from(!up);
+            // A reference sent while the link was down never arrives.
+            if !up {
+                assert_eq!(models.leader_arrival(0, k, leader[1]), None, "tick {k}");
+            }
         }
         assert!(downs > 20_000, "{downs} edge-ticks down");
+        assert!(
+            leader_downs > 8_000,
+            "{leader_downs} leader-link ticks down"
+        );
     }
 }

@@ -74,7 +74,9 @@ impl LinkFigure {
         self.positions.clear();
         self.positions
             .extend(frame.states.iter().map(|s| s.position));
-        let state = self.tracker.step(frame.tick, &self.positions);
+        let state = self
+            .tracker
+            .step(frame.tick, &self.positions, frame.reference.n);
         let b = ((frame.tick / self.ticks_per_bin) as usize).min(BINS - 1);
         take(&mut self.bins[b], &mut self.up, b, state, self.dt);
         self.last_tick = Some(frame.tick);

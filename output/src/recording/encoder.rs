@@ -198,7 +198,7 @@ impl FrameEncoder {
         if let Some((tracker, positions)) = &mut self.links {
             positions.clear();
             positions.extend(frame.states.iter().map(|s| s.position));
-            tracker.step(frame.tick, positions);
+            tracker.step(frame.tick, positions, frame.reference.n);
         }
         if !self.records(frame.tick) {
             return Ok(());

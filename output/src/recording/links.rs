@@ -40,6 +40,7 @@ struct Link {
 #[derive(Serialize)]
 struct Leader {
     to: usize,
+    up: bool,
     age: Option<u64>,
 }
 
@@ -81,8 +82,12 @@ impl LinksMessage {
             leader: tracker
                 .leader_links()
                 .iter()
-                .zip(&state.leader_age)
-                .map(|(&to, &age)| Leader { to: to + 1, age })
+                .zip(state.leader_age.iter().zip(&state.leader_up))
+                .map(|(&to, (&age, &up))| Leader {
+                    to: to + 1,
+                    up,
+                    age,
+                })
                 .collect(),
         }
     }
@@ -130,8 +135,10 @@ pub fn schema() -> Value {
                 "description": "each UAV that sees the leader (d_i > 0)",
                 "items": object(json!({
                     "to": id("the receiving UAV (1-based)"),
+                    "up": {"type": "boolean", "description": "whether the leader link carries \
+                           a reference sent now (switching and range; drops are per message)"},
                     "age": age
-                }), &["to", "age"])
+                }), &["to", "up", "age"])
             }
         },
         "required": ["tick", "t", "edges", "links", "leader"]

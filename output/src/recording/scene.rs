@@ -561,6 +561,7 @@ mod tests {
             up: vec![true, true, false, true, true],
             age: vec![],
             leader_age: vec![],
+            leader_up: vec![],
         };
         let update = scene
             .update(&frame, Some(&links), Time::from_ns(0))
