@@ -2,8 +2,10 @@
 //! (`tests/live_client.py`, on the Python `websockets` package in a venv of its own) watches a
 //! run over processes: the channels of run.mcap are advertised, a transform and a scene update
 //! decode to the tick they belong to, the viewer pauses and resumes the run, a late viewer gets
-//! the scene at once while it is paused, and a viewer that never reads does not hold the swarm
-//! back. The run's results equal those of a run in process without any viewer, bit for bit.
+//! the scene at once while it is paused, the player's speed sets the pace, and a viewer that
+//! never reads or one that vanishes mid-run does not hold the swarm back. The run (line8, as a
+//! user would watch it) prints its verdict as without a viewer, and its results equal those of
+//! a run in process without any viewer, bit for bit.
 //!
 //! Without `python3` or its `venv` module the viewer's checks are skipped with the reason,
 //! unless `QS_PYTHON=1` (as `.ci/run` sets) makes that a failure; the bits are compared anyway.
@@ -59,14 +61,14 @@ fn viewer(python: &Path, mode: &str, port: u16) -> Command {
 #[test]
 fn a_viewer_we_did_not_write_watches_pauses_and_resumes_without_changing_a_bit() {
     let dir = out_dir("live");
-    let config = shortened("configs/paper5-calm.toml", 8.0, &dir);
+    let config = shortened("configs/line8.toml", 12.0, &dir);
     let config_s = config.display().to_string();
     let port = free_port();
     let live_dir = dir.join("live");
     let python = python();
-    // The run at 2x real time over processes: 4 s of wall-clock time, plus the pause.
+    // The run at 2x real time over processes: 6 s of wall-clock time at most, plus the pause.
     let run = Command::new(BIN)
-        .args(["run", "--quiet", "--realtime", "2", "--live"])
+        .args(["run", "--realtime", "2", "--live"])
         .arg(format!("127.0.0.1:{port}"))
         .arg("--out")
         .arg(&live_dir)
@@ -83,6 +85,13 @@ fn a_viewer_we_did_not_write_watches_pauses_and_resumes_without_changing_a_bit()
                 .spawn()
                 .expect("the stuck viewer starts"),
         )
+    });
+    let vanished = python.ok().map(|p| {
+        viewer(p, "vanish", port)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("the vanishing viewer starts")
     });
     let report = match python {
         Ok(p) => {
@@ -104,11 +113,18 @@ fn a_viewer_we_did_not_write_watches_pauses_and_resumes_without_changing_a_bit()
     };
     let done = run.wait_with_output().expect("the run ends");
     drop(stuck);
+    if let Some(mut v) = vanished {
+        assert!(v.wait().expect("the vanishing viewer ends").success());
+    }
     assert!(
         matches!(done.status.code(), Some(0 | 3)),
         "{}",
         text(&done.stderr)
     );
+    // The verdict and the summary table as without a viewer.
+    let said = text(&done.stdout);
+    assert!(said.contains("CONVERGED"), "{said}");
+    assert!(said.contains("window max"), "{said}");
 
     // The same scenario in process, no viewer: the same bits.
     let plain = dir.join("plain");
@@ -140,7 +156,7 @@ fn a_viewer_we_did_not_write_watches_pauses_and_resumes_without_changing_a_bit()
         .filter_map(Value::as_str)
         .collect();
     let mut expected = vec!["/leader/transform", "/reference", "/scene"];
-    let per_uav: Vec<String> = (1..=5)
+    let per_uav: Vec<String> = (1..=8)
         .flat_map(|i| {
             ["command", "controller", "state", "transform"].map(|k| format!("/uav{i}/{k}"))
         })
@@ -193,6 +209,15 @@ fn a_viewer_we_did_not_write_watches_pauses_and_resumes_without_changing_a_bit()
     assert_eq!(report["resumed_state"]["status"], 0, "{report}");
     let after = report["tick_after_resume"].as_u64().expect("ticks after");
     assert!(after > at, "no tick after resuming: {after} <= {at}");
+
+    // The player's speed is the run's: the state reports it, and 4x flies at least twice as
+    // many ticks a second as 1x (1 000 and 4 000 ticks/s when the pacing holds; the margin is
+    // for a loaded machine).
+    let speeds = &report["speeds"];
+    let rate = |s: &str| speeds[s]["ticks_per_s"].as_f64().expect("a tick rate");
+    assert_eq!(speeds["4.0"]["state_speed"], 4.0, "{report}");
+    assert!(rate("1.0") < 1500.0, "{report}");
+    assert!(rate("4.0") > 2.0 * rate("1.0"), "{report}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

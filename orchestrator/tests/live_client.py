@@ -4,15 +4,18 @@
 Usage:
   python3 live_client.py watch PORT    connect, check, pause and resume the run; print a report
   python3 live_client.py stuck PORT    connect, subscribe to everything, then never read
+  python3 live_client.py vanish PORT   connect, subscribe to everything, read briefly, vanish
 
 Called by orchestrator/tests/live.rs. `watch` connects (retrying until the server is up),
 checks the server's capabilities and advertised channels, subscribes to UAV 1's state and
 transform and to the scene, decodes them, pauses the run (playback control), checks that no new
 tick comes while paused, connects a second, late viewer that must get the scene at once, then
-resumes and sees the ticks go on. It prints one JSON line.
+resumes and sees the ticks go on, then sets the player's speed to 1x and 4x and measures the
+ticks per second at each. It prints one JSON line.
 """
 
 import json
+import os
 import struct
 import sys
 import time
@@ -158,8 +161,32 @@ def watch(port):
     after, pstates = messages(ws, subs, 1.0)
     report["resumed_state"] = pstates[-1] if pstates else None
     report["tick_after_resume"] = newest_tick(after)
+
+    # The player's speed reaches the run: ticks per second of wall-clock time at 1x, then 4x,
+    # each over the second after its request has settled.
+    rates = {}
+    for speed in (1.0, 4.0):
+        playback(ws, 0, speed, f"speed-{speed}")
+        settle, pstates = messages(ws, subs, 0.3)
+        t0, k0 = time.monotonic(), newest_tick(settle)
+        window, _ = messages(ws, subs, 1.0)
+        k1 = newest_tick(window)
+        rates[str(speed)] = {
+            "state_speed": pstates[-1]["speed"] if pstates else None,
+            "ticks_per_s": (k1 - k0) / (time.monotonic() - t0) if k0 is not None and k1 else None,
+        }
+    report["speeds"] = rates
     ws.close()
     print(json.dumps(report))
+
+
+def vanish(port):
+    """Subscribes to everything, reads for half a second, and is gone without a goodbye."""
+    ws = open_viewer(port, time.monotonic() + 30)
+    _, channels = handshake(ws)
+    subs = subscribe(ws, channels, sorted(channels))
+    messages(ws, subs, 0.5)
+    os._exit(0)
 
 
 def stuck(port):
@@ -171,4 +198,4 @@ def stuck(port):
 
 
 if __name__ == "__main__":
-    {"watch": watch, "stuck": stuck}[sys.argv[1]](int(sys.argv[2]))
+    {"watch": watch, "stuck": stuck, "vanish": vanish}[sys.argv[1]](int(sys.argv[2]))

@@ -38,8 +38,7 @@
 //! `timeseries.csv`), and controller state that is not in `ControllerTelemetry` (the
 //! leader-velocity estimate and the disturbance observers of the remedies).
 //!
-//! The file is chunked (zstd level 1; 38.5 MB for the 120 s paper5 run, 3.2 MB of it the 3-D
-//! view) with message and
+//! The file is chunked (zstd level 1; 37.5 MB for the 120 s paper5 run) with message and
 //! chunk indexes and a summary, so Foxglove can seek in it; a metadata record `quadswarm` holds
 //! the scenario name, `dt`, `every`, the number of UAVs and `start_ns`.
 //!
