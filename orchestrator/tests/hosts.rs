@@ -386,6 +386,39 @@ fn a_plain_tcp_endpoint_beyond_loopback_is_refused_naming_file_and_key() {
     );
 }
 
+/// A QUIC endpoint is refused without the credentials it needs, by the orchestrator (naming
+/// the file and key) and by a host asked to listen on one, before anything starts.
+#[test]
+fn a_quic_endpoint_without_credentials_is_refused_by_orchestrator_and_host() {
+    let err = refused_deployment(
+        "hosts-quic-nokeys",
+        "[[host]]\nname = \"ground\"\n[[host]]\nname = \"air\"\nendpoint = \"quic/192.0.2.10:7447\"\n\
+         roles = [\"agent:2\"]\n",
+    );
+    assert!(
+        err.contains("deploy.toml") && err.contains("host[1].endpoint") && err.contains("--keys"),
+        "{err}"
+    );
+    let dir = out_dir("hosts-quic-nokeys-host");
+    let r = quadswarm(&[
+        "host",
+        "--listen",
+        "quic/127.0.0.1:7999",
+        "--name",
+        "air",
+        "--dir",
+        &dir.join("h").display().to_string(),
+        "--once",
+    ]);
+    let err = text(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("needs credentials") && err.contains("--keys"),
+        "{err}"
+    );
+    assert!(!dir.join("h").exists(), "the refused host made its folder");
+}
+
 #[test]
 fn a_host_that_is_not_there_is_named_with_its_endpoint() {
     let dir = out_dir("hosts-absent");
