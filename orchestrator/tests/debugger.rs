@@ -106,8 +106,8 @@ fn assert_stopped_at(log: &str, config: &Path, tick: u64) {
     assert!(log.contains(&format!("$2 = {k_h}")), "k_h = {k_h}: {log}");
 }
 
-/// gdb and the debugger build, or why the test cannot run.
-fn gdb_and_build() -> Result<PathBuf, String> {
+/// gdb, or why the test cannot run.
+fn gdb() -> Result<(), String> {
     let gdb = std::process::Command::new("gdb").arg("--version").output();
     if !gdb.is_ok_and(|o| o.status.success()) {
         assert!(
@@ -116,6 +116,12 @@ fn gdb_and_build() -> Result<PathBuf, String> {
         );
         return Err("gdb is not on this machine".into());
     }
+    Ok(())
+}
+
+/// gdb and the debugger build, or why the test cannot run.
+fn gdb_and_build() -> Result<PathBuf, String> {
+    gdb()?;
     Ok(debugger_build())
 }
 
@@ -207,4 +213,53 @@ fn gdb_stops_an_agent_at_a_tick_shows_its_state_and_the_run_is_unchanged() {
     let a = std::fs::read(out.join("timeseries.csv")).expect("csv");
     let b = std::fs::read(inproc.join("timeseries.csv")).expect("csv");
     assert!(a == b, "the run under gdb differs from the in-process run");
+}
+
+/// A role held at a breakpoint is named by the stall report as stopped by a tracer, its own
+/// process found under gdb, and the run goes on where it was once gdb lets it: the release
+/// build, whose line tables suffice for a breakpoint by line.
+#[test]
+fn a_role_held_at_a_breakpoint_is_named_as_stopped_by_a_tracer() {
+    if let Err(why) = gdb() {
+        eprintln!("skipped: {why}");
+        return;
+    }
+    let dir = out_dir("gdb-held");
+    let config = shortened("configs/paper5.toml", 2.0, &dir);
+    let script = dir.join("hold.cmds");
+    std::fs::write(
+        &script,
+        format!(
+            "set pagination off\n\
+             break agent/src/lib.rs:{}\n\
+             run\n\
+             shell sleep 8\n\
+             delete\n\
+             continue\n",
+            step_line()
+        ),
+    )
+    .expect("write");
+    let out = dir.join("held");
+    let r = std::process::Command::new(common::BIN)
+        .current_dir(repo())
+        .arg("run")
+        .arg(&config)
+        .args(["--outputs", "csv", "--out"])
+        .arg(&out)
+        .arg("--wrap")
+        .arg(format!("agent:3=gdb -batch -x {} --args", script.display()))
+        .output()
+        .expect("run");
+    let err = text(&r.stderr);
+    assert!(matches!(r.status.code(), Some(0 | 3)), "{err}");
+    assert!(
+        err.contains("still waiting") && err.contains("agent-3 holds tick 0"),
+        "{err}"
+    );
+    assert!(err.contains("stopped by a tracer (a debugger)"), "{err}");
+    assert!(!err.contains("its state is unknown"), "{err}");
+    let ticks = common::summary(&out)["ticks_run"].as_u64();
+    assert_eq!(ticks, Some(2000), "the run went on to its end: {err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
