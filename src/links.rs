@@ -360,6 +360,19 @@ mod tests {
 
     const EDGES: [[usize; 2]; 3] = [[1, 2], [2, 3], [3, 1]];
 
+    /// The lengths (ticks) of the runs of equal states that a switch ends.
+    fn dwells(states: &[bool]) -> Vec<usize> {
+        let mut runs = Vec::new();
+        let mut start = 0;
+        for k in 1..states.len() {
+            if states[k] != states[k - 1] {
+                runs.push(k - start);
+                start = k;
+            }
+        }
+        runs
+    }
+
     fn models(spec: LinksSection) -> LinkModels {
         LinkModels::new(&spec, &EDGES, &[1], 0.001, 100_000).expect("active")
     }
@@ -428,14 +441,7 @@ mod tests {
         });
         let states: Vec<bool> = (0..100_000).map(|k| l.edge_up(0, 1, k)).collect();
         assert!(states[0], "every edge starts up");
-        let mut runs = Vec::new();
-        let mut start = 0;
-        for k in 1..states.len() {
-            if states[k] != states[k - 1] {
-                runs.push(k - start);
-                start = k;
-            }
-        }
+        let runs = dwells(&states);
         assert!(runs.len() >= 30, "{} switches in 100 s", runs.len());
         for r in &runs {
             assert!((999..=3001).contains(r), "a dwell of {r} ticks");
@@ -549,14 +555,7 @@ mod tests {
         assert_eq!(l.leader_range(), Some(4.0));
         let states: Vec<bool> = (0..100_000).map(|k| l.leader_up(0, k)).collect();
         assert!(states[0], "every leader link starts up");
-        let mut runs = Vec::new();
-        let mut start = 0;
-        for k in 1..states.len() {
-            if states[k] != states[k - 1] {
-                runs.push(k - start);
-                start = k;
-            }
-        }
+        let runs = dwells(&states);
         assert!(runs.len() >= 30, "{} switches in 100 s", runs.len());
         assert!(runs.iter().all(|r| (999..=3001).contains(r)), "{runs:?}");
         // Each leader link on its own, and the edges stay up: they have no switching.
