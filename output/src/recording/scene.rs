@@ -274,8 +274,8 @@ impl Scene {
         e
     }
 
-    /// Lines between neighbours (dashed and faint while their edge is down), and from the
-    /// leader to the UAVs that see it.
+    /// Lines between neighbours, and from the leader to the UAVs that see it (each dashed and
+    /// faint while its link is down).
     fn graph(
         &self,
         n: Option<[f64; 3]>,
@@ -312,18 +312,34 @@ impl Scene {
                 Color::rgb8((200, 60, 60), 0.45),
             ));
         }
-        let leader: Vec<Vector3> = self
-            .leader_links
-            .iter()
-            .filter_map(|&i| pairs(n, positions[i]))
-            .flat_map(|(a, b)| [point(a), point(b)])
-            .collect();
+        // The tracker lists the leader links in the same order as `self.leader_links`.
+        let leader_up =
+            |k: usize| links.is_none_or(|l| l.leader_up.get(k).copied().unwrap_or(true));
+        let (mut carrying, mut down) = (Vec::new(), Vec::new());
+        for (k, &i) in self.leader_links.iter().enumerate() {
+            let Some((a, b)) = pairs(n, positions[i]) else {
+                continue;
+            };
+            if leader_up(k) {
+                carrying.extend([point(a), point(b)]);
+            } else {
+                down.extend(dashes(a, b));
+            }
+        }
         e.lines.push(line(
             LineType::List,
-            leader,
+            carrying,
             1.5,
             Color::rgb8((20, 20, 20), 0.8),
         ));
+        if links.is_some() {
+            e.lines.push(line(
+                LineType::List,
+                down,
+                1.0,
+                Color::rgb8((200, 60, 60), 0.45),
+            ));
+        }
         e
     }
 }
@@ -561,13 +577,25 @@ mod tests {
             up: vec![true, true, false, true, true],
             age: vec![],
             leader_age: vec![],
-            leader_up: vec![],
+            leader_up: vec![false],
         };
         let update = scene
             .update(&frame, Some(&links), Time::from_ns(0))
             .expect("tick 0");
         let graph = &update.entities[7];
         assert_eq!(graph.lines[0].points.len(), 8, "four edges carry");
+        // The leader link of UAV 1, 1 m from the leader, is down: dashed, none solid.
+        assert_eq!(
+            graph.lines[2].points.len(),
+            0,
+            "the leader link carries nothing"
+        );
+        assert_eq!(
+            graph.lines[3].points.len(),
+            2 * 4,
+            "{:?}",
+            graph.lines[3].points
+        );
         // UAVs 2 and 3 are 2 m apart: dashes of 0.15 m every 0.25 m.
         let dashed = &graph.lines[1].points;
         assert_eq!(dashed.len(), 2 * 8, "{dashed:?}");
