@@ -284,63 +284,56 @@ impl Scene {
         time: Time,
     ) -> SceneEntity {
         let mut e = SceneEntity::new(time, WORLD, "graph".into(), false);
-        let pairs = |from: Option<[f64; 3]>, to: Option<[f64; 3]>| from.zip(to);
-        // The tracker lists the edges in the same order as `self.edges`.
-        let up = |k: usize| links.is_none_or(|l| l.up.get(k).copied().unwrap_or(true));
-        let (mut carrying, mut down) = (Vec::new(), Vec::new());
-        for (k, &(i, j)) in self.edges.iter().enumerate() {
-            let Some((a, b)) = pairs(positions[i], positions[j]) else {
-                continue;
-            };
-            if up(k) {
-                carrying.extend([point(a), point(b)]);
-            } else {
-                down.extend(dashes(a, b));
-            }
-        }
-        e.lines.push(line(
-            LineType::List,
-            carrying,
-            1.5,
-            Color::rgb8((110, 110, 110), 0.7),
-        ));
-        if links.is_some() {
-            e.lines.push(line(
-                LineType::List,
-                down,
-                1.0,
-                Color::rgb8((200, 60, 60), 0.45),
-            ));
-        }
-        // The tracker lists the leader links in the same order as `self.leader_links`.
-        let leader_up =
-            |k: usize| links.is_none_or(|l| l.leader_up.get(k).copied().unwrap_or(true));
-        let (mut carrying, mut down) = (Vec::new(), Vec::new());
-        for (k, &i) in self.leader_links.iter().enumerate() {
-            let Some((a, b)) = pairs(n, positions[i]) else {
-                continue;
-            };
-            if leader_up(k) {
-                carrying.extend([point(a), point(b)]);
-            } else {
-                down.extend(dashes(a, b));
-            }
-        }
-        e.lines.push(line(
-            LineType::List,
-            carrying,
-            1.5,
-            Color::rgb8((20, 20, 20), 0.8),
-        ));
-        if links.is_some() {
-            e.lines.push(line(
-                LineType::List,
-                down,
-                1.0,
-                Color::rgb8((200, 60, 60), 0.45),
-            ));
-        }
+        // The tracker lists the edges and the leader links in the same order as `self.edges`
+        // and `self.leader_links`; without links every one carries.
+        let up = |states: Option<&Vec<bool>>, k: usize| {
+            states.is_none_or(|s| s.get(k).copied().unwrap_or(true))
+        };
+        let edges = self.edges.iter().enumerate().map(|(k, &(i, j))| {
+            let ends = positions[i].zip(positions[j]);
+            (ends, up(links.map(|l| &l.up), k))
+        });
+        link_lines(&mut e, edges, (110, 110, 110), 0.7, links.is_some());
+        let leader = self.leader_links.iter().enumerate().map(|(k, &i)| {
+            let ends = n.zip(positions[i]);
+            (ends, up(links.map(|l| &l.leader_up), k))
+        });
+        link_lines(&mut e, leader, (20, 20, 20), 0.8, links.is_some());
         e
+    }
+}
+
+/// Adds the lines of some links to `e`: one solid line list of those that carry, in `colour`,
+/// and (with link models) one faint red dashed list of those that are down. A link whose ends
+/// are not both known is left out.
+fn link_lines(
+    e: &mut SceneEntity,
+    links: impl Iterator<Item = (Option<([f64; 3], [f64; 3])>, bool)>,
+    colour: (u8, u8, u8),
+    alpha: f64,
+    with_models: bool,
+) {
+    let (mut carrying, mut down) = (Vec::new(), Vec::new());
+    for ((a, b), up) in links.filter_map(|(ends, up)| ends.map(|ends| (ends, up))) {
+        if up {
+            carrying.extend([point(a), point(b)]);
+        } else {
+            down.extend(dashes(a, b));
+        }
+    }
+    e.lines.push(line(
+        LineType::List,
+        carrying,
+        1.5,
+        Color::rgb8(colour, alpha),
+    ));
+    if with_models {
+        e.lines.push(line(
+            LineType::List,
+            down,
+            1.0,
+            Color::rgb8((200, 60, 60), 0.45),
+        ));
     }
 }
 
