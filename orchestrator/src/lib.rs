@@ -3,7 +3,9 @@
 //! and gives the verdict.
 
 // What a run leaves and shows lives in its own crate; its modules keep their paths here.
-pub use quadswarm_output::{columns, frame, kept, live, monitor, plot, recording};
+pub use quadswarm_output::{
+    columns, frame, kept, live, monitor, plot, recording, summary_file, timeseries,
+};
 
 pub mod battery;
 pub mod bench;
@@ -22,5 +24,4 @@ pub mod roles;
 pub mod runtime;
 pub mod stall;
 pub mod stdout;
-pub mod summary_file;
 pub mod threads;

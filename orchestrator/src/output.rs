@@ -1,20 +1,20 @@
-//! The output folder of a run: which files it gets ([`Outputs`]), `timeseries.csv` and
-//! `summary.json` (whose room on the disk is taken at the start of the run).
+//! The output folder of a run: which files it gets ([`Outputs`]), and [`RunRecorder`], which
+//! keeps `timeseries.csv` and `summary.json` of a run (both written by the output crate:
+//! [`crate::timeseries`], [`crate::summary_file`]).
 
-use std::collections::VecDeque;
-use std::fmt::Write as _;
-use std::fs::File;
-use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use quadswarm::Scenario;
 
-use crate::columns;
 use crate::frame::SwarmFrame;
-use crate::kept::{Kept, State, When, WriteFailed, up_to};
+use crate::kept::{Kept, WriteFailed};
 use crate::monitor::{Summary, SwarmMonitor};
-use crate::summary_file::SummaryFile;
+use crate::summary_file::{SummaryFile, SummarySlot, summary_text};
+use crate::timeseries::TimeseriesCsv;
+
+pub use crate::summary_file::{RunFacts, SUMMARY_FILE, SummaryNotWritten, SummaryWritten};
+pub use crate::timeseries::CSV_FILE;
 
 /// Picks a fresh folder `runs/<scenario>-<n>` when the user gave none.
 pub fn default_out_dir(scenario: &str) -> PathBuf {
@@ -122,59 +122,13 @@ impl Outputs {
 /// at the end. Memory does not grow with the run: rows go straight to a buffered file.
 pub struct RunRecorder {
     dir: PathBuf,
-    csv: Option<CsvRows>,
+    csv: Option<TimeseriesCsv>,
     /// What `timeseries.csv` held when it was closed.
     csv_kept: Option<Kept>,
     every: u64,
     run: RunFacts,
     summary: SummarySlot,
 }
-
-/// The file name of the CSV inside the output folder.
-pub const CSV_FILE: &str = "timeseries.csv";
-
-/// `timeseries.csv` being written. It knows which rows have reached the file (not only its
-/// buffer), so that a file cut short by a full disk can be said to hold every row up to a tick,
-/// and a part row after that can be cut off.
-struct CsvRows {
-    path: PathBuf,
-    writer: BufWriter<Counted>,
-    values: Vec<f64>,
-    line: String,
-    /// Bytes handed to the writer so far.
-    produced: u64,
-    /// Where the header and each row not yet known to be in the file end, with the row's tick
-    /// and time, oldest first (a buffer's worth at most).
-    pending: VecDeque<(u64, Option<(u64, f64)>)>,
-    /// The last row known to be in the file (`None`: none), and where the last whole line in
-    /// the file ends.
-    in_file: (Option<(u64, f64)>, u64),
-    /// The last row recorded.
-    last: Option<(u64, f64)>,
-    /// A write has failed: nothing more is written, and the file is truncated.
-    failed: bool,
-}
-
-/// A file that counts the bytes it has taken: those are in the file, whatever is still in
-/// the buffer above it.
-struct Counted {
-    file: File,
-    written: u64,
-}
-
-impl Write for Counted {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        let n = self.file.write(buf)?;
-        self.written += n as u64;
-        Ok(n)
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.file.flush()
-    }
-}
-
-pub use crate::summary_file::RunFacts;
 
 impl RunRecorder {
     /// Records `timeseries.csv` and `summary.json` into `dir` (created if missing).
@@ -210,28 +164,7 @@ impl RunRecorder {
             SummarySlot::room_for(scenario.uavs()),
         )?;
         let csv = if csv {
-            let path = dir.join(CSV_FILE);
-            let file =
-                File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-            let mut line = columns::header(scenario.uavs()).join(",");
-            line.push('\n');
-            let mut writer = BufWriter::new(Counted { file, written: 0 });
-            // Into the buffer: a failure shows when it is flushed, at a tick.
-            writer
-                .write_all(line.as_bytes())
-                .with_context(|| format!("cannot write {}", path.display()))?;
-            let header_end = line.len() as u64;
-            Some(CsvRows {
-                path,
-                writer,
-                values: Vec::with_capacity(columns::width(scenario.uavs())),
-                line,
-                produced: header_end,
-                pending: VecDeque::from([(header_end, None)]),
-                in_file: (None, 0),
-                last: None,
-                failed: false,
-            })
+            Some(TimeseriesCsv::create(dir, scenario.uavs())?)
         } else {
             None
         };
@@ -252,8 +185,7 @@ impl RunRecorder {
         &self.dir
     }
 
-    /// Records the frame if it is one of the kept ticks. Numbers are written in Rust's
-    /// shortest round-trip form, so equal runs give byte-identical files.
+    /// Records the frame if it is one of the kept ticks.
     pub fn record(
         &mut self,
         frame: &SwarmFrame,
@@ -262,37 +194,14 @@ impl RunRecorder {
         let Some(csv) = &mut self.csv else {
             return Ok(());
         };
-        if csv.failed || !frame.tick.is_multiple_of(self.every) {
+        if !frame.tick.is_multiple_of(self.every) {
             return Ok(());
         }
-        columns::row(frame, monitor, &mut csv.values);
-        csv.line.clear();
-        for (k, v) in csv.values.iter().enumerate() {
-            if k > 0 {
-                csv.line.push(',');
-            }
-            let _ = write!(csv.line, "{v}");
-        }
-        csv.line.push('\n');
-        if let Err(e) = csv.writer.write_all(csv.line.as_bytes()) {
-            csv.failed = true;
-            let when = When::Tick {
-                tick: frame.tick,
-                t: frame.t,
-            };
-            return Err(WriteFailed::new(&csv.path, when, &e));
-        }
-        csv.produced += csv.line.len() as u64;
-        csv.last = Some((frame.tick, frame.t));
-        csv.pending.push_back((csv.produced, csv.last));
-        csv.settle();
-        Ok(())
+        csv.record(frame, monitor)
     }
 
-    /// Flushes `timeseries.csv` (once more after a failure: closing another file may have
-    /// freed room) and says what it holds; a part row at the end of a truncated file is cut
-    /// off, so that what is left is a CSV file whose every row is whole. `None` without a
-    /// CSV. The error is a failure of this flush (the first one was told at its tick).
+    /// Closes `timeseries.csv` ([`TimeseriesCsv::close`]) and says what it holds; `None`
+    /// without a CSV.
     pub fn close_csv(&mut self, after_tick: Option<u64>) -> Option<(Kept, Option<WriteFailed>)> {
         let csv = self.csv.take()?;
         let (kept, failure) = csv.close(after_tick);
@@ -328,285 +237,9 @@ impl RunRecorder {
     }
 }
 
-impl CsvRows {
-    /// Notes the rows that have reached the file.
-    fn settle(&mut self) {
-        let written = self.writer.get_ref().written;
-        while let Some(&(end, at)) = self.pending.front() {
-            if end > written {
-                break;
-            }
-            self.in_file = (at.or(self.in_file.0), end);
-            self.pending.pop_front();
-        }
-    }
-
-    fn close(mut self, after_tick: Option<u64>) -> (Kept, Option<WriteFailed>) {
-        let flushed = self.writer.flush();
-        self.settle();
-        let last = self.last;
-        let failure = flushed
-            .err()
-            .map(|e| WriteFailed::new(&self.path, When::Closing { after_tick }, &e));
-        if !self.failed && failure.is_none() {
-            let detail = format!("every row{}", up_to(last));
-            return (Kept::new(CSV_FILE, State::Complete, last, detail), None);
-        }
-        // What the buffer still holds is dropped, not written (a part row would come after
-        // the cut); the file is cut after its last whole row.
-        let (counted, _) = self.writer.into_parts();
-        let (last, end) = self.in_file;
-        let cut = counted.file.set_len(end);
-        let detail = match (last, cut) {
-            (Some(_), Ok(())) => format!(
-                "every row{}, and nothing after it (`quadswarm plot` draws from it)",
-                up_to(last)
-            ),
-            (None, Ok(())) if end > 0 => "its header and no row".to_string(),
-            (None, Ok(())) => "empty: not even its header reached the disk".to_string(),
-            (_, Err(e)) => format!(
-                "every row{}, then part of the next one (it could not be cut off: {e})",
-                up_to(last)
-            ),
-        };
-        (Kept::new(CSV_FILE, State::Truncated, last, detail), failure)
-    }
-}
-
-/// The file name of the summary inside the output folder.
-pub const SUMMARY_FILE: &str = "summary.json";
-
-/// `summary.json` as written: pretty JSON and a newline.
-fn summary_text(file: &SummaryFile) -> Result<Vec<u8>> {
-    let mut text = serde_json::to_vec_pretty(file).context("cannot serialise the summary")?;
-    text.push(b'\n');
-    Ok(text)
-}
-
-/// `summary.json`, made at the start of the run with a placeholder (an incomplete run of no
-/// tick) padded with spaces to more than the final summary needs, and written over in place at
-/// the end: that needs no new block of the disk, so a run that fills the disk still says how
-/// it ended. (A copy-on-write file system, btrfs or ZFS, needs new blocks even then.)
-struct SummarySlot {
-    path: PathBuf,
-    file: File,
-    reserved: u64,
-}
-
-/// How `summary.json` was written at the end.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum SummaryWritten {
-    /// Into the room taken at the start.
-    InPlace,
-    /// Larger than that room: written beside and renamed over it.
-    Grown,
-}
-
-/// `summary.json` could not be written at the end; it still holds its placeholder, or (for an
-/// I/O error while writing in place) whatever part was written.
-#[derive(Debug, thiserror::Error)]
-pub enum SummaryNotWritten {
-    #[error(
-        "the final summary ({needed} bytes) does not fit the {reserved} bytes taken for it at \
-         the start, and no more room could be had ({error}): {} still holds what it said at the \
-         start (outcome incomplete, no figures)",
-        path.display()
-    )]
-    NoRoom {
-        path: PathBuf,
-        needed: usize,
-        reserved: u64,
-        error: std::io::Error,
-    },
-    #[error("cannot write {}: {error}", path.display())]
-    Io {
-        path: PathBuf,
-        error: std::io::Error,
-    },
-    #[error("{0}")]
-    Other(String),
-}
-
-impl SummarySlot {
-    /// Room for the final summary of `uavs` UAVs. Measured: 5 474 bytes for paper5 (5 UAVs)
-    /// and 41 774 for a random graph of 40, after 120 s (every report time reached): about
-    /// 1 040 bytes per UAV and 300 besides. Twice that per UAV (longer numbers) and 16 KiB for
-    /// the rest (the reason, which may quote the last lines of a process's log, the list of
-    /// files, an infeasible path).
-    fn room_for(uavs: usize) -> u64 {
-        16 * 1024 + 2048 * uavs as u64
-    }
-
-    /// Creates `path` with `text`, padded with spaces (JSON allows them) to `size` bytes.
-    fn reserve(path: &Path, text: &[u8], size: u64) -> Result<Self> {
-        let size = size.max(text.len() as u64 + 1);
-        let mut file =
-            File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-        let written = (|| {
-            file.write_all(text)?;
-            let pad = vec![b' '; (size - text.len() as u64 - 1) as usize];
-            file.write_all(&pad)?;
-            file.write_all(b"\n")?;
-            file.flush()
-        })();
-        if let Err(e) = written {
-            let _ = std::fs::remove_file(path);
-            return Err(e).with_context(|| {
-                format!(
-                    "cannot write {} (the room for the run's summary, {size} bytes, is taken \
-                     at the start)",
-                    path.display()
-                )
-            });
-        }
-        Ok(Self {
-            path: path.to_path_buf(),
-            file,
-            reserved: size,
-        })
-    }
-
-    /// Writes `text` over the placeholder: in place if it fits, else beside and renamed over
-    /// it, so that a failure leaves the placeholder whole.
-    fn write(mut self, text: &[u8]) -> Result<SummaryWritten, SummaryNotWritten> {
-        let len = text.len() as u64;
-        if len <= self.reserved {
-            let written = (|| {
-                self.file.seek(SeekFrom::Start(0))?;
-                self.file.write_all(text)?;
-                self.file.set_len(len)?;
-                self.file.flush()
-            })();
-            return match written {
-                Ok(()) => Ok(SummaryWritten::InPlace),
-                Err(error) => Err(SummaryNotWritten::Io {
-                    path: self.path,
-                    error,
-                }),
-            };
-        }
-        let beside = self.path.with_extension("json.new");
-        match std::fs::write(&beside, text).and_then(|()| std::fs::rename(&beside, &self.path)) {
-            Ok(()) => Ok(SummaryWritten::Grown),
-            Err(error) => {
-                let _ = std::fs::remove_file(&beside);
-                Err(SummaryNotWritten::NoRoom {
-                    path: self.path,
-                    needed: text.len(),
-                    reserved: self.reserved,
-                    error,
-                })
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn dir(tag: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("qs-slot-{}-{tag}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).expect("mkdir");
-        d
-    }
-
-    /// The placeholder takes the room (and parses as it is); the final summary goes over it
-    /// in place, the rest of the room given back.
-    #[test]
-    fn the_summary_goes_into_the_room_taken_for_it() {
-        let d = dir("fits");
-        let path = d.join(SUMMARY_FILE);
-        let slot = SummarySlot::reserve(&path, b"{\"outcome\": \"incomplete\"}\n", 4096)
-            .expect("reserved");
-        assert_eq!(std::fs::metadata(&path).expect("made").len(), 4096);
-        let placeholder: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(&path).expect("read")).expect("JSON");
-        assert_eq!(placeholder["outcome"], "incomplete");
-        let text = b"{\"outcome\": \"converged\"}\n";
-        assert!(matches!(slot.write(text), Ok(SummaryWritten::InPlace)));
-        assert_eq!(std::fs::read(&path).expect("read"), text);
-        let _ = std::fs::remove_dir_all(&d);
-    }
-
-    /// A final summary larger than its room is written beside and renamed over it.
-    #[test]
-    fn a_summary_larger_than_its_room_replaces_it_whole() {
-        let d = dir("grows");
-        let path = d.join(SUMMARY_FILE);
-        let slot = SummarySlot::reserve(&path, b"{}\n", 16).expect("reserved");
-        let text = format!("{{\"reason\": \"{}\"}}\n", "x".repeat(100));
-        assert!(matches!(
-            slot.write(text.as_bytes()),
-            Ok(SummaryWritten::Grown)
-        ));
-        assert_eq!(std::fs::read(&path).expect("read"), text.as_bytes());
-        let left: Vec<_> = std::fs::read_dir(&d).expect("ls").collect();
-        assert_eq!(left.len(), 1, "{left:?}");
-        let _ = std::fs::remove_dir_all(&d);
-    }
-
-    /// The room holds the largest summary a swarm can have: every report time reached, every
-    /// number as long as a float's shortest form gets, a reason quoting a long log tail.
-    #[test]
-    fn the_room_holds_the_longest_summary() {
-        use crate::kept::{Kept, State};
-        use crate::monitor::{Divergence, Outcome, UavSummary};
-        let x = -1.234_567_890_123_456_7e-300;
-        for uavs in [1, 5, 40, 512] {
-            let summary = Summary {
-                scenario: "a-scenario-with-a-long-name-of-sixty-four-characters-or-so-yes".into(),
-                outcome: Outcome::Incomplete,
-                ticks_run: u64::MAX,
-                simulated_time: x,
-                tolerance: x,
-                window: (x, x),
-                lemma1_min_eigenvalue: x,
-                divergence: Some(Divergence {
-                    uav: u32::MAX,
-                    tick: u64::MAX,
-                    t: x,
-                    signal: "tilt max(|roll|, |pitch|) (deg)".into(),
-                    value: x,
-                    bound: x,
-                }),
-                infeasible: vec!["z".repeat(200); 3],
-                uavs: (0..uavs)
-                    .map(|_| UavSummary {
-                        uav: u32::MAX,
-                        error_at: vec![(x, x); crate::monitor::REPORT_TIMES.len()],
-                        final_error: x,
-                        window_max: x,
-                        window_first_half_max: x,
-                        window_second_half_max: x,
-                        window_second_half_min: x,
-                        peak_thrust: x,
-                        peak_torque: [x; 3],
-                        peak_tilt_deg: x,
-                        saturated_ticks: u32::MAX,
-                        converged: false,
-                        bounded_oscillation: false,
-                    })
-                    .collect(),
-            };
-            let kept =
-                |file| Kept::new(file, State::Truncated, Some((u64::MAX, x)), "d".repeat(300));
-            let run = RunFacts {
-                mode: "processes",
-                wall_time_s: x,
-                reason: Some("r".repeat(4000)),
-                outputs: vec![kept(CSV_FILE), kept("run.mcap"), kept("plots")],
-            };
-            let text = summary_text(&SummaryFile::new(&summary, &run)).expect("JSON");
-            assert!(
-                (text.len() as u64) < SummarySlot::room_for(uavs),
-                "{uavs} UAVs: {} bytes, room for {}",
-                text.len(),
-                SummarySlot::room_for(uavs)
-            );
-        }
-    }
 
     /// The figures of a run draw the same data from its frames as from its `timeseries.csv`
     /// read back, also once the rows are reduced.

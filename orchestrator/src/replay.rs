@@ -44,7 +44,6 @@ pub mod record;
 pub mod replica;
 pub mod tick;
 pub mod whatif;
-pub mod whatif_figure;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

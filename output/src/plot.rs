@@ -35,6 +35,8 @@ pub mod decimate;
 pub mod draw;
 mod figures;
 pub mod links;
+pub mod sweep;
+pub mod whatif;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

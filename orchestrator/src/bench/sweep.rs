@@ -6,7 +6,6 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use plotters::prelude::*;
 use quadswarm::Scenario;
 use quadswarm::generate::{GenerateSpec, GraphKind, generate};
 use serde::Serialize;
@@ -14,6 +13,7 @@ use serde::Serialize;
 use quadswarm_runtime::transport::WaitStrategy;
 
 use super::{BenchOptions, bench};
+use crate::plot::sweep::{SweepPoint, draw_sweep};
 
 /// One swarm of the sweep.
 #[derive(Debug, Clone, Serialize)]
@@ -142,68 +142,16 @@ pub fn table(rows: &[SweepRow]) -> String {
     s
 }
 
-/// The cost per UAV-tick against N, one line per graph and wait strategy: flat where a tick's
-/// cost is linear in the swarm's size.
+/// The cost per UAV-tick against N, one line per graph and wait strategy.
 fn figure(rows: &[SweepRow], path: &Path) -> Result<()> {
-    crate::plot::register_font()?;
-    let root = BitMapBackend::new(path, (900, 560)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let n_max = rows.iter().map(|r| r.uavs).max().unwrap_or(1) as f64;
-    let y_max = rows.iter().map(|r| r.us_per_uav_tick).fold(1.0, f64::max) * 1.1;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "quadswarm bench --sweep: wall time per UAV-tick against swarm size",
-            ("sans-serif", 20),
-        )
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..n_max * 1.05, 0.0..y_max)?;
-    chart
-        .configure_mesh()
-        .x_desc("UAVs (2N + 1 role processes)")
-        .y_desc("us per UAV-tick")
-        .label_style(("sans-serif", 14))
-        .draw()?;
-    let colours = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(148, 103, 189),
-        RGBColor(255, 127, 14),
-    ];
-    let mut waits: Vec<&str> = Vec::new();
-    for r in rows {
-        if !waits.contains(&r.wait.as_str()) {
-            waits.push(&r.wait);
-        }
-    }
-    for (w, colour) in waits.iter().zip(colours.iter().cycle()) {
-        for (g, faint) in GRAPHS.iter().zip([false, true]) {
-            let pts: Vec<(f64, f64)> = rows
-                .iter()
-                .filter(|r| r.graph == g.to_string() && r.wait == *w)
-                .map(|r| (r.uavs as f64, r.us_per_uav_tick))
-                .collect();
-            let style = if faint {
-                colour.mix(0.5).stroke_width(2)
-            } else {
-                colour.stroke_width(2)
-            };
-            chart
-                .draw_series(LineSeries::new(pts.clone(), style))?
-                .label(format!("{g}, --wait {w}"))
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
-            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())))?;
-        }
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .label_font(("sans-serif", 14))
-        .draw()?;
-    root.present()
-        .with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(())
+    let points: Vec<SweepPoint> = rows
+        .iter()
+        .map(|r| SweepPoint {
+            graph: &r.graph,
+            wait: &r.wait,
+            uavs: r.uavs,
+            us_per_uav_tick: r.us_per_uav_tick,
+        })
+        .collect();
+    draw_sweep(&points, path)
 }

@@ -13,6 +13,7 @@ use super::format::Sent;
 use super::read::Recording;
 use super::tick::TickMessages;
 use super::{Observer, ReplayArgs, replay_role};
+use crate::plot::whatif::WhatIfSignal;
 
 /// One drawn signal: its name and how to read it from a message of its topic.
 pub struct Signal {
@@ -70,6 +71,22 @@ pub struct Series {
     pub replayed: Vec<Vec<f64>>,
     pub recorded: Vec<Vec<f64>>,
     dt: f64,
+}
+
+impl Series {
+    /// The panels of the what-if figure, one per signal.
+    fn lines(&self) -> Vec<WhatIfSignal<'_>> {
+        self.signals
+            .iter()
+            .zip(self.replayed.iter().zip(&self.recorded))
+            .map(|(sig, (replayed, recorded))| WhatIfSignal {
+                name: sig.name,
+                unit: sig.unit,
+                replayed,
+                recorded,
+            })
+            .collect()
+    }
 }
 
 impl Observer for Series {
@@ -139,7 +156,7 @@ pub fn run(recording: &Recording, ids: &[ProcessId], args: &ReplayArgs) -> Resul
         crate::output::create_out_dir(&dir)?;
         let csv = write_csv(&dir, &series)?;
         let title = format!("What-if, open loop: {id} with {changes}, fed the recorded inputs");
-        let figures = super::whatif_figure::draw(&dir, &title, &series)?;
+        let figures = crate::plot::whatif::draw_whatif(&dir, &title, &series.t, &series.lines())?;
         println!(
             "{id}: open loop with {changes}, ticks 0 to {}: {} and {} (recorded inputs: the rest \
              of the swarm did not react to the change)",

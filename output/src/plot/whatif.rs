@@ -1,7 +1,7 @@
 //! The figure of a what-if: each signal of the role, as replayed with the changed settings and
 //! as recorded, against time.
 //!
-//! One panel per signal, two columns, drawn with the plots' toolkit (`crate::plot::draw`): the
+//! One panel per signal, two columns, drawn with the plots' toolkit ([`super::draw`]): the
 //! what-if solid, the recording dashed over it (so where they agree both still show), each panel
 //! captioned with the largest difference between them. Missing values (a tick without the
 //! message) are gaps, as in the run's figures.
@@ -11,10 +11,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 
-use super::whatif::Series;
-use crate::plot::draw::{
-    Area, Look, Panel, Swatch, draw_time_panel, fmt_num, header, legend, palette,
-};
+use super::draw::{Area, Look, Panel, Swatch, draw_time_panel, fmt_num, header, legend, palette};
 
 /// The figure's file name in its folder.
 pub const FILE: &str = "whatif.png";
@@ -42,12 +39,13 @@ fn recorded_look() -> Look {
     Look::nth(2, palette(2))
 }
 
-/// One signal's panel: its name, unit and two lines against the series' time.
-struct Lines<'a> {
-    name: &'a str,
-    unit: &'a str,
-    replayed: &'a [f64],
-    recorded: &'a [f64],
+/// One signal's panel: its name, unit and two lines against the figure's time (NaN where a
+/// tick lacks the message).
+pub struct WhatIfSignal<'a> {
+    pub name: &'a str,
+    pub unit: &'a str,
+    pub replayed: &'a [f64],
+    pub recorded: &'a [f64],
 }
 
 /// `(rows, columns)` of the panels of `n` signals.
@@ -65,25 +63,14 @@ fn largest_difference(t: &[f64], a: &[f64], b: &[f64]) -> Option<(f64, f64)> {
         .max_by(|x, y| x.0.total_cmp(&y.0))
 }
 
-/// Draws `<dir>/whatif.png`; the files written.
-pub fn draw(dir: &Path, title: &str, s: &Series) -> Result<Vec<PathBuf>> {
-    let lines: Vec<Lines> = s
-        .signals
-        .iter()
-        .zip(s.replayed.iter().zip(&s.recorded))
-        .map(|(sig, (replayed, recorded))| Lines {
-            name: sig.name,
-            unit: sig.unit,
-            replayed,
-            recorded,
-        })
-        .collect();
-    draw_lines(dir, title, &s.t, &lines)
-}
-
-/// Draws the panels of `lines` against `t` into `<dir>/whatif.png`.
-fn draw_lines(dir: &Path, title: &str, t: &[f64], lines: &[Lines]) -> Result<Vec<PathBuf>> {
-    crate::plot::register_font()?;
+/// Draws the panels of `lines` against `t` into `<dir>/whatif.png`; the files written.
+pub fn draw_whatif(
+    dir: &Path,
+    title: &str,
+    t: &[f64],
+    lines: &[WhatIfSignal],
+) -> Result<Vec<PathBuf>> {
+    super::register_font()?;
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create the folder {}", dir.display()))?;
     let png = dir.join(FILE);
@@ -99,7 +86,7 @@ fn draw_lines(dir: &Path, title: &str, t: &[f64], lines: &[Lines]) -> Result<Vec
 }
 
 /// The header, the legend, and a panel per signal in a grid.
-fn panels<DB>(root: &Area<DB>, title: &str, t: &[f64], lines: &[Lines]) -> Result<()>
+fn panels<DB>(root: &Area<DB>, title: &str, t: &[f64], lines: &[WhatIfSignal]) -> Result<()>
 where
     DB: DrawingBackend,
     DB::ErrorType: 'static,
@@ -153,19 +140,19 @@ mod tests {
         let same = wave(2.0, 0.3);
         let missing = vec![f64::NAN; t.len()];
         let lines = [
-            Lines {
+            WhatIfSignal {
                 name: "x",
                 unit: "m",
                 replayed: &x_new,
                 recorded: &x_old,
             },
-            Lines {
+            WhatIfSignal {
                 name: "psi",
                 unit: "rad",
                 replayed: &same,
                 recorded: &same,
             },
-            Lines {
+            WhatIfSignal {
                 name: "thrust U_s",
                 unit: "m/s^2",
                 replayed: &missing,
@@ -173,7 +160,7 @@ mod tests {
             },
         ];
         let dir = std::env::temp_dir().join(format!("qs-whatif-figure-{}", std::process::id()));
-        let written = draw_lines(&dir, "What-if, open loop: test", &t, &lines).expect("drawn");
+        let written = draw_whatif(&dir, "What-if, open loop: test", &t, &lines).expect("drawn");
         assert_eq!(written, vec![dir.join(FILE)]);
         let img = image::open(&written[0]).expect("a PNG").to_rgb8();
         assert_eq!(img.width(), WIDTH);
