@@ -141,10 +141,10 @@ impl Agent {
                 .remedies
                 .yaw_observer
                 .map(|o| LeaderMotionObserver::new(o.gain)),
-            links: cfg
-                .links
-                .clone()
-                .map(|m| links::LinkReceiver::new(m, cfg.index, cfg.neighbours.clone())),
+            links: cfg.links.clone().map(|m| {
+                let advance = cfg.remedies.delay_compensation.then_some(cfg.dt);
+                links::LinkReceiver::new(m, cfg.index, cfg.neighbours.clone(), advance)
+            }),
             delivered: Vec::new(),
             cfg,
             tick: 0,

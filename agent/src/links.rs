@@ -26,6 +26,9 @@ pub struct LinkReceiver {
     /// The freshest message received so far, per neighbour and from the leader.
     freshest: Vec<Option<SharedData>>,
     leader_freshest: Option<Reference>,
+    /// The delay-compensation remedy: the tick's length (s), by which times a delivered
+    /// message's age (in ticks, at most the longest delay) it is advanced; `None`: off.
+    advance_dt: Option<f64>,
 }
 
 fn distance(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -39,8 +42,59 @@ fn keep<T>(q: &mut VecDeque<T>, x: T, len: usize) {
     }
 }
 
+/// `x + r tau + q tau^2 / 2`, per axis.
+fn ahead(x: [f64; 3], r: [f64; 3], q: [f64; 3], tau: f64) -> [f64; 3] {
+    std::array::from_fn(|l| x[l] + r[l] * tau + 0.5 * q[l] * tau * tau)
+}
+
+/// Neighbour `m`'s message as it would be `tau` seconds after it was sent, by its own rates.
+/// Each quantity goes forward by the levels above it: the position by the velocity and the
+/// estimate of the leader's acceleration (the formation's, once it tracks), the formation by
+/// its rate, the observers' estimates by the next levels of their chains. The top of each
+/// chain (the jerk, the yaw's second rate, the disturbance estimate) is held.
+pub fn advance_shared(m: &SharedData, tau: f64) -> SharedData {
+    let (a, j) = (m.leader_acceleration_estimate, m.leader_jerk_estimate);
+    let nu = m.leader_velocity_estimate;
+    SharedData {
+        position: ahead(m.position, m.velocity, a, tau),
+        velocity: ahead(m.velocity, a, [0.0; 3], tau),
+        formation: ahead(m.formation, m.formation_dot, [0.0; 3], tau),
+        yaw_estimate: m.yaw_estimate
+            + m.yaw_rate_estimate * tau
+            + 0.5 * m.yaw_acceleration_estimate * tau * tau,
+        yaw_rate_estimate: m.yaw_rate_estimate + m.yaw_acceleration_estimate * tau,
+        leader_velocity_estimate: ahead(nu, a, j, tau),
+        leader_acceleration_estimate: ahead(a, j, [0.0; 3], tau),
+        leader_position_estimate: std::array::from_fn(|l| {
+            m.leader_position_estimate[l]
+                + nu[l] * tau
+                + 0.5 * a[l] * tau * tau
+                + j[l] * tau * tau * tau / 6.0
+        }),
+        ..*m
+    }
+}
+
+/// The leader's reference `r` as it would be `tau` seconds after it was sent: `n`, `n'` by
+/// `n''`, and `psi_0` by its rate (the leader sends no higher rates).
+pub fn advance_reference(r: &Reference, tau: f64) -> Reference {
+    Reference {
+        n: ahead(r.n, r.n_dot, r.n_ddot, tau),
+        n_dot: ahead(r.n_dot, r.n_ddot, [0.0; 3], tau),
+        psi0: r.psi0 + r.psi0_dot * tau,
+        ..*r
+    }
+}
+
 impl LinkReceiver {
-    pub fn new(models: LinkModels, me: usize, neighbours: Vec<usize>) -> Self {
+    /// The receiver of agent `me` (0-based) with `neighbours` in input order; `advance_dt` is
+    /// the tick's length with the delay-compensation remedy, `None` without it.
+    pub fn new(
+        models: LinkModels,
+        me: usize,
+        neighbours: Vec<usize>,
+        advance_dt: Option<f64>,
+    ) -> Self {
         let n = neighbours.len();
         Self {
             models,
@@ -51,7 +105,18 @@ impl LinkReceiver {
             own: VecDeque::new(),
             freshest: vec![None; n],
             leader_freshest: None,
+            advance_dt,
         }
+    }
+
+    /// How far (s) a message sent at `sent` is advanced at tick `k`: its age, at most the
+    /// longest delay (a message held through losses is not extrapolated further); `None` when
+    /// it is of this tick or the remedy is off, so that nothing changes then, not even a bit.
+    fn advance_by(&self, k: u64, sent: u64) -> Option<f64> {
+        let age = k.saturating_sub(sent).min(self.models.max_delay());
+        self.advance_dt
+            .filter(|_| age > 0)
+            .map(|dt| age as f64 * dt)
     }
 
     /// Per neighbour (0-based id), the tick its newest message received was sent at (`None`:
@@ -106,7 +171,10 @@ impl LinkReceiver {
                 self.freshest[slot] = new;
             }
             let received = if hold { self.freshest[slot] } else { new };
-            out.extend(received);
+            out.extend(received.map(|m| match self.advance_by(k, m.tick) {
+                Some(tau) => advance_shared(&m, tau),
+                None => m,
+            }));
         }
         let r = inp.leader?;
         keep(&mut self.leader_sent, *r, len);
@@ -125,7 +193,11 @@ impl LinkReceiver {
         if new.is_some() {
             self.leader_freshest = new;
         }
-        if hold { self.leader_freshest } else { new }
+        let received = if hold { self.leader_freshest } else { new };
+        received.map(|r| match self.advance_by(k, r.tick) {
+            Some(tau) => advance_reference(&r, tau),
+            None => r,
+        })
     }
 }
 
@@ -138,7 +210,7 @@ mod tests {
     fn receiver(spec: LinksSection) -> LinkReceiver {
         let models =
             LinkModels::new(&spec, &[[1, 2], [1, 3]], &[1], 0.001, 10_000).expect("active");
-        LinkReceiver::new(models, 0, vec![1, 2])
+        LinkReceiver::new(models, 0, vec![1, 2], None)
     }
 
     /// Ticks of the messages delivered at each tick `0..ticks`, per neighbour, and of the
@@ -223,5 +295,179 @@ mod tests {
             gaps += h.iter().filter(|&&m| m < k).count();
         }
         assert!(gaps > 100, "only {gaps} held messages at 40 % loss");
+    }
+
+    /// Advanced by its age, a message of a sender on a polynomial path is the sender's present
+    /// state, to rounding: the observers' chains on a cubic (constant jerk), the vehicle on a
+    /// parabola (its acceleration the leader's, as once the formation tracks), the yaw on a
+    /// parabola; the leader's reference on a parabola.
+    #[test]
+    fn an_advanced_message_is_the_senders_present_state_on_a_polynomial_path() {
+        let (p0, v0, a0, j) = (
+            [1.0, -2.0, 0.5],
+            [0.3, 0.1, -0.7],
+            [0.2, -0.4, 0.05],
+            [0.01, 0.03, -0.02],
+        );
+        // The cubic and its rates at time t.
+        let cubic = |t: f64| -> [[f64; 3]; 3] {
+            let p = std::array::from_fn(|l| {
+                p0[l] + v0[l] * t + a0[l] * t * t / 2.0 + j[l] * t * t * t / 6.0
+            });
+            let v = std::array::from_fn(|l| v0[l] + a0[l] * t + j[l] * t * t / 2.0);
+            let a = std::array::from_fn(|l| a0[l] + j[l] * t);
+            [p, v, a]
+        };
+        // The parabola of the vehicle, the formation's line and the yaw's parabola.
+        let parabola = |t: f64| -> [[f64; 3]; 2] {
+            [
+                std::array::from_fn(|l| p0[l] + v0[l] * t + a0[l] * t * t / 2.0),
+                std::array::from_fn(|l| v0[l] + a0[l] * t),
+            ]
+        };
+        let yaw = |t: f64| [0.2 + 0.5 * t + 0.1 * t * t, 0.5 + 0.2 * t, 0.2];
+        let message = |t: f64| {
+            let [n, nu, _] = cubic(t);
+            let [h, v] = parabola(t);
+            let [psi, psi_dot, psi_ddot] = yaw(t);
+            SharedData {
+                tick: 3000,
+                uav: 2,
+                position: h,
+                velocity: v,
+                formation: std::array::from_fn(|l| 0.1 * l as f64 + 0.02 * t),
+                formation_dot: [0.02; 3],
+                yaw_estimate: psi,
+                yaw_rate_estimate: psi_dot,
+                yaw_acceleration_estimate: psi_ddot,
+                leader_position_estimate: n,
+                leader_velocity_estimate: nu,
+                leader_acceleration_estimate: a0,
+                leader_jerk_estimate: j,
+                position_disturbance_estimate: [0.3, 0.0, -0.1],
+                ..Default::default()
+            }
+        };
+        let (t, tau) = (3.0, 0.047);
+        let close = |a: f64, b: f64, what: &str| {
+            assert!((a - b).abs() < 1e-12, "{what}: {a} against {b}");
+        };
+        // The vehicle's acceleration is constant (a0); the chains' is a0 + j t.
+        let mut sent = message(t);
+        sent.leader_acceleration_estimate = a0;
+        let got = advance_shared(&sent, tau);
+        let [h, v] = parabola(t + tau);
+        let now = message(t + tau);
+        for l in 0..3 {
+            close(got.position[l], h[l], "position");
+            close(got.velocity[l], v[l], "velocity");
+            close(got.formation[l], now.formation[l], "formation");
+        }
+        let [psi, psi_dot, _] = yaw(t + tau);
+        close(got.yaw_estimate, psi, "yaw");
+        close(got.yaw_rate_estimate, psi_dot, "yaw rate");
+        let mut sent = message(t);
+        sent.leader_acceleration_estimate = cubic(t)[2];
+        let got = advance_shared(&sent, tau);
+        let [n, nu, a] = cubic(t + tau);
+        for l in 0..3 {
+            close(got.leader_position_estimate[l], n[l], "leader position");
+            close(got.leader_velocity_estimate[l], nu[l], "leader velocity");
+            close(
+                got.leader_acceleration_estimate[l],
+                a[l],
+                "leader acceleration",
+            );
+        }
+        // What no level above moves is held, and the message keeps its own tick.
+        assert_eq!(got.leader_jerk_estimate, j);
+        assert_eq!(
+            got.position_disturbance_estimate,
+            sent.position_disturbance_estimate
+        );
+        assert_eq!((got.tick, got.uav), (3000, 2));
+
+        let [n, n_dot] = parabola(t);
+        let r = Reference {
+            tick: 3000,
+            n,
+            n_dot,
+            n_ddot: a0,
+            psi0: 0.4 + 0.3 * t,
+            psi0_dot: 0.3,
+            ..Default::default()
+        };
+        let got = advance_reference(&r, tau);
+        let [n, n_dot] = parabola(t + tau);
+        for l in 0..3 {
+            close(got.n[l], n[l], "n");
+            close(got.n_dot[l], n_dot[l], "n'");
+        }
+        close(got.psi0, 0.4 + 0.3 * (t + tau), "psi_0");
+        assert_eq!((got.n_ddot, got.psi0_dot, got.tick), (a0, 0.3, 3000));
+    }
+
+    /// With the remedy, a delivered message goes forward by its age, and by the longest delay
+    /// at most: one held through losses is not extrapolated further. A message of its own tick
+    /// is untouched, bit for bit.
+    #[test]
+    fn a_delivered_message_is_advanced_by_its_age_up_to_the_longest_delay() {
+        let spec = LinksSection {
+            delay: Delay::Uniform { min: 0, max: 5 },
+            drop: 0.5,
+            seed: 3,
+            ..Default::default()
+        };
+        let dt = 0.001;
+        let models = LinkModels::new(&spec, &[[1, 2]], &[1], dt, 10_000).expect("active");
+        let mut rx = LinkReceiver::new(models.clone(), 0, vec![1], Some(dt));
+        let mut plain = LinkReceiver::new(models, 0, vec![1], None);
+        let (mut out, mut out_plain) = (Vec::new(), Vec::new());
+        let (mut fresh, mut capped, mut between) = (0, 0, 0);
+        for k in 0..2000u64 {
+            let own = PlantState {
+                tick: k,
+                uav: 1,
+                ..Default::default()
+            };
+            // A neighbour moving at 1 m/s along x; its position is its send time.
+            let sent = [SharedData {
+                tick: k,
+                uav: 2,
+                position: [k as f64 * dt, 0.0, 0.0],
+                velocity: [1.0, 0.0, 0.0],
+                ..Default::default()
+            }];
+            let inp = AgentInputs {
+                own: &own,
+                neighbours: &sent,
+                leader: None,
+            };
+            rx.deliver(k, &inp, &mut out);
+            plain.deliver(k, &inp, &mut out_plain);
+            assert_eq!(out.len(), out_plain.len());
+            let (Some(m), Some(p)) = (out.first(), out_plain.first()) else {
+                continue;
+            };
+            assert_eq!(m.tick, p.tick);
+            let age = k - m.tick;
+            let expected = p.position[0] + age.min(5) as f64 * dt;
+            assert!(
+                (m.position[0] - expected).abs() < 1e-12,
+                "tick {k}, age {age}"
+            );
+            match age {
+                0 => {
+                    assert_eq!(m, p, "tick {k}");
+                    fresh += 1;
+                }
+                1..=5 => between += 1,
+                _ => capped += 1,
+            }
+        }
+        assert!(
+            fresh > 50 && between > 500 && capped > 20,
+            "{fresh} {between} {capped}"
+        );
     }
 }

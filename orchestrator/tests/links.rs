@@ -90,11 +90,16 @@ fn delays_drops_and_switching_give_the_same_bits_in_every_runtime_and_replay() {
 /// paper5 for 40 s (its check over the last 10) under link models: the verdict and the
 /// window's worst error.
 fn verdict(tag: &str, links: &str) -> (i32, f64) {
+    verdict_with(tag, links, &[])
+}
+
+/// [`verdict`] with more `--set`s.
+fn verdict_with(tag: &str, links: &str, sets: &[&str]) -> (i32, f64) {
     let dir = out_dir(tag);
     let config = with_links(&dir, 40.0, links);
     let out = dir.join("run");
     let (c, o) = (config.display().to_string(), out.display().to_string());
-    let r = quadswarm(&[
+    let mut args = vec![
         "run",
         &c,
         "--inproc",
@@ -105,7 +110,11 @@ fn verdict(tag: &str, links: &str) -> (i32, f64) {
         "check.settle_time=30",
         "--out",
         &o,
-    ]);
+    ];
+    for set in sets {
+        args.extend(["--set", set]);
+    }
+    let r = quadswarm(&args);
     let code = r.status.code().expect("an exit code");
     let worst = summary(&out)["uavs"]
         .as_array()
@@ -138,6 +147,34 @@ fn the_formation_holds_under_modest_delays_drops_and_switching_and_not_under_lon
     // 50 ms of delay on every neighbour link: the consensus no longer settles within 5 cm.
     let (code, worst) = verdict("links-delay50", "delay = 50\n");
     assert_ne!(code, 0, "50 ticks of delay: worst {worst} m");
+}
+
+/// Delay compensation: 50 ms on every neighbour and leader link leaves paper5 beyond its 5 cm;
+/// with every message advanced by its age along the rates it carries, the same swarm holds
+/// within 2 cm, and over processes it flies the bits it flies in process.
+#[test]
+fn messages_advanced_by_their_age_hold_the_formation_under_long_delays() {
+    let links = "delay = 50\nleader = { delay = 50 }\n";
+    let (code, late) = verdict("links-late50", links);
+    assert_ne!(code, 0, "50 ms late, not advanced: worst {late} m");
+    assert!(late > 0.05, "50 ms late, not advanced: {late} m");
+    let on = "remedies.delay_compensation=true";
+    let (code, advanced) = verdict_with("links-advanced50", links, &[on]);
+    assert_eq!(code, 0, "50 ms late, advanced: worst {advanced} m");
+    assert!(advanced < 0.02, "50 ms late, advanced: {advanced} m");
+
+    let dir = out_dir("links-advanced-runtimes");
+    let config = with_links(&dir, 3.0, links);
+    let text = std::fs::read_to_string(&config).expect("config");
+    assert!(text.contains("\n[remedies]\n"), "paper5 has remedies");
+    let text = text.replacen(
+        "\n[remedies]\n",
+        "\n[remedies]\ndelay_compensation = true\n",
+        1,
+    );
+    std::fs::write(&config, text).expect("write");
+    common::assert_process_equals_inproc(&config, "links-advanced", 3000);
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A `[links]` section whose models change nothing (a seed, no delay, no drops, every edge and

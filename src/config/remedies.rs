@@ -52,6 +52,13 @@ pub struct Remedies {
     pub normalised_adaptation: bool,
     /// A distributed observer of the leader's position `n`, and a term tracking it in `chi_i`.
     pub leader_position_observer: Option<LeaderPositionObserver>,
+    /// With `[links]`: each neighbour's and the leader's message is advanced by its age (at most
+    /// the links' longest delay) along the rates it carries, so that the law sees the sender's
+    /// present state rather than a late one. Each estimate is advanced by the levels above it,
+    /// never by its own consensus correction, so that no observer gains a loop through the
+    /// delay. Does nothing without `[links]`.
+    #[serde(default)]
+    pub delay_compensation: bool,
 }
 
 /// The leader-position observer remedy: followers estimate `n` by consensus on their
