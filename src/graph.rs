@@ -32,6 +32,9 @@ pub struct CommGraph {
     neighbours: Vec<Vec<usize>>,
     /// `d_i` in {0, 1}.
     leader: Vec<f64>,
+    /// Whether the ground station (the leader's process) sends each vehicle the traffic it
+    /// senses (`remedies.safety_filter`): a `traffic/i` link to every agent.
+    traffic: bool,
 }
 
 impl CommGraph {
@@ -71,6 +74,7 @@ impl CommGraph {
         let graph = Self {
             neighbours,
             leader: d,
+            traffic: false,
         };
         let unreachable = graph.unreachable_from_leader();
         if !unreachable.is_empty() {
@@ -83,6 +87,18 @@ impl CommGraph {
 
     pub fn len(&self) -> usize {
         self.neighbours.len()
+    }
+
+    /// The same graph with the traffic links on or off.
+    pub fn with_traffic(mut self, on: bool) -> Self {
+        self.traffic = on;
+        self
+    }
+
+    /// Whether every agent hears the traffic it senses (`traffic/i`) from the leader's
+    /// process.
+    pub fn has_traffic(&self) -> bool {
+        self.traffic
     }
 
     pub fn is_empty(&self) -> bool {

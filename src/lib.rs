@@ -12,6 +12,7 @@ pub mod links;
 pub mod lockstep;
 pub mod math;
 pub mod messages;
+pub mod safety;
 pub mod scenario;
 pub mod wiring;
 

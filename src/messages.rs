@@ -39,7 +39,8 @@ message!(
     Command,
     ControllerTelemetry,
     RunControl,
-    Ready
+    Ready,
+    Traffic
 );
 
 /// What a vehicle reports at tick `k`: its measured state and the rotor speeds it applied over
@@ -172,6 +173,43 @@ pub struct ControllerTelemetry {
     /// latencies; 0 until sent. Nothing of the law or the outputs reads it.
     pub sent_ns: u64,
 }
+/// The most vehicles one [`Traffic`] message lists (the nearest ones).
+pub const TRAFFIC_CAPACITY: usize = 8;
+
+/// One vehicle another senses (`remedies.safety_filter`): where it is and how it moves
+/// relative to the sensing vehicle, and its collision envelope.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[repr(C)]
+pub struct Contact {
+    pub uav: u32,
+    pub _pad: u32,
+    /// Its position less the sensing vehicle's (m), earth frame.
+    pub position: [f64; 3],
+    /// Its velocity less the sensing vehicle's (m/s).
+    pub velocity: [f64; 3],
+    /// Its envelope radii `[x, y, z]` (m).
+    pub radii: [f64; 3],
+}
+
+/// What UAV `uav` senses for tick `k`: the vehicles within the sensing range as of tick
+/// `k - 1` (tick 0: as placed), nearest first; `contacts[..count]` are filled.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[repr(C)]
+pub struct Traffic {
+    pub tick: u64,
+    pub uav: u32,
+    pub count: u32,
+    pub contacts: [Contact; TRAFFIC_CAPACITY],
+    /// CLOCK_MONOTONIC time (ns) the runtime sent it at; nothing of the law reads it.
+    pub sent_ns: u64,
+}
+
+impl Traffic {
+    pub fn contacts(&self) -> &[Contact] {
+        &self.contacts[..(self.count as usize).min(TRAFFIC_CAPACITY)]
+    }
+}
+
 /// The orchestrator's grant: processes may publish ticks `< tick_limit`; `stop != 0` ends the
 /// run early.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -203,7 +241,8 @@ ticked!(
     Reference,
     SharedData,
     Command,
-    ControllerTelemetry
+    ControllerTelemetry,
+    Traffic
 );
 
 /// The messages of a tick, stamped with their send time by the runtime.
@@ -225,5 +264,6 @@ stamped!(
     Reference,
     SharedData,
     Command,
-    ControllerTelemetry
+    ControllerTelemetry,
+    Traffic
 );

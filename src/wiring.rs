@@ -17,6 +17,7 @@ use crate::CommGraph;
 use crate::fault::Fault;
 use crate::messages::{
     Command, ControllerTelemetry, Message, PlantState, Ready, Reference, RunControl, SharedData,
+    Traffic,
 };
 
 pub const ORCHESTRATOR: &str = "orchestrator";
@@ -153,6 +154,9 @@ pub enum Topic {
     Command(usize),
     /// Agent `i`'s controller telemetry.
     Telemetry(usize),
+    /// What vehicle `i` senses of the others, from the leader's process (only with
+    /// `remedies.safety_filter`).
+    Traffic(usize),
 }
 
 impl fmt::Display for Topic {
@@ -165,6 +169,7 @@ impl fmt::Display for Topic {
             Topic::Shared(i) => write!(f, "shared/{i}"),
             Topic::Command(i) => write!(f, "command/{i}"),
             Topic::Telemetry(i) => write!(f, "telemetry/{i}"),
+            Topic::Traffic(i) => write!(f, "traffic/{i}"),
         }
     }
 }
@@ -218,6 +223,9 @@ impl Topic {
     }
     pub const fn telemetry(i: usize) -> Port<ControllerTelemetry> {
         Port::new(Topic::Telemetry(i))
+    }
+    pub const fn traffic(i: usize) -> Port<Traffic> {
+        Port::new(Topic::Traffic(i))
     }
 }
 
@@ -274,7 +282,15 @@ impl<'g> Wiring<'g> {
                 Topic::Telemetry(i),
             ]);
         }
+        if self.graph.has_traffic() {
+            t.extend((1..=n).map(Topic::Traffic));
+        }
         t
+    }
+
+    /// Whether the leader's process sends each agent its traffic (`traffic/i`).
+    pub fn has_traffic(&self) -> bool {
+        self.graph.has_traffic()
     }
 
     /// Who publishes `topic`.
@@ -282,7 +298,7 @@ impl<'g> Wiring<'g> {
         match topic {
             Topic::Control => Node::Orchestrator,
             Topic::Ready(p) => Node::Role(p),
-            Topic::Reference => Node::Role(ProcessId::Leader),
+            Topic::Reference | Topic::Traffic(_) => Node::Role(ProcessId::Leader),
             Topic::State(i) => Node::Role(ProcessId::Plant(i)),
             Topic::Shared(i) | Topic::Command(i) | Topic::Telemetry(i) => {
                 Node::Role(ProcessId::Agent(i))
@@ -308,7 +324,13 @@ impl<'g> Wiring<'g> {
             // reference and every command cost 2N + 1 a tick, and as many polls of its 4N
             // inputs.
             Topic::Reference => self.leader_linked().map(agent).collect(),
+            // The leader's process builds each tick's traffic from every state of the tick
+            // before.
+            Topic::State(i) if self.graph.has_traffic() => {
+                vec![agent(i), Node::Role(ProcessId::Leader)]
+            }
             Topic::State(i) => vec![agent(i)],
+            Topic::Traffic(i) => vec![agent(i)],
             Topic::Shared(i) => self.neighbours(i).map(agent).collect(),
             Topic::Command(i) => vec![Node::Role(ProcessId::Plant(i))],
             Topic::Telemetry(_) => vec![Node::Orchestrator],
@@ -316,10 +338,11 @@ impl<'g> Wiring<'g> {
     }
 
     /// Who reads `topic`: everyone it wakes, and the orchestrator, which reads every topic but
-    /// its own.
+    /// its own and the traffic (a function of the states it reads).
     pub fn readers(&self, topic: Topic) -> Vec<Node> {
         let mut r = self.wakes(topic);
-        if topic != Topic::Control && !r.contains(&Node::Orchestrator) {
+        let by_orchestrator = !matches!(topic, Topic::Control | Topic::Traffic(_));
+        if by_orchestrator && !r.contains(&Node::Orchestrator) {
             r.push(Node::Orchestrator);
         }
         r

@@ -37,6 +37,7 @@ impl Snapshot {
             own: &self.own,
             neighbours: &self.neighbours,
             leader: self.leader.as_ref(),
+            traffic: None,
         }
     }
 }

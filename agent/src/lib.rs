@@ -14,6 +14,7 @@ pub mod laws;
 pub mod links;
 mod position;
 pub mod remark1;
+pub mod safety;
 
 pub use adaptive::AdaptiveEstimate;
 pub use attitude::{AttitudeController, AttitudeInputs, AttitudeOutput};
@@ -25,7 +26,9 @@ pub use position::{FormationController, PositionInputs, PositionOutput};
 
 use quadswarm::Scenario;
 use quadswarm::config::{Gains, Remedies};
-use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
+use quadswarm::messages::{
+    Command, ControllerTelemetry, PlantState, Reference, SharedData, Traffic,
+};
 use quadswarm::scenario::{DeltaSchedule, Formation};
 
 /// Everything agent `i` knows about the scenario: no vehicle parameter is in here.
@@ -45,6 +48,8 @@ pub struct AgentConfig {
     pub formation: Formation,
     /// The link models of `[links]` (`None`: every message arrives at its own tick).
     pub links: Option<quadswarm::links::LinkModels>,
+    /// Its own collision envelope radii (m), which the safety layer keeps off the others'.
+    pub envelope: [f64; 3],
 }
 
 impl AgentConfig {
@@ -67,6 +72,7 @@ impl AgentConfig {
                 .map_or(delta, DeltaSchedule::new),
             formation: Formation::new(&spec.formation, s.uavs()),
             links: s.link_models(),
+            envelope: s.envelopes[index],
         }
     }
 
@@ -84,6 +90,8 @@ pub struct AgentInputs<'a> {
     pub neighbours: &'a [SharedData],
     /// The leader's reference for this tick: `Some` iff `d_i > 0`.
     pub leader: Option<&'a Reference>,
+    /// What the vehicle senses of the others this tick: `Some` iff the safety layer is on.
+    pub traffic: Option<&'a Traffic>,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -100,6 +108,8 @@ pub enum AgentError {
     LeaderMismatch { uav: u32, d_i: f64 },
     #[error("agent {uav}: got the state of UAV {got}")]
     WrongVehicle { uav: u32, got: u32 },
+    #[error("agent {uav}: the traffic it senses is required iff the safety layer is on")]
+    TrafficMismatch { uav: u32 },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -134,6 +144,11 @@ impl Agent {
                 cfg.d_i,
                 cfg.neighbours.len(),
                 cfg.gravity,
+            )
+            .with_safety(
+                cfg.remedies
+                    .safety_filter
+                    .map(|f| safety::SafetyLayer::new(f, cfg.envelope, cfg.dt)),
             ),
             attitude: AttitudeController::new(&cfg.gains, &cfg.remedies),
             yaw: SignConsensusEstimator::new(0.0, cfg.gains.eps1, cfg.gains.eps2),
@@ -241,6 +256,15 @@ impl Agent {
                 });
             }
         }
+        match inp.traffic {
+            Some(t) if t.tick != self.tick => return Err(wrong_tick(t.tick)),
+            Some(t) if t.uav != uav => {
+                return Err(AgentError::WrongVehicle { uav, got: t.uav });
+            }
+            Some(_) if self.cfg.remedies.safety_filter.is_some() => {}
+            None if self.cfg.remedies.safety_filter.is_none() => {}
+            _ => return Err(AgentError::TrafficMismatch { uav }),
+        }
         Ok(())
     }
 
@@ -258,6 +282,7 @@ impl Agent {
             own: inp.own,
             neighbours: &delivered,
             leader: leader.as_ref(),
+            traffic: inp.traffic,
         });
         self.delivered = delivered;
         self.links = Some(rx);
@@ -282,6 +307,7 @@ impl Agent {
                 leader: inp.leader,
                 delta,
                 delta_dot,
+                traffic: inp.traffic,
             },
             dt,
         );

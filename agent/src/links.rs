@@ -239,6 +239,7 @@ mod tests {
                     own: &own,
                     neighbours: &sent,
                     leader: Some(&reference),
+                    traffic: None,
                 };
                 let leader = rx.deliver(k, &inp, &mut out);
                 (out.iter().map(|s| s.tick).collect(), leader.map(|r| r.tick))
@@ -442,6 +443,7 @@ mod tests {
                 own: &own,
                 neighbours: &sent,
                 leader: None,
+                traffic: None,
             };
             rx.deliver(k, &inp, &mut out);
             plain.deliver(k, &inp, &mut out_plain);

@@ -2,7 +2,7 @@
 
 use quadswarm::config::{AlphaDerivative, Gains, Remedies};
 use quadswarm::math::smooth_sign;
-use quadswarm::messages::{Reference, SharedData};
+use quadswarm::messages::{Reference, SharedData, Traffic};
 use quadswarm::scenario::FormationPoint;
 use serde::{Deserialize, Serialize};
 
@@ -12,6 +12,7 @@ use crate::estimators::{
     RampDisturbanceObserver, SignConsensusEstimator,
 };
 use crate::laws::AlphaArgs;
+use crate::safety::SafetyLayer;
 
 /// What the position loop of agent `i` sees at one tick.
 #[derive(Debug, Clone)]
@@ -26,6 +27,8 @@ pub struct PositionInputs<'a> {
     pub leader: Option<&'a Reference>,
     pub delta: f64,
     pub delta_dot: f64,
+    /// What the vehicle senses of the others (only with the safety layer).
+    pub traffic: Option<&'a Traffic>,
 }
 
 /// Per-axis output of the position loop.
@@ -62,6 +65,8 @@ pub struct FormationController {
     consensus_scale: f64,
     /// Weight of `h_i - F_i - n_hat_i` in `chi` (the leader-position observer remedy), else 0.
     tracking: f64,
+    /// Remedy: the safety layer on `u_i`, after the command limits.
+    safety: Option<SafetyLayer>,
     /// The neighbours' leader-position estimates, kept to avoid an allocation per tick. Not in
     /// a snapshot: cleared before every use, so a restored empty one computes the same.
     #[serde(skip)]
@@ -94,6 +99,7 @@ impl FormationController {
                 .leader_position_observer
                 .map_or(0.0, |o| o.tracking),
             n_hat_buf: Vec::new(),
+            safety: None,
             gains: gains.clone(),
             remedies: remedies.clone(),
             d_i,
@@ -181,6 +187,12 @@ impl FormationController {
         let estimate = observer.estimate(start, leader, &shared, nu);
         self.n_hat_buf = shared;
         Some(estimate)
+    }
+
+    /// With the safety layer on the command (`remedies.safety_filter`).
+    pub fn with_safety(mut self, layer: Option<SafetyLayer>) -> Self {
+        self.safety = layer;
+        self
     }
 
     /// Computes `u_i` for this tick, then advances every state of the loop by one Euler step.
@@ -309,6 +321,11 @@ impl FormationController {
         }
         self.neighbour_buf = nb;
         out.u = self.limit(u_raw);
+        // The observers below see the command the vehicle flies, so that they do not take an
+        // avoidance manoeuvre for a disturbance to cancel.
+        if let (Some(layer), Some(traffic)) = (self.safety.as_mut(), inp.traffic) {
+            out.u = layer.filter(out.u, traffic);
+        }
 
         // Explicit Euler on every state of this loop (docs/model.md §9.1).
         if let (Some(o), Some(w)) = (self.position_observer.as_mut(), w_h) {

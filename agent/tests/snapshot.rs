@@ -110,6 +110,7 @@ impl Swarm {
                     own: state,
                     neighbours: &neighbours,
                     leader,
+                    traffic: None,
                 })
                 .expect("agent step");
             let rotors = plant.step(&out.command, tick as f64 * dt, dt);

@@ -471,6 +471,12 @@ pub struct CaseResult {
     pub lemma1_min_eigenvalue: f64,
     /// What the case's graph and links are, beside how it flew.
     pub graph: GraphFacts,
+    /// The least normalised separation of two envelopes (below 1: they collided).
+    pub min_separation: f64,
+    /// Two envelopes overlapped at some tick (the case then misses its target).
+    pub collided: bool,
+    /// Some UAV ended held short of its slot by another (the safety layer's deadlock).
+    pub deadlocked: bool,
 }
 
 /// What explains a case's flight with links: how far its graph spreads the leader's motion,
@@ -516,12 +522,16 @@ impl CaseResult {
             ticks_run: summary.ticks_run,
             lemma1_min_eigenvalue: summary.lemma1_min_eigenvalue,
             graph,
+            min_separation: summary.safety.min_separation,
+            collided: summary.safety.first_collision.is_some(),
+            deadlocked: !summary.safety.deadlocks.is_empty(),
         }
     }
 
-    /// The battery's target: no divergence, and the window max below the class's bound.
+    /// The battery's target: no divergence, no collision, and the window max below the
+    /// class's bound.
     pub fn meets_target(&self) -> bool {
-        self.window_max.is_some_and(|w| w < self.case.target())
+        !self.collided && self.window_max.is_some_and(|w| w < self.case.target())
     }
 }
 
@@ -631,6 +641,10 @@ pub struct ClassStats {
     pub converged: usize,
     pub not_converged: usize,
     pub diverged: usize,
+    /// Cases in which two envelopes overlapped (whatever their verdict), and cases that
+    /// ended in a deadlock of the safety layer.
+    pub collided: usize,
+    pub deadlocked: usize,
     pub within_target: usize,
     /// `[min, median, max]` of the window max over the cases that did not diverge.
     pub window_max: Option<[f64; 3]>,
@@ -645,9 +659,14 @@ impl ClassStats {
             match r.outcome {
                 Outcome::Converged => s.converged += 1,
                 Outcome::Diverged => s.diverged += 1,
-                // An in-process case only ends early by divergence or an error.
-                Outcome::NotConverged | Outcome::Incomplete => s.not_converged += 1,
+                // An in-process case only ends early by divergence or an error. A collision
+                // counts in its own column, whatever the error did.
+                Outcome::NotConverged | Outcome::Incomplete | Outcome::Collision => {
+                    s.not_converged += 1
+                }
             }
+            s.collided += usize::from(r.collided);
+            s.deadlocked += usize::from(r.deadlocked);
             s.within_target += usize::from(r.meets_target());
             maxima.extend(r.window_max);
         }
@@ -869,6 +888,13 @@ fn targets(results: &[CaseResult]) -> String {
         met(diverged == 0),
         results.len()
     );
+    let collided = results.iter().filter(|r| r.collided).count();
+    let _ = writeln!(
+        text,
+        "- no two collision envelopes overlap: {} ({collided} of {} collided)",
+        met(collided == 0),
+        results.len()
+    );
     for d in DISTURBANCES {
         let class = pick(results, |c| c.disturbance == d);
         let within = class.iter().filter(|r| r.meets_target()).count();
@@ -906,9 +932,9 @@ fn targets(results: &[CaseResult]) -> String {
 fn table(title: &str, what: &str, rows: &[(String, Vec<&CaseResult>)]) -> String {
     let mut text = format!(
         "## {title}\n\n\
-         | {what} | cases | converged | not converged | diverged | within target | \
-         window max min (m) | median (m) | max (m) |\n\
-         |---|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+         | {what} | cases | converged | not converged | diverged | collided | deadlocked | \
+         within target | window max min (m) | median (m) | max (m) |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     );
     for (label, results) in rows {
         let s = ClassStats::of(results.iter().copied());
@@ -919,8 +945,14 @@ fn table(title: &str, what: &str, rows: &[(String, Vec<&CaseResult>)]) -> String
             });
         let _ = writeln!(
             text,
-            "| {label} | {} | {} | {} | {} | {} | {lo} | {mid} | {hi} |",
-            s.cases, s.converged, s.not_converged, s.diverged, s.within_target
+            "| {label} | {} | {} | {} | {} | {} | {} | {} | {lo} | {mid} | {hi} |",
+            s.cases,
+            s.converged,
+            s.not_converged,
+            s.diverged,
+            s.collided,
+            s.deadlocked,
+            s.within_target
         );
     }
     text.push('\n');
@@ -937,7 +969,7 @@ fn metres(x: f64) -> String {
 }
 
 /// The columns of [`csv`].
-pub const CSV_HEADER: [&str; 29] = [
+pub const CSV_HEADER: [&str; 32] = [
     "index",
     "name",
     "graph",
@@ -967,6 +999,9 @@ pub const CSV_HEADER: [&str; 29] = [
     "consensus_delay_bound_ms",
     "max_hops",
     "longest_cut_off_s",
+    "min_separation",
+    "collided",
+    "deadlocked",
 ];
 
 /// Every case, one row each, in case order, with the `quadswarm new` line that rebuilds it.
@@ -1017,6 +1052,9 @@ fn csv_row(spec: &BatterySpec, r: &CaseResult) -> Vec<String> {
         r.graph
             .longest_cut_off
             .map_or_else(String::new, |s| s.to_string()),
+        format!("{:.4}", r.min_separation),
+        r.collided.to_string(),
+        r.deadlocked.to_string(),
         c.generate_spec(spec.duration).command_line(),
     ])
     .collect()
@@ -1027,6 +1065,7 @@ fn outcome_label(o: Outcome) -> &'static str {
         Outcome::Converged => "converged",
         Outcome::NotConverged => "not converged",
         Outcome::Diverged => "diverged",
+        Outcome::Collision => "collision",
         Outcome::Incomplete => "incomplete",
     }
 }
@@ -1123,6 +1162,9 @@ mod tests {
                 max_hops: 1,
                 longest_cut_off: None,
             },
+            min_separation: 2.0,
+            collided: false,
+            deadlocked: false,
         };
         assert!(!r.meets_target());
         let s = ClassStats::of([&r]);
@@ -1133,6 +1175,14 @@ mod tests {
             ..r.clone()
         };
         assert!(ok.meets_target());
+        // Within its error bound, but two envelopes touched: not a pass.
+        let touched = CaseResult {
+            min_separation: 0.7,
+            collided: true,
+            ..ok.clone()
+        };
+        assert!(!touched.meets_target());
+        assert_eq!(ClassStats::of([&touched]).collided, 1);
         let md = markdown(&BatterySpec::default(), &[r, ok]);
         assert!(md.contains("1 of 2 diverged"), "{md}");
     }

@@ -639,6 +639,7 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         Outcome::Converged => exit::OK,
         Outcome::NotConverged => exit::NOT_CONVERGED,
         Outcome::Diverged => exit::DIVERGED,
+        Outcome::Collision => exit::COLLISION,
         Outcome::Incomplete => exit::ERROR,
     }))
 }

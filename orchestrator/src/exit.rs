@@ -17,13 +17,16 @@ pub const DIVERGED: u8 = 4;
 /// `quadswarm replay`: a role did not send what the recording holds (the first difference is
 /// told).
 pub const REPLAY_DIFFERS: u8 = 5;
+/// Two vehicles' collision envelopes overlapped (`[safety]`), whatever the formation error did.
+pub const COLLISION: u8 = 6;
 /// Stopped by Ctrl-C or SIGTERM; the outputs of the ticks run are kept.
 pub const INTERRUPTED: u8 = 130;
 
 /// For `--help` and the README.
 pub const HELP: &str = "Exit codes: 0 converged (or done), 1 error (bad input, failed process \
                         or host), 2 usage error, 3 not converged, 4 diverged, 5 a replay that \
-                        differs from its recording, 130 interrupted (Ctrl-C).";
+                        differs from its recording, 6 collision (two vehicles' envelopes \
+                        overlapped), 130 interrupted (Ctrl-C).";
 
 pub fn code(c: u8) -> ExitCode {
     ExitCode::from(c)

@@ -5,7 +5,10 @@
 use anyhow::{Context, Result, bail};
 use quadswarm::Scenario;
 use quadswarm::fault::{Fault, FaultKind};
-use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
+use quadswarm::messages::{
+    Command, ControllerTelemetry, PlantState, Reference, SharedData, Traffic,
+};
+use quadswarm::safety::TrafficRadar;
 use quadswarm::wiring::{ProcessId, Wiring};
 use quadswarm_agent::{Agent, AgentConfig, AgentError, AgentInputs};
 use quadswarm_leader::VirtualLeader;
@@ -59,6 +62,10 @@ pub struct InProcessSwarm {
     parallel: bool,
     /// Per agent, its step's error this tick.
     errors: Vec<Option<AgentError>>,
+    /// With the safety layer: what each vehicle senses, built from the tick before's states
+    /// as the leader's process builds it.
+    radar: Option<TrafficRadar>,
+    traffic: Vec<Traffic>,
 }
 
 /// The state of one UAV's roles at the start of a tick, handed to both phases of the tick.
@@ -90,6 +97,8 @@ impl InProcessSwarm {
             nan_faults: vec![(None, None); n],
             parallel: false,
             errors: vec![None; n],
+            radar: TrafficRadar::of(s),
+            traffic: vec![Traffic::default(); n],
         }
     }
 
@@ -148,6 +157,8 @@ fn report_and_share(
 /// What the second phase of a tick reads, the same for every UAV.
 struct TickInputs<'a> {
     shared: &'a [SharedData],
+    /// Per UAV, what it senses (only with the safety layer).
+    traffic: Option<&'a [Traffic]>,
     reference: &'a Reference,
     t: f64,
     dt: f64,
@@ -169,10 +180,12 @@ fn command_and_integrate(
     buf.clear();
     buf.extend(neighbours.iter().map(|&j| tick.shared[j]));
     let leader = sees_leader.then_some(tick.reference);
+    let traffic = tick.traffic.map(|t| &t[state.uav as usize - 1]);
     match uav.agent.step(&AgentInputs {
         own: state,
         neighbours: buf,
         leader,
+        traffic,
     }) {
         Ok(o) => {
             *command = o.command;
@@ -222,8 +235,15 @@ impl SwarmRuntime for InProcessSwarm {
             }
         }
         out.reference = self.leader.reference(tick);
+        if let Some(radar) = &mut self.radar {
+            radar.picture(tick, &mut self.traffic);
+            for (i, st) in out.states.iter().enumerate() {
+                radar.track(i, st.position, st.velocity);
+            }
+        }
         let inputs = TickInputs {
             shared: &out.shared,
+            traffic: self.radar.is_some().then_some(self.traffic.as_slice()),
             reference: &out.reference,
             t: tick as f64 * self.dt,
             dt: self.dt,

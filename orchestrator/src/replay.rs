@@ -167,7 +167,12 @@ pub fn replay_role(
     let mut messages = TickMessages::new(scenario.uavs());
     let mut current: Option<u64> = None;
     let mut go_on = true;
-    recording.read::<anyhow::Error>(&channels, start, |item| {
+    let read_from = if start > 0 && run.replica.needs_tick_before() {
+        start - 1
+    } else {
+        start
+    };
+    recording.read::<anyhow::Error>(&channels, read_from, |item| {
         match item {
             Item::Keyframe(_, k, bytes) => {
                 if k == run.start && !run.restored {
@@ -244,6 +249,10 @@ impl Stepper<'_> {
         observer: &mut dyn Observer,
     ) -> Result<bool> {
         let (path, id) = (self.recording.path.display(), self.replica.id());
+        if k < self.start {
+            self.replica.prime(k, messages)?;
+            return Ok(true);
+        }
         if !self.restored {
             let why = self.recording.end.as_ref().map_or(String::new(), |e| {
                 format!(" (the recorder's replay: {})", e.replayed)

@@ -3,6 +3,7 @@
 use std::fmt::Write;
 
 use crate::monitor::{Outcome, REPORT_TIMES, Summary};
+use quadswarm::config::OnCollision;
 
 /// `; UAVs 3 and 7 in a bounded oscillation ...` when some UAV's error is within the tolerance
 /// but oscillating rather than settling (empty otherwise).
@@ -34,6 +35,45 @@ fn oscillating(summary: &Summary) -> String {
     )
 }
 
+/// `COLLISION: ...`: the first overlap, the deepest, and how many ticks were in overlap.
+fn collision(summary: &Summary) -> String {
+    let sf = &summary.safety;
+    let (Some(first), Some(deepest)) = (sf.first_collision, sf.deepest_collision) else {
+        return "COLLISION".to_string();
+    };
+    let flew = match sf.on_collision {
+        OnCollision::Report => "the run flew on",
+        OnCollision::Stop => "the run stopped there",
+    };
+    format!(
+        "COLLISION: two collision envelopes overlapped, first {first} ({flew}); the deepest \
+         {deepest}; {} tick{} with an overlap",
+        sf.collision_ticks,
+        if sf.collision_ticks == 1 { "" } else { "s" }
+    )
+}
+
+/// `closest approach: ...`, for every run of two or more UAVs.
+fn closest_approach(summary: &Summary) -> String {
+    let sf = &summary.safety;
+    if !sf.min_separation.is_finite() {
+        return "closest approach: one UAV, nothing to approach".to_string();
+    }
+    let [a, b] = sf.min_separation_pair;
+    format!(
+        "closest approach: UAVs {a} and {b}, {:.3} m apart at t = {:.3} s, {:.2} of the distance \
+         at which their collision envelopes touch{}",
+        sf.min_separation_distance,
+        sf.min_separation_t,
+        sf.min_separation,
+        if sf.min_separation >= 1.0 {
+            ": no envelopes overlapped"
+        } else {
+            ""
+        }
+    )
+}
+
 pub fn render(summary: &Summary) -> String {
     let mut s = String::new();
     let times: Vec<f64> = REPORT_TIMES
@@ -47,8 +87,8 @@ pub fn render(summary: &Summary) -> String {
     }
     let _ = writeln!(
         s,
-        " {:>9} {:>10} {:>9} {:>9} {:>6}  verdict",
-        "final", "window max", "peak Us", "peak tilt", "sat"
+        " {:>9} {:>10} {:>9} {:>9} {:>6} {:>7}  verdict",
+        "final", "window max", "peak Us", "peak tilt", "sat", "overlap"
     );
     for u in &summary.uavs {
         let _ = write!(s, "{:>4}", u.uav);
@@ -64,16 +104,18 @@ pub fn render(summary: &Summary) -> String {
         };
         let _ = writeln!(
             s,
-            " {:>9.4} {:>10} {:>9.2} {:>8.1}° {:>6}  {}",
+            " {:>9.4} {:>10} {:>9.2} {:>8.1}° {:>6} {:>7}  {}",
             u.final_error,
             window_max,
             u.peak_thrust,
             u.peak_tilt_deg,
             u.saturated_ticks,
-            match (u.converged, u.bounded_oscillation) {
-                (true, true) => "ok (oscillating)",
-                (true, false) => "ok",
-                (false, _) => "FAIL",
+            u.overlap_ticks,
+            match (u.overlap_ticks > 0, u.converged, u.bounded_oscillation) {
+                (true, _, _) => "COLLIDED",
+                (false, true, true) => "ok (oscillating)",
+                (false, true, false) => "ok",
+                (false, false, _) => "FAIL",
             }
         );
     }
@@ -100,12 +142,27 @@ pub fn render(summary: &Summary) -> String {
                 .as_ref()
                 .map_or(String::new(), |d| d.to_string())
         ),
+        Outcome::Collision => collision(summary),
         Outcome::Incomplete => format!(
             "INCOMPLETE: the run stopped at t = {:.3} s",
             summary.simulated_time
         ),
     };
+    let _ = writeln!(s, "{}", closest_approach(summary));
     let _ = writeln!(s, "{verdict}");
+    if !summary.safety.deadlocks.is_empty() {
+        let pairs: Vec<String> = summary
+            .safety
+            .deadlocks
+            .iter()
+            .map(|[a, b]| format!("{a}-{b}"))
+            .collect();
+        let _ = writeln!(
+            s,
+            "deadlock: UAVs held apart short of their slots by the safety layer (pairs {})",
+            pairs.join(", ")
+        );
+    }
     // A path the vehicles cannot fly is the reason, not the controller.
     if matches!(summary.outcome, Outcome::NotConverged | Outcome::Diverged)
         && !summary.infeasible.is_empty()

@@ -9,6 +9,7 @@ use anyhow::Result;
 use indicatif::ProgressBar;
 use quadswarm::Scenario;
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
+use quadswarm::safety::{Closest, SeparationScan};
 
 use crate::frame::SwarmFrame;
 use crate::kept::{Kept, OutputFailed, State, WriteFailed};
@@ -27,9 +28,22 @@ pub struct FrameBuffers {
     pub shared: Vec<SharedData>,
     pub commands: Vec<Command>,
     pub telemetry: Vec<ControllerTelemetry>,
+    /// The closest pair of the tick's states, and who overlaps ([`FrameBuffers::scan_separation`]).
+    pub closest: Closest,
+    pub overlapping: Vec<bool>,
+    positions: Vec<[f64; 3]>,
 }
 
 impl FrameBuffers {
+    /// Finds the closest envelopes of the tick's states: once a tick, for every output.
+    pub fn scan_separation(&mut self, scan: &mut SeparationScan) {
+        self.positions.clear();
+        self.positions
+            .extend(self.states.iter().map(|s| s.position));
+        self.overlapping.resize(self.states.len(), false);
+        self.closest = scan.scan(&self.positions, &mut self.overlapping);
+    }
+
     /// Tick `tick` (at `t` s) as the outputs see it.
     pub fn frame(&self, tick: u64, t: f64) -> SwarmFrame<'_> {
         SwarmFrame {
@@ -40,6 +54,8 @@ impl FrameBuffers {
             shared: &self.shared,
             commands: &self.commands,
             telemetry: &self.telemetry,
+            closest: self.closest,
+            overlapping: &self.overlapping,
         }
     }
 }
@@ -287,6 +303,7 @@ pub fn run_ticks(
     mut each_frame: impl FnMut(&SwarmFrame, &SwarmMonitor) -> Result<()>,
 ) -> Result<Result<()>> {
     let mut buf = FrameBuffers::default();
+    let mut scan = SeparationScan::new(scenario.envelopes.clone());
     for tick in 0..scenario.ticks {
         if interrupted.load(Ordering::Relaxed) {
             return Ok(Err(Interrupted.into()));
@@ -294,9 +311,11 @@ pub fn run_ticks(
         if let Err(e) = runtime.tick(tick, &mut buf) {
             return Ok(Err(e));
         }
+        buf.scan_separation(&mut scan);
         let frame = buf.frame(tick, scenario.time(tick));
         each_frame(&frame, monitor)?;
-        if monitor.observe(&frame).is_some() {
+        monitor.observe(&frame);
+        if monitor.stops() {
             break;
         }
     }

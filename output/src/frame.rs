@@ -1,6 +1,7 @@
 //! One tick of the whole swarm as the orchestrator sees it, whichever runtime produced it.
 
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
+use quadswarm::safety::Closest;
 
 /// Everything published during tick `k`.
 #[derive(Debug, Clone, Copy)]
@@ -13,4 +14,8 @@ pub struct SwarmFrame<'a> {
     pub shared: &'a [SharedData],
     pub commands: &'a [Command],
     pub telemetry: &'a [ControllerTelemetry],
+    /// The closest two envelopes of the tick (`[safety]`).
+    pub closest: Closest,
+    /// Per UAV, whether its envelope overlaps another's.
+    pub overlapping: &'a [bool],
 }

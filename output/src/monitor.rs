@@ -1,7 +1,9 @@
 //! The convergence verdict and divergence detection, fed one [`SwarmFrame`] per tick.
 
 use quadswarm::Scenario;
+use quadswarm::config::OnCollision;
 use quadswarm::math::{formation_error, norm3};
+use quadswarm::safety::separation;
 use quadswarm::scenario::{Feasibility, Formation};
 use serde::Serialize;
 
@@ -39,6 +41,57 @@ impl std::fmt::Display for Divergence {
     }
 }
 
+/// Two envelopes overlapping at one tick.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Collision {
+    /// The UAVs (1-based, the smaller first).
+    pub pair: [u32; 2],
+    pub tick: u64,
+    pub t: f64,
+    /// Their normalised separation (below 1).
+    pub separation: f64,
+    /// How deep the envelopes overlap (m).
+    pub depth: f64,
+}
+
+impl std::fmt::Display for Collision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "UAVs {} and {} at t = {:.3} s (tick {}), {:.3} m deep (normalised separation {:.3})",
+            self.pair[0], self.pair[1], self.t, self.tick, self.depth, self.separation
+        )
+    }
+}
+
+/// How close the vehicles came over the run (`[safety]`).
+#[derive(Debug, Clone, Serialize)]
+pub struct SafetySummary {
+    /// The least normalised separation of any two envelopes (below 1: they overlapped), its
+    /// pair, tick and time, and the centres' distance then (m).
+    pub min_separation: f64,
+    pub min_separation_pair: [u32; 2],
+    pub min_separation_tick: u64,
+    pub min_separation_t: f64,
+    pub min_separation_distance: f64,
+    /// The first tick two envelopes overlapped, and the deepest overlap of the run.
+    pub first_collision: Option<Collision>,
+    pub deepest_collision: Option<Collision>,
+    /// Ticks in which some pair overlapped.
+    pub collision_ticks: u64,
+    /// What the run did at the first overlap (`report`: flew on; `stop`: ended there).
+    pub on_collision: OnCollision,
+    /// Pairs held apart short of their slots at the end (with the safety layer): each fails
+    /// its check, and the other is within [`DEADLOCK_SEPARATION`] of it.
+    pub deadlocks: Vec<[u32; 2]>,
+}
+
+/// A failing UAV with another this close (normalised) at the end is held in a deadlock.
+pub const DEADLOCK_SEPARATION: f64 = 1.5;
+
+/// The most deadlocked pairs the summary lists (the closest ids first).
+pub const DEADLOCKS_LISTED: usize = 32;
+
 /// Per-UAV figures behind the verdict.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct UavSummary {
@@ -57,6 +110,8 @@ pub struct UavSummary {
     pub peak_tilt_deg: f64,
     pub saturated_ticks: u32,
     pub converged: bool,
+    /// Ticks in which its envelope overlapped another's.
+    pub overlap_ticks: u64,
     /// Within the tolerance, but its second half peaks above the first by more than the growth
     /// allowance while also falling back below the first half's peak: a bounded oscillation
     /// (a limit cycle), not a growing error. It counts as converged, and the verdict says so.
@@ -69,6 +124,8 @@ pub enum Outcome {
     Converged,
     NotConverged,
     Diverged,
+    /// Two envelopes overlapped (whatever the formation error did, unless it diverged).
+    Collision,
     /// Stopped before the end for another reason (interrupted, a process failed).
     Incomplete,
 }
@@ -85,6 +142,7 @@ pub struct Summary {
     pub divergence: Option<Divergence>,
     /// Why the leader's path cannot be flown (`quadswarm check` says it too); empty if it can.
     pub infeasible: Vec<String>,
+    pub safety: SafetySummary,
     pub uavs: Vec<UavSummary>,
 }
 
@@ -131,6 +189,10 @@ pub struct SwarmMonitor {
     scenario: String,
     lemma1: f64,
     infeasible: Vec<String>,
+    safety: SafetySummary,
+    envelopes: Vec<[f64; 3]>,
+    safety_layer: bool,
+    last_positions: Vec<[f64; 3]>,
 }
 
 impl SwarmMonitor {
@@ -161,7 +223,92 @@ impl SwarmMonitor {
             scenario: s.spec.name.clone(),
             lemma1: s.graph.lemma1_min_eigenvalue(),
             infeasible: Feasibility::of(s).problems(),
+            safety: SafetySummary {
+                min_separation: f64::INFINITY,
+                min_separation_pair: [0, 0],
+                min_separation_tick: 0,
+                min_separation_t: 0.0,
+                min_separation_distance: f64::INFINITY,
+                first_collision: None,
+                deepest_collision: None,
+                collision_ticks: 0,
+                on_collision: s.spec.safety.on_collision,
+                deadlocks: Vec::new(),
+            },
+            envelopes: s.envelopes.clone(),
+            safety_layer: s.spec.remedies.safety_filter.is_some(),
+            last_positions: vec![[0.0; 3]; s.uavs()],
         }
+    }
+
+    /// Whether the run should end here: a divergence, or an overlap with
+    /// `on_collision = "stop"`.
+    pub fn stops(&self) -> bool {
+        self.divergence.is_some()
+            || (self.safety.on_collision == OnCollision::Stop
+                && self.safety.first_collision.is_some())
+    }
+
+    /// How close the vehicles have come so far.
+    pub fn safety(&self) -> &SafetySummary {
+        &self.safety
+    }
+
+    /// The closest approach of this frame's envelopes.
+    fn observe_separation(&mut self, frame: &SwarmFrame) {
+        let c = frame.closest;
+        let sf = &mut self.safety;
+        if c.separation < sf.min_separation {
+            sf.min_separation = c.separation;
+            sf.min_separation_pair = c.pair;
+            sf.min_separation_tick = frame.tick;
+            sf.min_separation_t = frame.t;
+            sf.min_separation_distance = c.distance;
+        }
+        if !c.overlaps() {
+            return;
+        }
+        sf.collision_ticks += 1;
+        let now = Collision {
+            pair: c.pair,
+            tick: frame.tick,
+            t: frame.t,
+            separation: c.separation,
+            depth: c.depth,
+        };
+        sf.first_collision.get_or_insert(now);
+        if sf.deepest_collision.is_none_or(|d| now.depth > d.depth) {
+            sf.deepest_collision = Some(now);
+        }
+        for (u, &o) in self.uavs.iter_mut().zip(frame.overlapping) {
+            u.overlap_ticks += u64::from(o);
+        }
+    }
+
+    /// Pairs held apart short of their slots: a failing UAV with another within
+    /// [`DEADLOCK_SEPARATION`] at the end.
+    fn deadlocks(&self) -> Vec<[u32; 2]> {
+        let p = &self.last_positions;
+        let mut out = Vec::new();
+        for i in 0..p.len() {
+            if self.uavs[i].converged {
+                continue;
+            }
+            for j in 0..p.len() {
+                let d = std::array::from_fn(|k| p[i][k] - p[j][k]);
+                if j != i
+                    && separation(d, self.envelopes[i], self.envelopes[j]) < DEADLOCK_SEPARATION
+                {
+                    let pair = [i.min(j) as u32 + 1, i.max(j) as u32 + 1];
+                    if !out.contains(&pair) {
+                        out.push(pair);
+                    }
+                }
+            }
+        }
+        out.sort_unstable();
+        out.truncate(DEADLOCKS_LISTED);
+        out
     }
 
     /// The ticks observed so far.
@@ -222,7 +369,9 @@ impl SwarmMonitor {
             u.peak_tilt_deg = u.peak_tilt_deg.max(tilt.to_degrees());
             u.saturated_ticks = st.saturated_ticks;
             self.last_error[i] = e;
+            self.last_positions[i] = st.position;
         }
+        self.observe_separation(frame);
         if self.divergence.is_none() {
             self.divergence = self.first_non_finite(frame);
         }
@@ -328,8 +477,13 @@ impl SwarmMonitor {
             u.bounded_oscillation = within && trend == Trend::Oscillating;
             u.converged = within && trend != Trend::Growing;
         }
+        if self.safety_layer {
+            self.safety.deadlocks = self.deadlocks();
+        }
         let outcome = if self.divergence.is_some() {
             Outcome::Diverged
+        } else if self.safety.first_collision.is_some() {
+            Outcome::Collision
         } else if !completed {
             Outcome::Incomplete
         } else if self.uavs.iter().all(|u| u.converged) {
@@ -347,6 +501,7 @@ impl SwarmMonitor {
             lemma1_min_eigenvalue: self.lemma1,
             divergence: self.divergence,
             infeasible: self.infeasible,
+            safety: self.safety,
             uavs: self.uavs,
         }
     }

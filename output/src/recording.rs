@@ -493,6 +493,8 @@ mod tests {
                 shared: &[],
                 commands: &commands,
                 telemetry: &telemetry,
+                closest: quadswarm::safety::Closest::NONE,
+                overlapping: &[],
             };
             mcap.record(&frame).expect("recorded");
         }

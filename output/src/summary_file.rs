@@ -13,7 +13,8 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use crate::kept::Kept;
-use crate::monitor::{Divergence, Outcome, Summary, UavSummary};
+use crate::monitor::{Collision, Divergence, Outcome, SafetySummary, Summary, UavSummary};
+use quadswarm::config::OnCollision;
 
 /// Bumped whenever a field changes meaning or goes; new fields keep it.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -55,7 +56,48 @@ pub struct SummaryFile<'a> {
     /// What each output file written tick by tick holds (and the figures, when they will not
     /// be drawn).
     pub outputs: &'a [Kept],
+    /// How close the vehicles' collision envelopes came (`[safety]`).
+    pub safety: SafetyFile<'a>,
     pub uavs: Vec<UavFile>,
+}
+
+/// The `safety` object: the closest approach of any two envelopes, and every overlap.
+#[derive(Debug, Serialize)]
+pub struct SafetyFile<'a> {
+    /// The least normalised separation of two envelopes over the run (below 1: they
+    /// overlapped), the pair, the tick and time, and the centres' distance then (m); `null`
+    /// for one UAV or a run of no tick.
+    pub min_separation: Option<f64>,
+    pub min_separation_pair: Option<[u32; 2]>,
+    pub min_separation_tick: Option<u64>,
+    pub min_separation_t: Option<f64>,
+    pub min_separation_distance: Option<f64>,
+    /// The first overlap and the deepest (`null` if none).
+    pub first_collision: Option<&'a Collision>,
+    pub deepest_collision: Option<&'a Collision>,
+    /// Ticks in which some pair overlapped.
+    pub collision_ticks: u64,
+    pub on_collision: OnCollision,
+    /// Pairs held apart short of their slots at the end (the safety layer's deadlocks).
+    pub deadlocks: &'a [[u32; 2]],
+}
+
+impl<'a> SafetyFile<'a> {
+    fn new(s: &'a SafetySummary) -> Self {
+        let some = s.min_separation.is_finite();
+        Self {
+            min_separation: some.then_some(s.min_separation),
+            min_separation_pair: some.then_some(s.min_separation_pair),
+            min_separation_tick: some.then_some(s.min_separation_tick),
+            min_separation_t: some.then_some(s.min_separation_t),
+            min_separation_distance: some.then_some(s.min_separation_distance),
+            first_collision: s.first_collision.as_ref(),
+            deepest_collision: s.deepest_collision.as_ref(),
+            collision_ticks: s.collision_ticks,
+            on_collision: s.on_collision,
+            deadlocks: &s.deadlocks,
+        }
+    }
 }
 
 #[derive(Debug, Serialize)]
@@ -77,6 +119,8 @@ pub struct UavFile {
     pub converged: bool,
     /// Converged as a bounded oscillation within the tolerance, not settling.
     pub bounded_oscillation: bool,
+    /// Ticks in which its collision envelope overlapped another's.
+    pub overlap_ticks: u64,
 }
 
 impl<'a> SummaryFile<'a> {
@@ -107,6 +151,7 @@ impl<'a> SummaryFile<'a> {
             divergence: s.divergence.as_ref(),
             infeasible: &s.infeasible,
             outputs: &run.outputs,
+            safety: SafetyFile::new(&s.safety),
             uavs: s
                 .uavs
                 .iter()
@@ -123,6 +168,7 @@ impl<'a> SummaryFile<'a> {
                     saturated_ticks: u.saturated_ticks,
                     converged: u.converged,
                     bounded_oscillation: u.bounded_oscillation,
+                    overlap_ticks: u.overlap_ticks,
                 })
                 .collect(),
         }
@@ -327,6 +373,27 @@ mod tests {
                     bound: x,
                 }),
                 infeasible: vec!["z".repeat(200); 3],
+                safety: {
+                    let c = Collision {
+                        pair: [u32::MAX; 2],
+                        tick: u64::MAX,
+                        t: x,
+                        separation: x,
+                        depth: x,
+                    };
+                    SafetySummary {
+                        min_separation: x,
+                        min_separation_pair: [u32::MAX; 2],
+                        min_separation_tick: u64::MAX,
+                        min_separation_t: x,
+                        min_separation_distance: x,
+                        first_collision: Some(c),
+                        deepest_collision: Some(c),
+                        collision_ticks: u64::MAX,
+                        on_collision: OnCollision::Report,
+                        deadlocks: vec![[u32::MAX; 2]; crate::monitor::DEADLOCKS_LISTED],
+                    }
+                },
                 uavs: (0..uavs)
                     .map(|_| UavSummary {
                         uav: u32::MAX,
@@ -342,6 +409,7 @@ mod tests {
                         saturated_ticks: u32::MAX,
                         converged: false,
                         bounded_oscillation: false,
+                        overlap_ticks: u64::MAX,
                     })
                     .collect(),
             };

@@ -15,7 +15,7 @@ use std::path::Path;
 
 use hdrhistogram::Histogram;
 use hdrhistogram::serialization::{Deserializer, Serializer, V2Serializer};
-use quadswarm::wiring::{Node, Topic};
+use quadswarm::wiring::{Node, ProcessId, Topic};
 
 /// The kinds of hop of a tick.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -46,8 +46,11 @@ impl Hop {
                 Topic::State(_) | Topic::Reference | Topic::Command(_) | Topic::Telemetry(_),
                 Node::Orchestrator,
             ) => Some(Hop::ToOrchestrator),
+            // The leader's process reads the states for the traffic a tick later: not a hop
+            // of the tick.
+            (Topic::State(_), Node::Role(ProcessId::Leader)) => None,
             (Topic::State(_), _) => Some(Hop::PlantToAgent),
-            (Topic::Reference, _) => Some(Hop::LeaderToAgent),
+            (Topic::Reference | Topic::Traffic(_), _) => Some(Hop::LeaderToAgent),
             (Topic::Shared(_), _) => Some(Hop::AgentToNeighbour),
             (Topic::Command(_), _) => Some(Hop::AgentToPlant),
             _ => None,

@@ -2,8 +2,8 @@ use serde::{Deserialize, Serialize};
 
 use super::{
     CheckSection, ConfigError, DeltaSection, DisturbanceSection, FormationSection, Gains,
-    GraphSection, InitialSection, LinksSection, OutputSection, Remedies, TrajectorySection,
-    Validator, VehicleSection,
+    GraphSection, InitialSection, LinksSection, OutputSection, Remedies, SafetySection,
+    TrajectorySection, Validator, VehicleSection,
 };
 
 /// The raw file, as written by the user.
@@ -37,6 +37,9 @@ pub struct ScenarioFile {
     /// own tick).
     #[serde(default, skip_serializing_if = "LinksSection::is_inactive")]
     pub links: LinksSection,
+    /// The vehicles' collision envelopes and what a run does when two overlap.
+    #[serde(default, skip_serializing_if = "SafetySection::is_default")]
+    pub safety: SafetySection,
 }
 
 fn default_gravity() -> f64 {
@@ -65,6 +68,7 @@ impl ScenarioFile {
         section!(v, self.remedies, self.dt)?;
         section!(v, self.check, self.duration)?;
         section!(v, self.output)?;
-        section!(v, self.links, &self.graph)
+        section!(v, self.links, &self.graph)?;
+        section!(v, self.safety, uavs)
     }
 }

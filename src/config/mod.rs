@@ -50,6 +50,7 @@ mod links;
 mod output;
 pub mod overrides;
 mod remedies;
+mod safety;
 mod scenario;
 #[cfg(test)]
 mod tests;
@@ -71,8 +72,9 @@ pub use output::OutputSection;
 pub use remedies::{
     CommandFilter, DisturbanceObserver, EstimatorGains, LeaderMotionObserver,
     LeaderPositionObserver, Leakage, MOTION_OBSERVER_MAX_GAIN_DT, PerEstimate, Projection,
-    Remedies,
+    Remedies, SafetyFilter,
 };
+pub use safety::{EnvelopeOverride, OnCollision, SafetySection};
 pub use scenario::Scenario;
 pub use trajectory::{PathSpec, TrajectorySection, YawSpec};
 pub use vehicle::{MixerKind, VehicleOverride, VehicleParams, VehicleSection};

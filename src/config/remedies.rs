@@ -59,6 +59,31 @@ pub struct Remedies {
     /// delay. Does nothing without `[links]`.
     #[serde(default)]
     pub delay_compensation: bool,
+    /// A distributed safety layer on the position loop: a pairwise control barrier function
+    /// on each sensed vehicle's envelope filters the commanded acceleration `u_i` (16), which
+    /// it leaves as the law made it while no envelope is near (docs/control.md, "Safety").
+    pub safety_filter: Option<SafetyFilter>,
+}
+
+/// The safety layer: what each vehicle senses of the others and how hard it keeps them off.
+///
+/// Sensing: each tick the ground station (the leader's process) sends each vehicle the
+/// relative position and velocity of every vehicle within `range` of it, as of the tick before,
+/// with the other's envelope (at most [`crate::messages::TRAFFIC_CAPACITY`], nearest first).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafetyFilter {
+    /// Sensing range (m).
+    pub range: f64,
+    /// Barrier bandwidth `w` (rad/s): each pair's `h = s^2 - buffer^2` keeps
+    /// `h'' + 2 w h' + w^2 h >= 0`, shared half and half.
+    pub rate: f64,
+    /// The normalised separation the layer keeps (`>= 1`): room for the attitude loop's lag
+    /// and the tick-old sensing.
+    pub buffer: f64,
+    /// Sideways push, as a fraction of the braking the barrier adds, to each vehicle's right
+    /// of the other: two vehicles meeting head on pass each other instead of stopping.
+    pub deflection: f64,
 }
 
 /// The leader-position observer remedy: followers estimate `n` by consensus on their
@@ -175,7 +200,27 @@ impl Remedies {
         section!(v, optional self.yaw_observer, dt)?;
         section!(v, self.disturbance_observer)?;
         section!(v, optional self.attitude_command_filter)?;
-        section!(v, optional self.leader_position_observer, dt)
+        section!(v, optional self.leader_position_observer, dt)?;
+        section!(v, optional self.safety_filter)
+    }
+}
+
+impl SafetyFilter {
+    fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
+        v.positive(field!(self.range))?;
+        v.positive(field!(self.rate))?;
+        let buffer = field!(self.buffer);
+        v.finite(buffer)?;
+        if self.buffer < 1.0 {
+            return Err(v.invalid(
+                buffer.0,
+                format!(
+                    "must be at least 1 (envelopes touching), got {}",
+                    self.buffer
+                ),
+            ));
+        }
+        v.non_negative(field!(self.deflection))
     }
 }
 

@@ -21,6 +21,8 @@ pub struct Scenario {
     pub vehicles: Vec<VehicleParams>,
     /// Ticks in the run: `duration / dt`, rounded.
     pub ticks: u64,
+    /// Collision envelope radii `[x, y, z]` (m) per UAV (index `i - 1`), from `[safety]`.
+    pub envelopes: Vec<[f64; 3]>,
 }
 
 impl Scenario {
@@ -48,16 +50,37 @@ impl Scenario {
         let v = Validator::new(file);
         spec.validate(&v)?;
         let (key, graph) = field!(spec.graph);
-        let graph = graph.comm_graph(&v.at(key))?;
+        let graph = graph
+            .comm_graph(&v.at(key))?
+            .with_traffic(spec.remedies.safety_filter.is_some());
         let (key, vehicle) = field!(spec.vehicle);
         let vehicles = vehicle.resolve(&v.at(key), spec.graph.uavs)?;
         let ticks = (spec.duration / spec.dt).round() as u64;
+        let envelopes: Vec<[f64; 3]> = vehicles
+            .iter()
+            .enumerate()
+            .map(|(i, p)| spec.safety.radii_of(i + 1, p))
+            .collect();
+        let slots =
+            crate::scenario::clearance::closest_slots(&spec.formation, &envelopes, spec.duration);
+        if let Some(c) = slots.filter(|c| c.separation < 1.0) {
+            return Err(v.invalid(
+                field!(spec.formation).0,
+                format!(
+                    "the slots of UAVs {} and {} overlap (their collision envelopes, \
+                     `[safety]`, come to {:.2} of touching at t = {:.1} s): no swarm can \
+                     fly this formation without a collision",
+                    c.pair[0], c.pair[1], c.separation, c.at
+                ),
+            ));
+        }
         Ok(Self {
             file: file.to_path_buf(),
             spec,
             graph,
             vehicles,
             ticks,
+            envelopes,
         })
     }
 

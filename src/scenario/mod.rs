@@ -2,6 +2,7 @@
 //! `psi_0(t)`, the formation `F_i(t)`, the robust-term width `delta(t)`, and the disturbances
 //! (which only the plant applies).
 
+pub mod clearance;
 mod delta;
 mod disturbance;
 mod feasibility;

@@ -158,7 +158,7 @@ impl Sent {
             Topic::Shared(_) => SharedData::TYPE_NAME,
             Topic::Command(_) => Command::TYPE_NAME,
             Topic::Telemetry(_) => ControllerTelemetry::TYPE_NAME,
-            Topic::Control | Topic::Ready(_) => "",
+            Topic::Control | Topic::Ready(_) | Topic::Traffic(_) => "",
         }
     }
 
@@ -190,7 +190,7 @@ impl Sent {
             Topic::Shared(_) => Sent::Shared(take(bytes)?),
             Topic::Command(_) => Sent::Command(take(bytes)?),
             Topic::Telemetry(_) => Sent::Telemetry(take(bytes)?),
-            Topic::Control | Topic::Ready(_) => {
+            Topic::Control | Topic::Ready(_) | Topic::Traffic(_) => {
                 return Err(postcard::Error::DeserializeBadEncoding);
             }
         })

@@ -5,7 +5,8 @@
 
 use quadswarm::Scenario;
 use quadswarm::fault::Fault;
-use quadswarm::messages::SharedData;
+use quadswarm::messages::{SharedData, Traffic};
+use quadswarm::safety::TrafficRadar;
 use quadswarm::wiring::{ProcessId, Topic, Wiring};
 use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
 use quadswarm_leader::VirtualLeader;
@@ -44,6 +45,10 @@ enum Logic {
         agent: Box<Agent>,
         neighbours: Vec<usize>,
         sees_leader: bool,
+        /// With the safety layer: the traffic the leader's process sent it, rebuilt from the
+        /// recorded states of the tick before, as that process builds it.
+        radar: Option<Box<TrafficRadar>>,
+        traffic: Vec<Traffic>,
     },
 }
 
@@ -55,8 +60,28 @@ pub struct Replica {
     /// The run's NaN fault of this role, carried out at the same point of the same tick.
     nan: Option<Fault>,
     dt: f64,
+    uavs: usize,
     /// Reused for the neighbours' shared data of a tick.
     neighbour_buf: Vec<SharedData>,
+}
+
+/// Tells `radar` every recorded state of tick `k`.
+fn track_states(
+    radar: &mut TrafficRadar,
+    uavs: usize,
+    got: &TickMessages,
+    role: ProcessId,
+    k: u64,
+) -> Result<(), ReplicaError> {
+    for j in 1..=uavs {
+        let st = got.state(j).ok_or(ReplicaError::Missing {
+            role,
+            topic: Topic::State(j),
+            tick: k,
+        })?;
+        radar.track(j - 1, st.position, st.velocity);
+    }
+    Ok(())
 }
 
 impl Replica {
@@ -72,6 +97,8 @@ impl Replica {
                 agent: Box::new(Agent::new(AgentConfig::from_scenario(scenario, i - 1))),
                 neighbours: wiring.neighbours(i).collect(),
                 sees_leader: wiring.sees_leader(i),
+                radar: TrafficRadar::of(scenario).map(Box::new),
+                traffic: vec![Traffic::default(); scenario.uavs()],
             },
         };
         Self {
@@ -79,8 +106,29 @@ impl Replica {
             logic,
             nan: faults.iter().find(|(p, _)| *p == id).map(|(_, f)| *f),
             dt: scenario.dt(),
+            uavs: scenario.uavs(),
             neighbour_buf: Vec::new(),
         }
+    }
+
+    /// Whether a replay from tick `k > 0` needs the messages of tick `k - 1` first
+    /// ([`Self::prime`]): an agent with the safety layer senses the states of the tick
+    /// before.
+    pub fn needs_tick_before(&self) -> bool {
+        matches!(&self.logic, Logic::Agent { radar: Some(_), .. })
+    }
+
+    /// Takes in what the tick before the first replayed one holds (see
+    /// [`Self::needs_tick_before`]).
+    pub fn prime(&mut self, k: u64, got: &TickMessages) -> Result<(), ReplicaError> {
+        let (id, uavs) = (self.id, self.uavs);
+        if let Logic::Agent {
+            radar: Some(radar), ..
+        } = &mut self.logic
+        {
+            track_states(radar, uavs, got, id, k)?;
+        }
+        Ok(())
     }
 
     pub fn id(&self) -> ProcessId {
@@ -96,11 +144,15 @@ impl Replica {
                 Logic::Agent {
                     neighbours,
                     sees_leader,
+                    radar,
                     ..
                 },
                 ProcessId::Agent(i),
             ) => {
-                let mut t = vec![Topic::State(i)];
+                let mut t = match radar {
+                    Some(_) => (1..=self.uavs).map(Topic::State).collect(),
+                    None => vec![Topic::State(i)],
+                };
                 if *sees_leader {
                     t.push(Topic::Reference);
                 }
@@ -155,6 +207,8 @@ impl Replica {
                 agent,
                 neighbours,
                 sees_leader,
+                radar,
+                traffic,
             } => {
                 if nan {
                     agent.inject_nan();
@@ -172,11 +226,16 @@ impl Replica {
                     let s = got.shared(j).ok_or_else(|| missing(Topic::Shared(j)))?;
                     self.neighbour_buf.push(*s);
                 }
+                if let Some(radar) = radar.as_mut() {
+                    radar.picture(k, traffic);
+                    track_states(radar, self.uavs, got, id, k)?;
+                }
                 let o = agent
                     .step(&AgentInputs {
                         own,
                         neighbours: &self.neighbour_buf,
                         leader,
+                        traffic: radar.as_ref().map(|_| &traffic[i - 1]),
                     })
                     .map_err(|source| ReplicaError::Agent {
                         role: id,

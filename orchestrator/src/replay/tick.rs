@@ -88,7 +88,7 @@ impl TickMessages {
             Topic::Shared(i) => self.shared.get(at(i))?.as_ref().map(Sent::shared),
             Topic::Command(i) => self.commands.get(at(i))?.as_ref().map(Sent::command),
             Topic::Telemetry(i) => self.telemetry.get(at(i))?.as_ref().map(Sent::telemetry),
-            Topic::Control | Topic::Ready(_) => None,
+            Topic::Control | Topic::Ready(_) | Topic::Traffic(_) => None,
         }
     }
 

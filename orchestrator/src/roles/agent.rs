@@ -3,7 +3,9 @@
 use anyhow::Result;
 use quadswarm::Scenario;
 use quadswarm::lockstep;
-use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
+use quadswarm::messages::{
+    Command, ControllerTelemetry, PlantState, Reference, SharedData, Traffic,
+};
 use quadswarm::wiring::{ProcessId, Topic, Wiring};
 use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
 use quadswarm_runtime::lockstep::{Flow, Outbox, RoleLink, RoleStep, TickInlet};
@@ -20,6 +22,8 @@ pub struct AgentRole<E: Endpoint> {
     state: TickInlet<E, PlantState>,
     /// Only if `d_i > 0`.
     reference: Option<TickInlet<E, Reference>>,
+    /// Only with the safety layer.
+    traffic: Option<TickInlet<E, Traffic>>,
     neighbours: Vec<TickInlet<E, SharedData>>,
     neighbour_ids: Vec<ProcessId>,
     /// This tick's shared data, per neighbour, as it arrives.
@@ -39,6 +43,11 @@ impl<E: Endpoint> AgentRole<E> {
         } else {
             None
         };
+        let traffic = if wiring.has_traffic() {
+            Some(TickInlet::open(endpoint, Topic::traffic(i))?)
+        } else {
+            None
+        };
         let ids: Vec<usize> = wiring.neighbours(i).collect();
         let neighbours = ids
             .iter()
@@ -50,6 +59,7 @@ impl<E: Endpoint> AgentRole<E> {
             plant: ProcessId::Plant(i),
             state: TickInlet::open(endpoint, Topic::state(i))?,
             reference,
+            traffic,
             got: vec![None; ids.len()],
             neighbours,
             neighbour_ids: ids.into_iter().map(ProcessId::Agent).collect(),
@@ -112,6 +122,13 @@ impl<E: Endpoint> RoleStep<E> for AgentRole<E> {
             },
             None => None,
         };
+        let traffic = match self.traffic.as_mut() {
+            Some(r) => match link.wait_for(|| format!("traffic {k} from leader"), |_| r.take(k))? {
+                Some(x) => Some(x),
+                None => return Ok(Flow::Stopped),
+            },
+            None => None,
+        };
         self.shared.send(self.agent.shared_data(&own))?;
         self.got.iter_mut().for_each(|g| *g = None);
         let Some(all) = self.gather_neighbours(link, k)? else {
@@ -121,6 +138,7 @@ impl<E: Endpoint> RoleStep<E> for AgentRole<E> {
             own: &own,
             neighbours: &all,
             leader: leader.as_ref(),
+            traffic: traffic.as_ref(),
         })?;
         // The command first: the telemetry is the tick's last send, and the only one that
         // may wake the orchestrator (wiring.rs).

@@ -374,6 +374,8 @@ mod tests {
                 shared: &[],
                 commands: &[],
                 telemetry: &[],
+                closest: quadswarm::safety::Closest::NONE,
+                overlapping: &[],
             });
         }
         let data = fig.figure_data(BINS);

@@ -472,6 +472,8 @@ mod tests {
             shared: &[],
             commands: &[],
             telemetry: &[],
+            closest: quadswarm::safety::Closest::NONE,
+            overlapping: &[],
         }
     }
 

@@ -20,6 +20,7 @@ use quadswarm::CommGraph;
 use quadswarm::deploy::{BRIDGE, Placement};
 use quadswarm::messages::{
     Command, ControllerTelemetry, Message, PlantState, Ready, Reference, RunControl, SharedData,
+    Traffic,
 };
 use quadswarm::wiring::{Topic, Wiring};
 use serde::Serialize;
@@ -419,6 +420,7 @@ macro_rules! by_type {
             Topic::Shared(_) => $f::<SharedData>($($args),*),
             Topic::Command(_) => $f::<Command>($($args),*),
             Topic::Telemetry(_) => $f::<ControllerTelemetry>($($args),*),
+            Topic::Traffic(_) => $f::<Traffic>($($args),*),
         }
     };
 }

@@ -1,0 +1,211 @@
+//! The safety layer (`remedies.safety_filter`): a distributed filter on the position loop's
+//! commanded acceleration `u_i` (16) that keeps every sensed vehicle's collision envelope off,
+//! and leaves `u_i` exactly as the law made it while none is near.
+//!
+//! For each vehicle `j` the agent senses (its relative position and velocity, a tick old, and
+//! its envelope radii), the pair's offset `d = h_i - h_j` and relative velocity `w` are scaled
+//! by the summed envelope radii `R` (`q = d ./ R`, `z = w ./ R`) and the barrier is
+//! `h = |q|^2 - b^2` (`b`: the buffer). A second-order barrier condition
+//! `h'' + 2 c h' + c^2 h >= 0` with `h'' = 2 |z|^2 + 2 q . (a_i - a_j) ./ R` is one half-space
+//! in the pair's accelerations; as in the safety barrier certificates of Wang, Ames and
+//! Egerstedt (2017), each vehicle takes half of it:
+//! `g . a_i >= -(|z|^2 + 2 c q.z + c^2 h / 2) / 2`, `g = q ./ R`.
+//! The command is moved onto the intersection of these half-spaces by cyclic projection (the
+//! least change, for one neighbour in closed form). A vehicle also turns to its right of each
+//! vehicle it brakes for, by `deflection` times that braking, so that two meeting head on pass
+//! instead of holding each other in a deadlock.
+
+use quadswarm::config::SafetyFilter;
+use quadswarm::messages::Traffic;
+use serde::{Deserialize, Serialize};
+
+/// Sweeps of the cyclic projection: with the few vehicles near at once, it has converged to
+/// rounding long before this.
+const SWEEPS: usize = 16;
+
+/// One pair's half-space `g . a >= bound` on the vehicle's own acceleration.
+#[derive(Debug, Clone, Copy)]
+struct HalfSpace {
+    g: [f64; 3],
+    bound: f64,
+}
+
+impl HalfSpace {
+    /// `a` moved onto the half-space, and how far it moved (0 if it was inside).
+    fn project(&self, a: [f64; 3]) -> ([f64; 3], f64) {
+        let gg = dot(self.g, self.g);
+        let short = self.bound - dot(self.g, a);
+        if short <= 0.0 || gg == 0.0 {
+            return (a, 0.0);
+        }
+        let k = short / gg;
+        (std::array::from_fn(|l| a[l] + k * self.g[l]), k * gg.sqrt())
+    }
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The layer of one vehicle: its envelope and the filter's settings.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct SafetyLayer {
+    filter: SafetyFilter,
+    envelope: [f64; 3],
+    dt: f64,
+    /// The half-spaces of this tick, kept to avoid an allocation per tick (cleared before
+    /// every use, so a restored snapshot computes the same).
+    #[serde(skip)]
+    spaces: Vec<HalfSpace>,
+}
+
+impl SafetyLayer {
+    pub fn new(filter: SafetyFilter, envelope: [f64; 3], dt: f64) -> Self {
+        Self {
+            filter,
+            envelope,
+            dt,
+            spaces: Vec::new(),
+        }
+    }
+
+    /// The commanded acceleration `u` filtered against `traffic` (sensed a tick before).
+    pub fn filter(&mut self, u: [f64; 3], traffic: &Traffic) -> [f64; 3] {
+        let (c, b) = (self.filter.rate, self.filter.buffer);
+        self.spaces.clear();
+        let mut nominal = u;
+        for contact in traffic.contacts() {
+            let r: [f64; 3] = std::array::from_fn(|l| self.envelope[l] + contact.radii[l]);
+            // The sensed offset is a tick old: advance it by the relative velocity.
+            let w: [f64; 3] = contact.velocity.map(|x| -x);
+            let d: [f64; 3] = std::array::from_fn(|l| -contact.position[l] + w[l] * self.dt);
+            let q: [f64; 3] = std::array::from_fn(|l| d[l] / r[l]);
+            let z: [f64; 3] = std::array::from_fn(|l| w[l] / r[l]);
+            let h = dot(q, q) - b * b;
+            let space = HalfSpace {
+                g: std::array::from_fn(|l| q[l] / r[l]),
+                bound: -0.5 * (dot(z, z) + 2.0 * c * dot(q, z) + 0.5 * c * c * h),
+            };
+            // Turn right of the other (about the vertical) in proportion to the braking this
+            // pair alone asks of the law's command.
+            let (_, braking) = space.project(u);
+            let side = [-d[1], d[0]];
+            let side_norm = side[0].hypot(side[1]);
+            if braking > 0.0 && side_norm > 0.0 {
+                let k = self.filter.deflection * braking / side_norm;
+                nominal[0] += k * side[0];
+                nominal[1] += k * side[1];
+            }
+            self.spaces.push(space);
+        }
+        let mut a = nominal;
+        for _ in 0..SWEEPS {
+            let mut moved = 0.0_f64;
+            for s in &self.spaces {
+                let (next, by) = s.project(a);
+                a = next;
+                moved = moved.max(by);
+            }
+            if moved == 0.0 {
+                break;
+            }
+        }
+        a
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use quadswarm::messages::Contact;
+
+    fn layer() -> SafetyLayer {
+        SafetyLayer::new(
+            SafetyFilter {
+                range: 5.0,
+                rate: 2.0,
+                buffer: 1.2,
+                deflection: 0.5,
+            },
+            [0.3, 0.3, 0.75],
+            0.001,
+        )
+    }
+
+    fn one(position: [f64; 3], velocity: [f64; 3]) -> Traffic {
+        let mut t = Traffic {
+            count: 1,
+            ..Traffic::default()
+        };
+        t.contacts[0] = Contact {
+            uav: 2,
+            _pad: 0,
+            position,
+            velocity,
+            radii: [0.3, 0.3, 0.75],
+        };
+        t
+    }
+
+    #[test]
+    fn a_far_or_receding_vehicle_changes_nothing() {
+        let u = [1.0, -0.5, 0.2];
+        assert_eq!(layer().filter(u, &Traffic::default()), u);
+        assert_eq!(layer().filter(u, &one([4.0, 0.0, 0.0], [0.0; 3])), u);
+        // Close, but leaving fast.
+        assert_eq!(layer().filter(u, &one([0.8, 0.0, 0.0], [3.0, 0.0, 0.0])), u);
+    }
+
+    #[test]
+    fn closing_head_on_brakes_and_turns_right() {
+        // The other is 1 m ahead on x and closing at 2 m/s; the law asks for more speed.
+        let a = layer().filter([1.0, 0.0, 0.0], &one([1.0, 0.0, 0.0], [-2.0, 0.0, 0.0]));
+        assert!(a[0] < -1.0, "brakes hard: {a:?}");
+        // Facing +x, the right is -y.
+        assert!(a[1] < 0.0, "turns right: {a:?}");
+        // And the result satisfies the pair's half of the barrier condition.
+        let mut l = layer();
+        let t = one([1.0, 0.0, 0.0], [-2.0, 0.0, 0.0]);
+        let out = l.filter([1.0, 0.0, 0.0], &t);
+        let s = l.spaces[0];
+        assert!(dot(s.g, out) >= s.bound - 1e-12);
+    }
+
+    #[test]
+    fn one_vehicle_is_the_least_change_onto_its_half_space() {
+        let mut l = SafetyLayer::new(
+            SafetyFilter {
+                deflection: 0.0,
+                ..l_filter()
+            },
+            [0.3, 0.3, 0.75],
+            0.001,
+        );
+        let u = [2.0, 1.0, 0.0];
+        let t = one([0.9, 0.3, 0.0], [-1.0, 0.0, 0.0]);
+        let a = l.filter(u, &t);
+        let s = l.spaces[0];
+        // On the boundary, and moved along g only.
+        assert!((dot(s.g, a) - s.bound).abs() < 1e-12);
+        let moved: [f64; 3] = std::array::from_fn(|k| a[k] - u[k]);
+        let cross = [
+            moved[1] * s.g[2] - moved[2] * s.g[1],
+            moved[2] * s.g[0] - moved[0] * s.g[2],
+            moved[0] * s.g[1] - moved[1] * s.g[0],
+        ];
+        assert!(
+            dot(cross, cross).sqrt() < 1e-12,
+            "{moved:?} along {:?}",
+            s.g
+        );
+    }
+
+    fn l_filter() -> SafetyFilter {
+        SafetyFilter {
+            range: 5.0,
+            rate: 2.0,
+            buffer: 1.2,
+            deflection: 0.5,
+        }
+    }
+}
