@@ -21,8 +21,12 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::Scenario;
-use crate::config::{DisturbanceKind, FormationSection, PathSpec, TrajectorySection, YawSpec};
+use crate::config::{
+    DisturbanceKind, FormationSection, PathSpec, SafetySection, TrajectorySection, YawSpec,
+};
 use crate::graph::{CommGraph, GraphError};
+use crate::safety::separation;
+use crate::scenario::clearance::CLEARANCE_WARNING;
 use crate::scenario::{DesiredTrajectory, Formation};
 
 mod render;
@@ -334,6 +338,9 @@ pub struct GenerateSpec {
     pub drop: Option<f64>,
     /// `[links]`: seeded random switching, every edge up and down for `[min, max]` s in turn.
     pub switching: Option<[f64; 2]>,
+    /// Each UAV starts near the slot across the formation from its own (UAV `i + N/2`'s), so
+    /// that the straight paths to the slots cross in the middle.
+    pub crossing: bool,
 }
 
 impl Default for GenerateSpec {
@@ -356,6 +363,7 @@ impl Default for GenerateSpec {
             radius: None,
             mass: None,
             offset: 1.0,
+            crossing: false,
             duration: 120.0,
             dt: 0.001,
             delay_ms: None,
@@ -410,6 +418,9 @@ impl GenerateSpec {
             words.push(format!("--mass {lo},{hi}"));
         }
         words.push(format!("--offset {}", self.offset));
+        if self.crossing {
+            words.push("--crossing".to_string());
+        }
         words.push(format!("--duration {}", self.duration));
         words.push(format!("--dt {}", self.dt));
         if let Some(ms) = self.delay_ms {
@@ -471,6 +482,8 @@ struct Plan {
 
 /// One UAV's initial position `n(0) + F_i(0) + offset u_i`.
 struct Start {
+    /// The slot it starts from (0-based): its own, or the one across with `crossing`.
+    slot: usize,
     on_formation: [f64; 3],
     direction: [f64; 3],
     position: [f64; 3],
@@ -500,12 +513,16 @@ impl Plan {
             .mass
             .map(|range| masses(spec, range, &template))
             .transpose()?;
-        let formation = formation(n);
+        // The template's vehicle, as `[safety]` derives its envelope (generated files keep the
+        // section's defaults).
+        let envelope =
+            SafetySection::default().radii_of(1, &template.scenario.spec.vehicle.default);
+        let formation = formation(n, envelope);
         let yaw_rate = spec
             .yaw_rate
             .unwrap_or_else(|| spec.trajectory.default_yaw_rate());
         let trajectory = trajectory(spec, yaw_rate)?;
-        let starts = starts(spec, &formation, &trajectory);
+        let starts = starts(spec, &formation, &trajectory, envelope);
         Ok(Self {
             name: spec.name.clone().unwrap_or_else(|| default_name(spec)),
             edges,
@@ -834,12 +851,14 @@ fn spread(items: &[usize], k: usize) -> Vec<usize> {
 // Formation, trajectory, vehicles, initial states
 
 /// A static circle around the leader, wide enough that neighbours on it are
-/// `FORMATION_SPACING` apart (chord `2 r sin(pi / N)`), in centimetres rounded up.
-fn formation(n: usize) -> FormationSection {
+/// `FORMATION_SPACING` apart (chord `2 r sin(pi / N)`), in centimetres rounded up, and never
+/// closer than [`CLEARANCE_WARNING`] of the distance at which two `envelope`s touch.
+fn formation(n: usize, envelope: [f64; 3]) -> FormationSection {
+    let spacing = FORMATION_SPACING.max(CLEARANCE_WARNING * 2.0 * envelope[0].max(envelope[1]));
     let radius = if n == 1 {
         0.0
     } else {
-        let r = FORMATION_SPACING / (2.0 * (PI / n as f64).sin());
+        let r = spacing / (2.0 * (PI / n as f64).sin());
         (r.max(FORMATION_MIN_RADIUS) * 100.0).ceil() / 100.0
     };
     FormationSection {
@@ -982,30 +1001,60 @@ fn masses(
         .collect())
 }
 
-/// `h_i(0) = n(0) + F_i(0) + offset u_i`, `u_i` a seeded random unit vector; micrometres.
+/// `h_i(0) = n(0) + F_j(0) + offset u_i`, `u_i` a seeded random unit vector, `j = i` (or the
+/// slot across the formation with `crossing`); micrometres. A direction that would start two
+/// UAVs' collision envelopes (`envelope`, the template vehicle's) within
+/// [`CLEARANCE_WARNING`] of touching is drawn again, so no generated swarm starts in a
+/// collision.
 fn starts(
     spec: &GenerateSpec,
     formation: &FormationSection,
     trajectory: &TrajectorySection,
+    envelope: [f64; 3],
 ) -> Vec<Start> {
     // The simulator's own n(t) and F_i(t), so the start is exactly where the formation is.
     let n0 = DesiredTrajectory::new(trajectory).reference(0, 0.0).n;
-    let shape = Formation::new(formation, spec.uavs);
+    let n = spec.uavs;
+    let shape = Formation::new(formation, n);
     let mut rng = rng(spec.seed, Stream::Offsets);
-    (0..spec.uavs)
-        .map(|i| {
-            let f0 = shape.at(i, 0.0).f;
-            let on_formation = [0, 1, 2].map(|l| n0[l] + f0[l]);
+    let mut out: Vec<Start> = Vec::with_capacity(n);
+    for i in 0..n {
+        let slot = if spec.crossing { (i + n / 2) % n } else { i };
+        let f0 = shape.at(slot, 0.0).f;
+        let on_formation = [0, 1, 2].map(|l| n0[l] + f0[l]);
+        // The first draw that clears every earlier start by the warning distance, else
+        // (a small offset between close slots may leave no room) the clearest of 256.
+        let mut best: Option<(f64, Start)> = None;
+        for _ in 0..256 {
             let direction = direction(&mut rng);
             let position =
                 [0, 1, 2].map(|l| round_to(on_formation[l] + spec.offset * direction[l], 1e6));
-            Start {
-                on_formation,
-                direction,
-                position,
+            let clearance = out
+                .iter()
+                .map(|o| {
+                    let d = std::array::from_fn(|l| position[l] - o.position[l]);
+                    separation(d, envelope, envelope)
+                })
+                .fold(f64::INFINITY, f64::min);
+            if best.as_ref().is_none_or(|(c, _)| clearance > *c) {
+                let start = Start {
+                    slot,
+                    on_formation,
+                    direction,
+                    position,
+                };
+                best = Some((clearance, start));
             }
-        })
-        .collect()
+            if clearance >= CLEARANCE_WARNING {
+                break;
+            }
+        }
+        let Some((_, start)) = best else {
+            unreachable!("at least one draw")
+        };
+        out.push(start);
+    }
+    out
 }
 
 /// `x` rounded to `1 / per_unit` (dividing by an exact power of ten gives the decimal's

@@ -888,3 +888,64 @@ fn link_options_write_a_links_section_the_scenario_reads_back() {
         );
     }
 }
+
+/// Whatever the swarm, `quadswarm new` never writes a formation whose slots bring two
+/// collision envelopes within the warning distance, nor starts two UAVs overlapping: over
+/// the whole range of sizes, every graph, offsets up to 30 m, with and without crossing starts.
+#[test]
+fn generated_swarms_keep_their_envelopes_apart_at_the_slots_and_at_the_start() {
+    use quadswarm::scenario::clearance::{CLEARANCE_WARNING, Clearance};
+    // The largest swarm `new` writes (1000) on one graph: its slots are the ring's.
+    let sizes = (1..=24).chain([37, 64, 256, 1000]);
+    for uavs in sizes {
+        // A star needs a hub and a leaf.
+        let graphs = GraphKind::ALL.into_iter().filter(|&g| {
+            (uavs > 1 || g != GraphKind::Star) && (uavs < 1000 || g == GraphKind::Ring)
+        });
+        for graph in graphs {
+            for (k, offset) in [0.0, 0.3, 1.0, 5.0, 15.0, 30.0].into_iter().enumerate() {
+                let sp = GenerateSpec {
+                    uavs,
+                    graph,
+                    offset,
+                    seed: (uavs * 31 + k) as u64,
+                    crossing: k % 2 == 1,
+                    ..GenerateSpec::default()
+                };
+                let (_, s) = load(&sp);
+                let c = Clearance::of(&s);
+                if let Some(slots) = c.slots {
+                    assert!(
+                        slots.separation >= CLEARANCE_WARNING,
+                        "{}: slots {slots:?}",
+                        sp.command_line()
+                    );
+                }
+                if let Some(starts) = c.starts {
+                    assert!(
+                        starts.separation >= 1.0,
+                        "{}: starts {starts:?}",
+                        sp.command_line()
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// A crossing swarm starts each UAV across the formation: every path crosses another's.
+#[test]
+fn crossing_starts_cross_in_the_middle() {
+    use quadswarm::scenario::clearance::Clearance;
+    let (text, s) = load(&GenerateSpec {
+        uavs: 4,
+        offset: 0.0,
+        crossing: true,
+        ..GenerateSpec::default()
+    });
+    assert!(text.contains("UAV 1: n(0) + F_3(0)"), "{text}");
+    let c = Clearance::of(&s);
+    // 1 <-> 3 and 2 <-> 4 swap through the centre, each pair head on.
+    assert!(c.crossing_count >= 2, "{c:?}");
+    assert!(c.crossings.iter().any(|x| x.pair == [1, 3]));
+}

@@ -417,6 +417,10 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
                 "{}",
                 quadswarm::scenario::Feasibility::of(&s).describe()
             ));
+            say(format_args!(
+                "{}",
+                quadswarm::scenario::clearance::Clearance::of(&s).describe()
+            ));
             let links = &s.spec.links;
             if links.is_active() {
                 say(format_args!("{}", links.describe(s.dt())));
@@ -499,6 +503,14 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
             .exit(),
     };
     let (scenario, text) = load(args.config.as_ref(), &args.set)?;
+    // Before flying: places that bring the envelopes together are said, not refused (a
+    // formation whose slots overlap was refused when the scenario loaded).
+    for w in quadswarm::scenario::clearance::Clearance::of(&scenario).warnings() {
+        tracing::warn!("{}: {w}", scenario.file.display());
+        if !args.quiet {
+            eprintln!("warning: {}: {w}", scenario.file.display());
+        }
+    }
     let outputs = crate::output::Outputs {
         replay: args.replayable.then(|| crate::replay::ReplaySource {
             scenario_text: text.clone(),
@@ -791,6 +803,11 @@ pub struct NewArgs {
     /// seeded random direction.
     #[arg(long, value_name = "METRES", default_value_t = 1.0)]
     pub offset: f64,
+    /// Start each UAV from the slot across the formation (UAV i + N/2's) instead of its own,
+    /// so that every straight path to the slots crosses the middle: a test of collision
+    /// avoidance.
+    #[arg(long)]
+    pub crossing: bool,
     /// Simulated time (s).
     #[arg(long, value_name = "SECONDS", default_value_t = 120.0)]
     pub duration: f64,
@@ -858,6 +875,7 @@ impl NewArgs {
             radius: self.radius,
             mass: self.mass,
             offset: self.offset,
+            crossing: self.crossing,
             duration: self.duration,
             dt: self.dt,
             delay_ms: self.delay,

@@ -67,9 +67,9 @@ impl Scenario {
             return Err(v.invalid(
                 field!(spec.formation).0,
                 format!(
-                    "the slots of UAVs {} and {} overlap (their collision envelopes, \
-                     `[safety]`, come to {:.2} of touching at t = {:.1} s): no swarm can \
-                     fly this formation without a collision",
+                    "the slots of UAVs {} and {} overlap: their collision envelopes \
+                     (`[safety]`) come to {:.2} of the distance at which they touch (t = \
+                     {:.1} s); no swarm can fly this formation without a collision",
                     c.pair[0], c.pair[1], c.separation, c.at
                 ),
             ));

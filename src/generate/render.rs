@@ -361,7 +361,7 @@ fn initial_section(spec: &GenerateSpec, plan: &Plan) -> String {
                 "    {},   # UAV {}: n(0) + F_{}(0) = {}, u_{} = {}",
                 vec3(&s.position),
                 i + 1,
-                i + 1,
+                s.slot + 1,
                 vec3(&s.on_formation.map(|x| round_to(x, 1e6))),
                 i + 1,
                 vec3(&s.direction.map(|x| round_to(x, 1e3)))
@@ -369,10 +369,16 @@ fn initial_section(spec: &GenerateSpec, plan: &Plan) -> String {
         })
         .collect::<Vec<_>>()
         .join("\n");
+    let place = if spec.crossing {
+        "the place across the formation from its own (UAV i + N/2's, so that the paths to the \
+         slots cross in the middle)"
+    } else {
+        "its place in the formation"
+    };
     let why = format!(
-        "h_i(0) = n(0) + F_i(0) + {d} u_i: each UAV starts {d} m from its place in the \
-         formation, in a random direction u_i (seed {}), to the micrometre. Velocities, \
-         attitudes and rates start at zero.",
+        "h_i(0) = n(0) + F_j(0) + {d} u_i: each UAV starts {d} m from {place}, in a random \
+         direction u_i (seed {}; drawn again where two collision envelopes would start \
+         close to touching), to the micrometre. Velocities, attitudes and rates start at zero.",
         spec.seed,
         d = num(spec.offset),
     );

@@ -2,10 +2,128 @@
 //! lines between them keep the collision envelopes (`[safety]`) apart. `quadswarm check` and
 //! `run` print it; a formation whose slots overlap is refused when the scenario is loaded.
 
+use crate::Scenario;
 use crate::config::FormationSection;
 use crate::safety::{SeparationScan, separation};
 
-use super::Formation;
+use super::{DesiredTrajectory, Formation};
+
+/// The most crossing start-to-slot lines `check` lists.
+pub const CROSSINGS_LISTED: usize = 8;
+
+/// What a scenario's places look like before it flies.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Clearance {
+    /// The closest two slots over the run (a formation whose slots overlap does not load).
+    pub slots: Option<Close>,
+    /// The closest two starting positions.
+    pub starts: Option<Close>,
+    /// The start-to-slot lines that cross within an envelope, closest first.
+    pub crossings: Vec<Close>,
+    /// How many lines cross in all (only the first [`CROSSINGS_LISTED`] are kept).
+    pub crossing_count: usize,
+}
+
+impl Clearance {
+    pub fn of(s: &Scenario) -> Self {
+        let r = &s.envelopes;
+        let n0 = DesiredTrajectory::new(&s.spec.trajectory)
+            .reference(0, 0.0)
+            .n;
+        let shape = Formation::new(&s.spec.formation, s.uavs());
+        let slots0: Vec<[f64; 3]> = (0..s.uavs())
+            .map(|i| {
+                let f = shape.at(i, 0.0).f;
+                std::array::from_fn(|l| n0[l] + f[l])
+            })
+            .collect();
+        let starts = &s.spec.initial.positions;
+        let all = crossing_paths(starts, &slots0, r, usize::MAX);
+        Self {
+            slots: closest_slots(&s.spec.formation, r, s.spec.duration),
+            starts: closest_starts(starts, r),
+            crossing_count: all.len(),
+            crossings: all.into_iter().take(CROSSINGS_LISTED).collect(),
+        }
+    }
+
+    /// Every warning, in words (empty when the places keep the envelopes apart).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        if let Some(c) = self.slots.filter(|c| c.separation < CLEARANCE_WARNING) {
+            out.push(format!(
+                "the slots of UAVs {} and {} come to {:.2} of the distance at which their \
+                 collision envelopes touch (t = {:.1} s): little room to hold the formation",
+                c.pair[0], c.pair[1], c.separation, c.at
+            ));
+        }
+        if let Some(c) = self.starts.filter(|c| c.separation < CLEARANCE_WARNING) {
+            let what = if c.separation < 1.0 {
+                "overlap: the run starts in a collision"
+            } else {
+                "are close to touching"
+            };
+            out.push(format!(
+                "UAVs {} and {} start {:.2} of the touching distance apart: their collision \
+                 envelopes {what}",
+                c.pair[0], c.pair[1], c.separation
+            ));
+        }
+        if self.crossing_count > 0 {
+            let pairs: Vec<String> = self
+                .crossings
+                .iter()
+                .map(|c| {
+                    format!(
+                        "{}-{} ({:.0}% of the way)",
+                        c.pair[0],
+                        c.pair[1],
+                        100.0 * c.at
+                    )
+                })
+                .collect();
+            out.push(format!(
+                "{} pair{} of straight lines from start to slot cross within their collision \
+                 envelopes: {}{}",
+                self.crossing_count,
+                if self.crossing_count == 1 { "" } else { "s" },
+                pairs.join(", "),
+                if self.crossing_count > self.crossings.len() {
+                    ", ..."
+                } else {
+                    ""
+                }
+            ));
+        }
+        out
+    }
+
+    /// One paragraph for `quadswarm check`.
+    pub fn describe(&self) -> String {
+        let near = |c: Option<Close>| {
+            c.map_or("-".to_string(), |c| {
+                format!(
+                    "UAVs {} and {} at {:.2}",
+                    c.pair[0], c.pair[1], c.separation
+                )
+            })
+        };
+        let warnings = self.warnings();
+        format!(
+            "clearance (normalised separation of the collision envelopes, 1 = touching): \
+             closest slots {}, closest starts {}, {} crossing start-to-slot line{}: {}",
+            near(self.slots),
+            near(self.starts),
+            self.crossing_count,
+            if self.crossing_count == 1 { "" } else { "s" },
+            if warnings.is_empty() {
+                "clear".to_string()
+            } else {
+                format!("WARNING: {}", warnings.join("; "))
+            }
+        )
+    }
+}
 
 /// Below this normalised separation two places are "closer than the envelopes allow" with
 /// room to spare: a warning, not a refusal (the safety layer keeps vehicles this far apart).
@@ -45,7 +163,8 @@ pub fn closest_slots(
             *p = f.at(i, t).f;
         }
         let c = scan.scan(&positions, &mut overlapping);
-        if c.pair[0] != 0 && best.is_none_or(|b| c.separation < b.separation) {
+        // Ties (a rigid rotation keeps every distance) go to the earliest instant.
+        if c.pair[0] != 0 && best.is_none_or(|b| c.separation < b.separation * (1.0 - 1e-9)) {
             best = Some(Close {
                 separation: c.separation,
                 pair: c.pair,
