@@ -145,11 +145,9 @@ impl Agent {
                 cfg.neighbours.len(),
                 cfg.gravity,
             )
-            .with_safety(
-                cfg.remedies
-                    .safety_filter
-                    .map(|f| safety::SafetyLayer::new(f, cfg.envelope, cfg.dt)),
-            ),
+            .with_safety(cfg.remedies.safety_filter.map(|f| {
+                safety::SafetyLayer::new(f, cfg.envelope, cfg.dt, cfg.remedies.accel_limit)
+            })),
             attitude: AttitudeController::new(&cfg.gains, &cfg.remedies),
             yaw: SignConsensusEstimator::new(0.0, cfg.gains.eps1, cfg.gains.eps2),
             yaw_observer: cfg

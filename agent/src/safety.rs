@@ -4,19 +4,23 @@
 //!
 //! For each vehicle `j` the agent senses (its relative position and velocity, a tick old, and
 //! its envelope radii), the pair's offset `d = h_i - h_j` and relative velocity `w` are scaled
-//! by the summed envelope radii `R` (`q = d ./ R`, `z = w ./ R`) and the barrier is
-//! `h = |q|^2 - b^2` (`b`: the buffer). A second-order barrier condition
-//! `h'' + 2 c h' + c^2 h >= 0` with `h'' = 2 |z|^2 + 2 q . (a_i - a_j) ./ R` is one half-space
-//! in the pair's accelerations; as in the safety barrier certificates of Wang, Ames and
-//! Egerstedt (2017), each vehicle takes half of it:
-//! `g . a_i >= -(|z|^2 + 2 c q.z + c^2 h / 2) / 2`, `g = q ./ R`.
-//! The command is moved onto the intersection of these half-spaces by cyclic projection (the
-//! least change, for one neighbour in closed form). A vehicle also turns to its right of each
-//! vehicle it brakes for, by `deflection` times that braking, so that two meeting head on pass
-//! instead of holding each other in a deadlock.
+//! by the summed envelope radii `R` (`q = d ./ R`, `z = w ./ R`), so that the envelopes touch
+//! at `s = |q| = 1`. The barrier is that of the safety barrier certificates of Wang, Ames and
+//! Egerstedt (2017) for double integrators with bounded braking:
+//! `h = sqrt(2 a (s - b)) + s'`, `s' = q.z / s`, with `b` the buffer and `a` the scaled
+//! deceleration the pair can give (`2 braking |g|`, `g = q ./ R / s`, its most along the
+//! line of centres): two vehicles may close only as fast as
+//! they can still stop short of the buffer. Keeping `h' >= -gamma h` is one half-space in the
+//! pair's accelerations,
+//! `g . (a_i - a_j) >= -(gamma h + a s' / sqrt(2 a (s - b)) + (|z|^2 - s'^2) / s)`,
+//! and each vehicle takes half of it. The command is moved onto the
+//! intersection of these half-spaces by cyclic projection (the least change, for one
+//! neighbour in closed form), then held within the acceleration limit. A vehicle also turns to
+//! its right of each vehicle it brakes for, by `deflection` times that braking, so that two
+//! meeting head on pass instead of holding each other in a deadlock.
 
 use quadswarm::config::SafetyFilter;
-use quadswarm::messages::Traffic;
+use quadswarm::messages::{Contact, Traffic};
 use serde::{Deserialize, Serialize};
 
 /// Sweeps of the cyclic projection: with the few vehicles near at once, it has converged to
@@ -53,50 +57,83 @@ pub struct SafetyLayer {
     filter: SafetyFilter,
     envelope: [f64; 3],
     dt: f64,
+    /// The per-axis acceleration limit (`remedies.accel_limit`) the result is held within.
+    limit: Option<f64>,
     /// The half-spaces of this tick, kept to avoid an allocation per tick (cleared before
     /// every use, so a restored snapshot computes the same).
     #[serde(skip)]
     spaces: Vec<HalfSpace>,
 }
 
+/// The smallest gap `s - b` the barrier's square root is taken of: inside the buffer the
+/// barrier asks for the most the pair can give.
+const MIN_GAP: f64 = 1e-6;
+
 impl SafetyLayer {
-    pub fn new(filter: SafetyFilter, envelope: [f64; 3], dt: f64) -> Self {
+    pub fn new(filter: SafetyFilter, envelope: [f64; 3], dt: f64, limit: Option<f64>) -> Self {
         Self {
             filter,
             envelope,
             dt,
+            limit,
             spaces: Vec::new(),
         }
     }
 
+    /// This vehicle's half of the barrier condition for one sensed vehicle.
+    fn half_space(&self, contact: &Contact) -> HalfSpace {
+        let f = &self.filter;
+        let r: [f64; 3] = std::array::from_fn(|l| self.envelope[l] + contact.radii[l]);
+        // The sensed offset is a tick old: advance it by the relative velocity.
+        let w: [f64; 3] = contact.velocity.map(|x| -x);
+        let d: [f64; 3] = std::array::from_fn(|l| -contact.position[l] + w[l] * self.dt);
+        let q: [f64; 3] = std::array::from_fn(|l| d[l] / r[l]);
+        let z: [f64; 3] = std::array::from_fn(|l| w[l] / r[l]);
+        let s = dot(q, q).sqrt().max(MIN_GAP);
+        let s_dot = dot(q, z) / s;
+        // The pair's braking `2 braking` (m/s^2) in scaled units along the line of centres:
+        // the most a physical deceleration of that size moves `s`.
+        let g: [f64; 3] = std::array::from_fn(|l| q[l] / (r[l] * s));
+        let a = 2.0 * f.braking * dot(g, g).sqrt();
+        let root = (2.0 * a * (s - f.buffer).max(MIN_GAP)).sqrt();
+        let h = root + s_dot;
+        let bound = f.rate * h + a * s_dot / root + (dot(z, z) - s_dot * s_dot) / s;
+        // Past what the vehicle can give along g the condition cannot be met (too close, too
+        // fast): ask for all it has, and no more, so that one hopeless pair does not swamp
+        // the others.
+        let most = dot(g, g).sqrt() * self.most();
+        HalfSpace {
+            g,
+            bound: (-0.5 * bound).min(most),
+        }
+    }
+
+    /// The most acceleration (m/s^2) the layer asks of the vehicle for one pair: the
+    /// acceleration limit, or twice the braking it is counted on for.
+    fn most(&self) -> f64 {
+        self.limit.unwrap_or(2.0 * self.filter.braking)
+    }
+
     /// The commanded acceleration `u` filtered against `traffic` (sensed a tick before).
     pub fn filter(&mut self, u: [f64; 3], traffic: &Traffic) -> [f64; 3] {
-        let (c, b) = (self.filter.rate, self.filter.buffer);
         self.spaces.clear();
         let mut nominal = u;
         for contact in traffic.contacts() {
-            let r: [f64; 3] = std::array::from_fn(|l| self.envelope[l] + contact.radii[l]);
-            // The sensed offset is a tick old: advance it by the relative velocity.
-            let w: [f64; 3] = contact.velocity.map(|x| -x);
-            let d: [f64; 3] = std::array::from_fn(|l| -contact.position[l] + w[l] * self.dt);
-            let q: [f64; 3] = std::array::from_fn(|l| d[l] / r[l]);
-            let z: [f64; 3] = std::array::from_fn(|l| w[l] / r[l]);
-            let h = dot(q, q) - b * b;
-            let space = HalfSpace {
-                g: std::array::from_fn(|l| q[l] / r[l]),
-                bound: -0.5 * (dot(z, z) + 2.0 * c * dot(q, z) + 0.5 * c * c * h),
-            };
+            let space = self.half_space(contact);
             // Turn right of the other (about the vertical) in proportion to the braking this
             // pair alone asks of the law's command.
             let (_, braking) = space.project(u);
-            let side = [-d[1], d[0]];
+            let side = [contact.position[1], -contact.position[0]];
             let side_norm = side[0].hypot(side[1]);
             if braking > 0.0 && side_norm > 0.0 {
-                let k = self.filter.deflection * braking / side_norm;
+                let k = self.filter.deflection * braking.min(self.most()) / side_norm;
                 nominal[0] += k * side[0];
                 nominal[1] += k * side[1];
             }
             self.spaces.push(space);
+        }
+        if self.spaces.is_empty() {
+            return u;
         }
         let mut a = nominal;
         for _ in 0..SWEEPS {
@@ -110,26 +147,20 @@ impl SafetyLayer {
                 break;
             }
         }
-        a
+        let out = match self.limit {
+            Some(lim) => a.map(|x| x.clamp(-lim, lim)),
+            None => a,
+        };
+        out
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use quadswarm::messages::Contact;
 
     fn layer() -> SafetyLayer {
-        SafetyLayer::new(
-            SafetyFilter {
-                range: 5.0,
-                rate: 2.0,
-                buffer: 1.2,
-                deflection: 0.5,
-            },
-            [0.3, 0.3, 0.75],
-            0.001,
-        )
+        SafetyLayer::new(l_filter(), [0.3, 0.3, 0.75], 0.001, None)
     }
 
     fn one(position: [f64; 3], velocity: [f64; 3]) -> Traffic {
@@ -180,6 +211,7 @@ mod tests {
             },
             [0.3, 0.3, 0.75],
             0.001,
+            None,
         );
         let u = [2.0, 1.0, 0.0];
         let t = one([0.9, 0.3, 0.0], [-1.0, 0.0, 0.0]);
@@ -205,6 +237,7 @@ mod tests {
             range: 5.0,
             rate: 2.0,
             buffer: 1.2,
+            braking: 1.5,
             deflection: 0.5,
         }
     }

@@ -31,6 +31,7 @@ use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 pub mod links;
+pub mod safety;
 
 use crate::inproc::InProcessSwarm;
 use crate::monitor::{Outcome, Summary, SwarmMonitor};
@@ -86,6 +87,9 @@ pub struct BatterySpec {
     pub controller: Option<Controller>,
     /// Every case also flies link models ([`links`], `--links`).
     pub links: bool,
+    /// Every case starts far off and flies without and with the safety layer ([`safety`],
+    /// `--safety`).
+    pub safety: bool,
 }
 
 /// A controller to fly on every case: the `[gains]`, `[delta]` and `[remedies]` of a scenario
@@ -129,6 +133,7 @@ impl Default for BatterySpec {
             jobs: default_jobs(),
             controller: None,
             links: false,
+            safety: false,
         }
     }
 }
@@ -216,6 +221,8 @@ pub struct BatteryCase {
     pub seed: u64,
     /// With `battery --links`: what its links do (`new --delay --drop --switching`).
     pub links: Option<links::CaseLinks>,
+    /// With `battery --safety`: whether it starts across the formation, and flies the layer.
+    pub safety: Option<safety::CaseSafety>,
 }
 
 impl BatteryCase {
@@ -253,6 +260,7 @@ impl BatteryCase {
             radius,
             seed,
             links: None,
+            safety: None,
         }
     }
 
@@ -279,8 +287,9 @@ impl BatteryCase {
         let links = self
             .links
             .map_or_else(String::new, |l| format!("-{}", l.class.name()));
+        let safety = self.safety.map_or_else(String::new, |s| s.suffix());
         format!(
-            "case{:03}-{}{}-{}-{}{links}",
+            "case{:03}-{}{}-{}-{}{links}{safety}",
             self.index,
             self.graph,
             self.uavs,
@@ -310,6 +319,7 @@ impl BatteryCase {
         if let Some(l) = &self.links {
             l.apply(&mut spec);
         }
+        spec.crossing = self.safety.is_some_and(|s| s.crossing);
         spec
     }
 
@@ -332,10 +342,16 @@ impl BatteryCase {
             source,
         };
         let scenario = Scenario::from_toml(&text, label).map_err(load_error)?;
-        match controller {
-            Some(c) => c.fly_on(scenario, label).map_err(load_error),
-            None => Ok(scenario),
-        }
+        let scenario = match controller {
+            Some(c) => c.fly_on(scenario, label).map_err(load_error)?,
+            None => scenario,
+        };
+        let Some(safety) = self.safety else {
+            return Ok(scenario);
+        };
+        let mut spec = scenario.spec;
+        safety.apply(&mut spec.remedies.safety_filter);
+        Scenario::from_spec(spec, label).map_err(load_error)
     }
 
     /// The window max this case must stay below.
@@ -349,7 +365,7 @@ impl BatteryCase {
     }
 
     /// Which of [`SPEED_BUCKETS`] the leader's speed falls in (`None`: not a moving path).
-    fn speed_bucket(&self) -> Option<usize> {
+    pub(crate) fn speed_bucket(&self) -> Option<usize> {
         self.speed.map(|v| bucket(&SPEED_BUCKETS, v))
     }
 
@@ -405,6 +421,11 @@ pub fn target(disturbance: DisturbanceKind) -> f64 {
 /// The battery's cases, in order: a pure function of `spec.count`, `spec.seed` and
 /// `spec.links`.
 pub fn scenarios(spec: &BatterySpec) -> Vec<BatteryCase> {
+    if spec.safety {
+        return (0..spec.count)
+            .flat_map(|i| [false, true].map(|layer| safety::CaseSafety::draw(spec.seed, i, layer)))
+            .collect();
+    }
     let draw = if spec.links {
         BatteryCase::draw_with_links
     } else {
@@ -558,7 +579,8 @@ pub fn run_battery(
     let done = Mutex::new(Vec::with_capacity(cases.len()));
     let worker = || {
         while !failed.load(Ordering::Relaxed) {
-            let Some((case, scenario)) = cases.get(next.fetch_add(1, Ordering::Relaxed)) else {
+            let at = next.fetch_add(1, Ordering::Relaxed);
+            let Some((case, scenario)) = cases.get(at) else {
                 break;
             };
             let result = run_case(case, scenario, interrupted);
@@ -568,7 +590,7 @@ pub fn run_battery(
             }
             done.lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
-                .push((case.index, result));
+                .push((at, result));
         }
     };
     std::thread::scope(|s| {
@@ -701,6 +723,9 @@ pub fn targets_met(results: &[CaseResult]) -> bool {
 pub fn markdown(spec: &BatterySpec, results: &[CaseResult]) -> String {
     let mut md = header(spec, results.len());
     md.push_str(&targets(results));
+    if spec.safety {
+        md.push_str(&safety::targets(results));
+    }
     let mut by_class = by_graph(results, |_| true);
     by_class.push(("all".to_string(), results.iter().collect()));
     md.push_str(&table("By graph and disturbance", "class", &by_class));
@@ -738,6 +763,9 @@ pub fn markdown(spec: &BatterySpec, results: &[CaseResult]) -> String {
     md.push_str(&speed_tables(results));
     if spec.links {
         md.push_str(&links::tables(results));
+    }
+    if spec.safety {
+        md.push_str(&safety::tables(results));
     }
     md
 }
@@ -841,7 +869,16 @@ fn header(spec: &BatterySpec, cases: usize) -> String {
     } else {
         String::new()
     };
-    let links_flag = if spec.links { " --links" } else { "" };
+    let links_flag = match (spec.links, spec.safety) {
+        (true, _) => " --links",
+        (false, true) => " --safety",
+        (false, false) => "",
+    };
+    let links = if spec.safety {
+        links + &safety::header()
+    } else {
+        links
+    };
     format!(
         "# Battery: {cases} generated scenarios, seed {seed}, {duration} s each\n\n\
          `quadswarm battery --count {count} --seed {seed} --duration {duration}{flag}{links_flag}`: {whose} \
@@ -960,7 +997,7 @@ fn table(title: &str, what: &str, rows: &[(String, Vec<&CaseResult>)]) -> String
 }
 
 /// Four decimals (0.1 mm) below 10 m, fewer above: enough to judge 0.05 m and 0.2 m targets.
-fn metres(x: f64) -> String {
+pub(crate) fn metres(x: f64) -> String {
     if x < 10.0 {
         format!("{x:.4}")
     } else {

@@ -1003,6 +1003,11 @@ pub struct BatteryArgs {
     /// tables add a row per link class and model size.
     #[arg(long)]
     pub links: bool,
+    /// The safety axis: every case starts 0-30 m off its slot (every other ten from the slot
+    /// across the formation, so that the paths cross) and flies twice, without and with the
+    /// safety layer; the tables set collisions, deadlocks and errors side by side.
+    #[arg(long, conflicts_with = "links")]
+    pub safety: bool,
     /// Do not show the progress bar.
     #[arg(short, long)]
     pub quiet: bool,
@@ -1029,6 +1034,7 @@ impl BatteryArgs {
             jobs,
             controller,
             links: self.links,
+            safety: self.safety,
         })
     }
 }

@@ -29,6 +29,7 @@ fn spec(count: usize, seed: u64) -> BatterySpec {
         jobs: 1,
         controller: None,
         links: false,
+        safety: false,
     }
 }
 

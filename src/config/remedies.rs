@@ -73,14 +73,17 @@ pub struct Remedies {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SafetyFilter {
-    /// Sensing range (m).
+    /// Sensing range (m): at least the distance two vehicles closing at the swarm's highest
+    /// speed need to stop at `braking` each.
     pub range: f64,
-    /// Barrier bandwidth `w` (rad/s): each pair's `h = s^2 - buffer^2` keeps
-    /// `h'' + 2 w h' + w^2 h >= 0`, shared half and half.
+    /// The barrier's rate `gamma` (1/s): each pair's barrier `h` keeps `h' >= -gamma h`.
     pub rate: f64,
     /// The normalised separation the layer keeps (`>= 1`): room for the attitude loop's lag
     /// and the tick-old sensing.
     pub buffer: f64,
+    /// The deceleration (m/s^2) each vehicle of a pair is counted on to give: the barrier
+    /// lets two vehicles close only as fast as they can still stop at it.
+    pub braking: f64,
     /// Sideways push, as a fraction of the braking the barrier adds, to each vehicle's right
     /// of the other: two vehicles meeting head on pass each other instead of stopping.
     pub deflection: f64,
@@ -206,6 +209,16 @@ impl Remedies {
 }
 
 impl SafetyFilter {
+    /// The recommended settings (`configs/paper5-calm.toml`, which `quadswarm new` copies):
+    /// docs/control.md, "Safety", says how they were chosen.
+    pub const RECOMMENDED: SafetyFilter = SafetyFilter {
+        range: 10.0,
+        rate: 4.0,
+        buffer: 1.2,
+        braking: 1.5,
+        deflection: 0.5,
+    };
+
     fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
         v.positive(field!(self.range))?;
         v.positive(field!(self.rate))?;
@@ -220,6 +233,7 @@ impl SafetyFilter {
                 ),
             ));
         }
+        v.positive(field!(self.braking))?;
         v.non_negative(field!(self.deflection))
     }
 }
