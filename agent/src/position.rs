@@ -323,8 +323,14 @@ impl FormationController {
         out.u = self.limit(u_raw);
         // The observers below see the command the vehicle flies, so that they do not take an
         // avoidance manoeuvre for a disturbance to cancel.
+        // The swarm's common acceleration, the leader's (as seen, or as estimated), is the part
+        // of every vehicle's command that brings no two closer: the layer shares out the rest.
         if let (Some(layer), Some(traffic)) = (self.safety.as_mut(), inp.traffic) {
-            out.u = layer.filter(out.u, traffic);
+            let common = match inp.leader {
+                Some(r) => r.n_ddot,
+                None => self.leader_motion.map_or([0.0; 3], |o| o.acceleration),
+            };
+            out.u = layer.filter(out.u, common, traffic);
         }
 
         // Explicit Euler on every state of this loop (docs/model.md §9.1).

@@ -15,7 +15,9 @@
 //! `g . (a_i - a_j) >= -(gamma h + a s' / sqrt(2 a (s - b)) + (|z|^2 - s'^2) / s)`,
 //! and each vehicle takes half of it. The command is moved onto the
 //! intersection of these half-spaces by cyclic projection (the least change, for one
-//! neighbour in closed form), then held within the acceleration limit. A vehicle also turns to
+//! neighbour in closed form), then held within the acceleration limit. The half-spaces act on
+//! what the vehicle asks beyond the swarm's common acceleration (the leader's), which the other
+//! asks as well and which brings no two closer. A vehicle also turns to
 //! its right of each vehicle it brakes for, by `deflection` times that braking, so that two
 //! meeting head on pass instead of holding each other in a deadlock.
 
@@ -95,9 +97,18 @@ impl SafetyLayer {
         // the most a physical deceleration of that size moves `s`.
         let g: [f64; 3] = std::array::from_fn(|l| q[l] / (r[l] * s));
         let a = 2.0 * f.braking * dot(g, g).sqrt();
-        let root = (2.0 * a * (s - f.buffer).max(MIN_GAP)).sqrt();
-        let h = root + s_dot;
-        let bound = f.rate * h + a * s_dot / root + (dot(z, z) - s_dot * s_dot) / s;
+        let gap = s - f.buffer;
+        let bound = if gap > 0.0 {
+            let root = (2.0 * a * gap).sqrt();
+            let h = root + s_dot;
+            f.rate * h + a * s_dot / root + (dot(z, z) - s_dot * s_dot) / s
+        } else {
+            // Inside the buffer the braking barrier has no room left: a critically damped
+            // push back out, `(s^2)'' + 2 c (s^2)' + c^2 (s^2 - b^2) >= 0`, in the same units
+            // (divided by 2 s, the slope of s^2).
+            let c = f.rate;
+            (dot(z, z) + 2.0 * c * s * s_dot + 0.5 * c * c * (s * s - f.buffer * f.buffer)) / s
+        };
         // Past what the vehicle can give along g the condition cannot be met (too close, too
         // fast): ask for all it has, and no more, so that one hopeless pair does not swamp
         // the others.
@@ -115,7 +126,25 @@ impl SafetyLayer {
     }
 
     /// The commanded acceleration `u` filtered against `traffic` (sensed a tick before).
-    pub fn filter(&mut self, u: [f64; 3], traffic: &Traffic) -> [f64; 3] {
+    /// `common` is the acceleration the whole swarm shares (the leader's): the barrier's
+    /// condition is on the pair's relative acceleration, so each vehicle takes its half of it
+    /// on what it asks beyond the common part, which the other asks too.
+    pub fn filter(&mut self, u: [f64; 3], common: [f64; 3], traffic: &Traffic) -> [f64; 3] {
+        let own: [f64; 3] = std::array::from_fn(|l| u[l] - common[l]);
+        let a = self.filter_own(own, traffic);
+        // Nothing near: the law's command to the bit (not `(u - common) + common`).
+        if a == own {
+            return u;
+        }
+        let out: [f64; 3] = std::array::from_fn(|l| a[l] + common[l]);
+        match self.limit {
+            Some(lim) => out.map(|x| x.clamp(-lim, lim)),
+            None => out,
+        }
+    }
+
+    /// [`Self::filter`] on the vehicle's own part of the command.
+    fn filter_own(&mut self, u: [f64; 3], traffic: &Traffic) -> [f64; 3] {
         self.spaces.clear();
         let mut nominal = u;
         for contact in traffic.contacts() {
@@ -147,11 +176,7 @@ impl SafetyLayer {
                 break;
             }
         }
-        let out = match self.limit {
-            Some(lim) => a.map(|x| x.clamp(-lim, lim)),
-            None => a,
-        };
-        out
+        a
     }
 }
 
@@ -181,23 +206,33 @@ mod tests {
     #[test]
     fn a_far_or_receding_vehicle_changes_nothing() {
         let u = [1.0, -0.5, 0.2];
-        assert_eq!(layer().filter(u, &Traffic::default()), u);
-        assert_eq!(layer().filter(u, &one([4.0, 0.0, 0.0], [0.0; 3])), u);
+        assert_eq!(layer().filter(u, [0.0; 3], &Traffic::default()), u);
+        assert_eq!(
+            layer().filter(u, [0.0; 3], &one([4.0, 0.0, 0.0], [0.0; 3])),
+            u
+        );
         // Close, but leaving fast.
-        assert_eq!(layer().filter(u, &one([0.8, 0.0, 0.0], [3.0, 0.0, 0.0])), u);
+        assert_eq!(
+            layer().filter(u, [0.0; 3], &one([0.8, 0.0, 0.0], [3.0, 0.0, 0.0])),
+            u
+        );
     }
 
     #[test]
     fn closing_head_on_brakes_and_turns_right() {
         // The other is 1 m ahead on x and closing at 2 m/s; the law asks for more speed.
-        let a = layer().filter([1.0, 0.0, 0.0], &one([1.0, 0.0, 0.0], [-2.0, 0.0, 0.0]));
+        let a = layer().filter(
+            [1.0, 0.0, 0.0],
+            [0.0; 3],
+            &one([1.0, 0.0, 0.0], [-2.0, 0.0, 0.0]),
+        );
         assert!(a[0] < -1.0, "brakes hard: {a:?}");
         // Facing +x, the right is -y.
         assert!(a[1] < 0.0, "turns right: {a:?}");
         // And the result satisfies the pair's half of the barrier condition.
         let mut l = layer();
         let t = one([1.0, 0.0, 0.0], [-2.0, 0.0, 0.0]);
-        let out = l.filter([1.0, 0.0, 0.0], &t);
+        let out = l.filter([1.0, 0.0, 0.0], [0.0; 3], &t);
         let s = l.spaces[0];
         assert!(dot(s.g, out) >= s.bound - 1e-12);
     }
@@ -215,7 +250,7 @@ mod tests {
         );
         let u = [2.0, 1.0, 0.0];
         let t = one([0.9, 0.3, 0.0], [-1.0, 0.0, 0.0]);
-        let a = l.filter(u, &t);
+        let a = l.filter(u, [0.0; 3], &t);
         let s = l.spaces[0];
         // On the boundary, and moved along g only.
         assert!((dot(s.g, a) - s.bound).abs() < 1e-12);

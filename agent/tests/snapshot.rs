@@ -18,11 +18,17 @@ use quadswarm_plant::QuadrotorPlant;
 const WARMUP_TICKS: u64 = 300;
 const FURTHER_TICKS: u64 = 300;
 
+/// A shipped scenario without its safety layer: the layer holds no state of its own (only its
+/// settings, which a snapshot carries), and its sensing comes from the leader's process, which
+/// this swarm of pure roles does not fly.
 fn load(file: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../configs")
         .join(file);
-    Scenario::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    let s = Scenario::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut spec = s.spec;
+    spec.remedies.safety_filter = None;
+    Scenario::from_spec(spec, &path).expect("the same scenario without the layer")
 }
 
 fn bytes<T: serde::Serialize>(x: &T) -> Vec<u8> {

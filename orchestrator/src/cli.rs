@@ -507,9 +507,6 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
     // formation whose slots overlap was refused when the scenario loaded).
     for w in quadswarm::scenario::clearance::Clearance::of(&scenario).warnings() {
         tracing::warn!("{}: {w}", scenario.file.display());
-        if !args.quiet {
-            eprintln!("warning: {}: {w}", scenario.file.display());
-        }
     }
     let outputs = crate::output::Outputs {
         replay: args.replayable.then(|| crate::replay::ReplaySource {

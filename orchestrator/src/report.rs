@@ -164,8 +164,10 @@ pub fn render(summary: &Summary) -> String {
         );
     }
     // A path the vehicles cannot fly is the reason, not the controller.
-    if matches!(summary.outcome, Outcome::NotConverged | Outcome::Diverged)
-        && !summary.infeasible.is_empty()
+    if matches!(
+        summary.outcome,
+        Outcome::NotConverged | Outcome::Diverged | Outcome::Collision
+    ) && !summary.infeasible.is_empty()
     {
         let _ = writeln!(
             s,

@@ -155,7 +155,7 @@ fn a_viewer_we_did_not_write_watches_pauses_and_resumes_without_changing_a_bit()
         .iter()
         .filter_map(Value::as_str)
         .collect();
-    let mut expected = vec!["/leader/transform", "/reference", "/scene"];
+    let mut expected = vec!["/leader/transform", "/reference", "/safety", "/scene"];
     let per_uav: Vec<String> = (1..=8)
         .flat_map(|i| {
             ["command", "controller", "state", "transform"].map(|k| format!("/uav{i}/{k}"))

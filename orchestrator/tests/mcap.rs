@@ -4,8 +4,10 @@
 //! every one of their messages against its schema (in Python).
 //!
 //! Two runs: the library (`InProcessSwarm` driven here, `RunRecorder` and `McapRecorder` fed
-//! the same frames, with a fixed start time) on a 3 s paper5-calm, and the real binary on the
-//! full scenario.
+//! the same frames, with a fixed start time) on a 3 s paper5-calm whose collision envelopes are
+//! made wide enough to overlap in the row the UAVs start in, and the real binary on the full
+//! scenario (no overlap). `/safety` and the scene's envelopes are checked against the closest
+//! pair recomputed here from the recorded states.
 //!
 //! Python: `python3` if it has both packages; otherwise a virtual environment this test makes
 //! under `target/tmp/` and installs them into with pip (once; later runs reuse it). Without
@@ -21,6 +23,7 @@ use std::sync::OnceLock;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use quadswarm::Scenario;
+use quadswarm::safety::SeparationScan;
 use quadswarm::scenario::Formation;
 use quadswarm_orchestrator::inproc::InProcessSwarm;
 use quadswarm_orchestrator::monitor::SwarmMonitor;
@@ -43,7 +46,11 @@ fn out_dir(tag: &str) -> PathBuf {
     d
 }
 
-/// paper5-calm cut to 3 s (settling at 2 s).
+/// Envelope radii of the library run: 1.1 m summed across, so that the start row (1 m apart)
+/// overlaps and the slots (1.18 m apart on the 1 m circle) do not.
+const WIDE: &str = "\n[safety]\nradii = [0.55, 0.55, 0.3]\n";
+
+/// paper5-calm cut to 3 s (settling at 2 s), with the [`WIDE`] envelopes.
 fn short_scenario() -> Scenario {
     let path = repo().join(CONFIG);
     let text = std::fs::read_to_string(&path).expect("the config");
@@ -52,9 +59,11 @@ fn short_scenario() -> Scenario {
     }
     let text = text
         .replace("duration = 120.0", "duration = 3.0")
-        .replace("settle_time = 110.0", "settle_time = 2.0");
+        .replace("settle_time = 110.0", "settle_time = 2.0")
+        + WIDE;
     let s = Scenario::from_toml(&text, &path).expect("a valid scenario");
     assert_eq!(s.ticks, 3000);
+    assert_eq!(s.envelopes[0], [0.55, 0.55, 0.3]);
     s
 }
 
@@ -70,8 +79,10 @@ fn run_library(scenario: &Scenario, out: &Path) {
     let start = UNIX_EPOCH + Duration::from_nanos(LIBRARY_START_NS);
     let mut mcap = McapRecorder::create_at(out, scenario, start).expect("run.mcap");
     let mut buf = FrameBuffers::default();
+    let mut scan = SeparationScan::new(scenario.envelopes.clone());
     for tick in 0..scenario.ticks {
         swarm.tick(tick, &mut buf).expect("a tick");
+        buf.scan_separation(&mut scan);
         let frame = buf.frame(tick, scenario.time(tick));
         csv.record(&frame, &monitor).expect("a CSV row");
         mcap.record(&frame).expect("MCAP messages");
@@ -131,8 +142,13 @@ fn topics(uavs: usize) -> Vec<String> {
             t.push(format!("/uav{i}/{kind}"));
         }
     }
+    if uavs >= 2 {
+        t.push(SAFETY.into());
+    }
     t
 }
+
+const SAFETY: &str = "/safety";
 
 /// The Foxglove transform topics, the UAVs' then the leader's.
 fn transform_topics(uavs: usize) -> Vec<String> {
@@ -228,7 +244,7 @@ fn check_against_csv(out: &Path, scenario: &Scenario, start: std::ops::RangeIncl
     let messages: usize = expected_topics.values().sum();
     assert_eq!(stats.message_count, messages as u64);
     assert_eq!(stats.channel_count as usize, expected_topics.len());
-    assert_eq!(stats.schema_count, 6, "4 quadswarm, 2 Foxglove");
+    assert_eq!(stats.schema_count, 7, "5 quadswarm, 2 Foxglove");
     assert!(!summary.chunk_indexes.is_empty(), "chunked");
     for ci in &summary.chunk_indexes {
         assert!(!ci.message_index_offsets.is_empty(), "message indexes");
@@ -310,7 +326,129 @@ fn check_against_csv(out: &Path, scenario: &Scenario, start: std::ops::RangeIncl
             }
         }
     }
+    let summary: Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary.json"))
+            .expect("summary.json is JSON");
+    check_safety(&by_topic, &table, scenario, &summary["safety"]);
     check_view(&by_topic, scenario);
+}
+
+/// The closest pair at one recorded tick, worked out here from the states' positions.
+struct Approach {
+    separation: f64,
+    pair: [usize; 2],
+    distance: f64,
+    /// Per UAV (0-based), whether its envelope overlaps another's.
+    overlapping: Vec<bool>,
+}
+
+/// The closest pair of envelopes `radii` at `positions`, over every pair: the normalised
+/// separation is `|d ./ (a + b)|` (`[safety]`).
+fn approach(positions: &[[f64; 3]], radii: &[[f64; 3]]) -> Approach {
+    let mut best = Approach {
+        separation: f64::INFINITY,
+        pair: [0, 0],
+        distance: f64::INFINITY,
+        overlapping: vec![false; positions.len()],
+    };
+    for i in 0..positions.len() {
+        for j in i + 1..positions.len() {
+            let d: [f64; 3] = std::array::from_fn(|l| positions[i][l] - positions[j][l]);
+            let q: [f64; 3] = std::array::from_fn(|l| d[l] / (radii[i][l] + radii[j][l]));
+            let s = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if s < 1.0 {
+                (best.overlapping[i], best.overlapping[j]) = (true, true);
+            }
+            if s < best.separation {
+                best.separation = s;
+                best.pair = [i + 1, j + 1];
+                best.distance = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+            }
+        }
+    }
+    best
+}
+
+/// The recorded positions of every UAV at row `row`.
+fn positions_at(by_topic: &BTreeMap<String, Vec<Msg>>, uavs: usize, row: usize) -> Vec<[f64; 3]> {
+    (1..=uavs)
+        .map(|i| {
+            array3(
+                &by_topic[&format!("/uav{i}/state")][row].json["position"],
+                "h",
+            )
+        })
+        .collect()
+}
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol * b.abs().max(1.0)
+}
+
+/// `/safety` at every recorded tick: the CSV's closest pair, and the pair worked out from the
+/// recorded states, with its distance, depth and the UAVs in overlap; over the run, within what
+/// `summary.json` says of every tick.
+fn check_safety(
+    by_topic: &BTreeMap<String, Vec<Msg>>,
+    table: &Table,
+    scenario: &Scenario,
+    summary: &Value,
+) {
+    let uavs = scenario.uavs();
+    let safety = &by_topic[SAFETY];
+    let mut overlapped = 0;
+    for (row, m) in safety.iter().enumerate() {
+        let what = format!("{SAFETY} row {row}");
+        let j = &m.json;
+        let s = number(&j["separation"], &what);
+        assert_eq!(s, table.get(row, "closest_separation"), "{what}");
+        let pair = [j["pair_a"].as_u64(), j["pair_b"].as_u64()].map(|v| v.expect("a UAV id"));
+        let csv_pair = ["closest_a", "closest_b"].map(|c| table.get(row, c) as u64);
+        assert_eq!(pair, csv_pair, "{what}");
+        let want = approach(&positions_at(by_topic, uavs, row), &scenario.envelopes);
+        assert!(
+            close(s, want.separation, 1e-12),
+            "{what}: {s} vs {}",
+            want.separation
+        );
+        assert_eq!(pair.map(|v| v as usize), want.pair, "{what}");
+        let distance = number(&j["distance"], &what);
+        assert!(close(distance, want.distance, 1e-12), "{what}: distance");
+        let depth = number(&j["depth"], &what);
+        if s < 1.0 {
+            let reach = distance / s;
+            assert!(
+                close(depth, reach - distance, 1e-9),
+                "{what}: depth {depth}"
+            );
+            assert!(depth > 0.0, "{what}: depth {depth}");
+            overlapped += 1;
+        } else {
+            assert_eq!(depth, 0.0, "{what}");
+        }
+        let count = want.overlapping.iter().filter(|&&o| o).count() as u64;
+        assert_eq!(j["overlapping"].as_u64(), Some(count), "{what}");
+    }
+    // The recorded ticks (every 10 ms) are some of the run's: no closer than its least, nor
+    // much further (the envelopes close at a few m/s), and overlapping in no more ticks than
+    // it counted.
+    let least = safety
+        .iter()
+        .map(|m| number(&m.json["separation"], SAFETY))
+        .fold(f64::INFINITY, f64::min);
+    let every = number(&summary["min_separation"], "min_separation");
+    assert!(least >= every && least <= every + 0.1, "{least} vs {every}");
+    let ticks = summary["collision_ticks"]
+        .as_u64()
+        .expect("collision_ticks");
+    assert!(
+        overlapped <= ticks && (ticks > 0 || overlapped == 0),
+        "{overlapped} vs {ticks}"
+    );
+    // The library run's wide envelopes: every UAV overlaps in the start row.
+    if scenario.envelopes[0] == [0.55, 0.55, 0.3] {
+        assert_eq!(safety[0].json["overlapping"].as_u64(), Some(uavs as u64));
+    }
 }
 
 /// A Foxglove `time` in nanoseconds.
@@ -380,8 +518,10 @@ fn check_view(by_topic: &BTreeMap<String, Vec<Msg>>, scenario: &Scenario) {
             .iter()
             .map(|e| (e["id"].as_str().expect("an id"), e))
             .collect();
-        assert_eq!(by_id.len(), 3 + 2 * uavs, "{what}: entities");
+        assert_eq!(by_id.len(), 3 + 3 * uavs, "{what}: entities");
         let n = array3(&reference[row].json["n"], "n");
+        let overlapping =
+            approach(&positions_at(by_topic, uavs, row), &scenario.envelopes).overlapping;
         let t = number(&reference[row].json["t"], "t");
         let slots = &by_id["slots"]["spheres"];
         for i in 1..=uavs {
@@ -403,6 +543,13 @@ fn check_view(by_topic: &BTreeMap<String, Vec<Msg>>, scenario: &Scenario) {
                 near_mm(slot, std::array::from_fn(|l| n[l] + f[l])),
                 "{what}: slot {i} at {slot:?}, n + F_i = {n:?} + {f:?}"
             );
+            check_envelope(
+                by_id[format!("envelope/uav{i}").as_str()],
+                scenario.envelopes[i - 1],
+                &by_topic[&format!("/uav{i}/transform")][k * SCENE_ROWS / TRANSFORM_ROWS].json,
+                overlapping[i - 1],
+                &format!("{what}: envelope {i}"),
+            );
             let trail = by_id[format!("trail/uav{i}").as_str()]["lines"][0]["points"]
                 .as_array()
                 .expect("trail points");
@@ -419,6 +566,35 @@ fn check_view(by_topic: &BTreeMap<String, Vec<Msg>>, scenario: &Scenario) {
             "{what}: a line per edge"
         );
     }
+}
+
+/// UAV `i`'s envelope in a scene update: one sphere of its radii about the vehicle, upright in
+/// `world` (its pose undoes the transform's rotation), red exactly while it overlaps.
+fn check_envelope(e: &Value, radii: [f64; 3], transform: &Value, overlaps: bool, what: &str) {
+    assert_eq!(e["frame_id"], transform["child_frame_id"], "{what}");
+    assert_eq!(e["frame_locked"], true, "{what}");
+    let spheres = e["spheres"].as_array().expect("spheres");
+    assert_eq!(spheres.len(), 1, "{what}");
+    let sphere = &spheres[0];
+    let size = xyz(&sphere["size"], what);
+    assert!(
+        near_mm(size, radii.map(|r| 2.0 * r)),
+        "{what}: size {size:?}"
+    );
+    assert_eq!(xyz(&sphere["pose"]["position"], what), [0.0; 3], "{what}");
+    let (p, q) = (&sphere["pose"]["orientation"], &transform["rotation"]);
+    let [pw, qw] = [p, q].map(|v| number(&v["w"], what));
+    let [pv, qv] = [p, q].map(|v| xyz(v, what));
+    // The real part of q p: 1 (up to sign) for the identity.
+    let w = qw * pw - (0..3).map(|l| qv[l] * pv[l]).sum::<f64>();
+    assert!(
+        (w.abs() - 1.0).abs() < 1e-12,
+        "{what}: world orientation w = {w}"
+    );
+    let c = &sphere["color"];
+    let [r, g, a] = ["r", "g", "a"].map(|k| number(&c[k], what));
+    assert_eq!(r > 0.8 && g < 0.2, overlaps, "{what}: colour {c}");
+    assert!(a > 0.0 && a < 0.5, "{what}: translucent, alpha {a}");
 }
 
 /// A Python 3 that has the `mcap` and `jsonschema` packages, made once per test binary; `Err`
@@ -482,6 +658,16 @@ fn check_with_python(out: &Path, uavs: usize, links: bool) {
         Some(topics.values().sum::<usize>() as u64),
         "message count in the summary"
     );
+    // `/safety` against the states and the scene's envelopes, independently of the crate.
+    let py = &report["safety"];
+    assert_eq!(py["messages"].as_u64(), Some(rows as u64), "{stdout}");
+    assert_eq!(py["checked"].as_u64(), Some(rows as u64), "{stdout}");
+    let csv = Table::read(&out.join("timeseries.csv"));
+    let least = (0..rows)
+        .map(|r| csv.get(r, "closest_separation"))
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(py["min_separation"].as_f64(), Some(least), "{stdout}");
+    assert!(least > 0.5 && least < 3.0, "the least separation {least}");
     // Every message of every Foxglove topic went through the schema check.
     let validated = report["validated"].as_object().expect("validated");
     let mut foxglove = transform_topics(uavs);

@@ -17,9 +17,15 @@ Checks, failing with a message on the first problem:
   message of each channel and on any message that fails, to say which of the two it breaks
   (validating every message against both doubles the run time for nothing). Timestamps equal
   the log time; quaternions are unit.
+- `/safety` (two UAVs or more): every message against the closest pair worked out here from
+  the `/uav<i>/state` positions of its tick and the envelope radii the scene draws
+  (`envelope/uav<i>`: half its sphere's size, rounded to the millimetre, so separations agree
+  to 0.1 %): its separation is the least over every pair and its own pair's; its distance is
+  its pair's; the depth is 0 exactly when the separation is at least 1; `overlapping` counts
+  the UAVs in some pair below 1 (unless a pair is too near 1 to tell).
 
-Prints one JSON line: message counts per topic, the summary's message count, start_ns and the
-number of messages validated per Foxglove topic.
+Prints one JSON line: message counts per topic, the summary's message count, start_ns, the
+number of messages validated per Foxglove topic, and what the `/safety` check saw.
 """
 
 import json
@@ -86,8 +92,50 @@ def check_foxglove(name, body, log_time, what):
             check(time_ns(e["timestamp"]) == log_time, f"{what}: {e['id']} timestamp")
 
 
+ENVELOPE = "envelope/uav"
+
+# Separations recomputed from radii rounded to the millimetre agree to this (relative).
+ROUNDED = 1e-3
+
+
+def separation(p, q, a, b):
+    return math.sqrt(sum(((p[k] - q[k]) / (a[k] + b[k])) ** 2 for k in range(3)))
+
+
+def check_safety(safety, positions, radii):
+    """Checks every `/safety` message (by log time) against `positions[log time][uav]`."""
+    check(radii, "/safety: no envelope in the scene to check it against")
+    uavs = sorted(radii)
+    checked, least = 0, math.inf
+    for time, (what, body) in sorted(safety.items()):
+        at = positions.get(time, {})
+        check(sorted(at) == uavs, f"{what}: states of {sorted(at)}, envelopes of {uavs}")
+        a, b, s = body["pair_a"], body["pair_b"], body["separation"]
+        check(a < b and a in radii and b in radii, f"{what}: pair {a}, {b}")
+        pairs = {
+            (i, j): separation(at[i], at[j], radii[i], radii[j])
+            for i in uavs
+            for j in uavs
+            if i < j
+        }
+        near = lambda x, y: abs(x - y) <= ROUNDED * max(abs(y), 1.0)
+        check(near(pairs[(a, b)], s), f"{what}: its pair is {pairs[(a, b)]} apart, not {s}")
+        check(near(min(pairs.values()), s), f"{what}: {min(pairs.values())} is closer than {s}")
+        d = math.dist(at[a], at[b])
+        check(abs(body["distance"] - d) <= 1e-9 * max(d, 1.0), f"{what}: distance")
+        check((body["depth"] > 0) == (s < 1) and body["depth"] >= 0, f"{what}: depth")
+        if all(abs(v - 1.0) > ROUNDED for v in pairs.values()):
+            over = {u for (i, j), v in pairs.items() if v < 1 for u in (i, j)}
+            check(body["overlapping"] == len(over), f"{what}: {len(over)} overlap")
+        checked += 1
+        least = min(least, s)
+    return {"messages": len(safety), "checked": checked, "min_separation": least}
+
+
 def main(path):
     counts, last, validated = {}, {}, {}
+    # For `/safety`: positions by log time and UAV, its messages, the envelopes' radii.
+    positions, safety, radii = {}, {}, {}
     checkers = {}  # schema id -> (published, strict) validators
     with open(path, "rb") as f:
         reader = make_reader(f)
@@ -118,7 +166,16 @@ def main(path):
                 raise_error(error, f"{what} against {schema.name} with every property required")
                 check_foxglove(schema.name, body, message.log_time, what)
                 validated[topic] = validated.get(topic, 0) + 1
+                if schema.name == "foxglove.SceneUpdate" and not radii:
+                    for e in body["entities"]:
+                        if e["id"].startswith(ENVELOPE) and e["spheres"]:
+                            size = e["spheres"][0]["size"]
+                            radii[int(e["id"][len(ENVELOPE) :])] = [size[k] / 2 for k in "xyz"]
             else:
+                if schema.name == "quadswarm.PlantState":
+                    positions.setdefault(message.log_time, {})[body["uav"]] = body["position"]
+                elif topic == "/safety":
+                    safety[message.log_time] = (what, body)
                 want = start + round(body["t"] * 1e9)
                 check(message.log_time == want, f"{what}: log time {message.log_time} != {want}")
                 if topic not in counts:
@@ -132,6 +189,7 @@ def main(path):
                 "messages": summary.statistics.message_count,
                 "start_ns": start,
                 "validated": validated,
+                "safety": check_safety(safety, positions, radii) if safety else None,
             }
         )
     )

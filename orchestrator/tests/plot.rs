@@ -36,6 +36,9 @@ const PER_UAV: [&str; 24] = [
     "W4",
 ];
 
+/// The swarm's columns, after every UAV's: the closest pair of collision envelopes.
+const SWARM: [&str; 3] = ["closest_separation", "closest_a", "closest_b"];
+
 /// A fresh, empty folder under the system temp dir, removed on drop.
 struct TempDir(PathBuf);
 
@@ -65,11 +68,13 @@ fn header(uavs: usize) -> String {
     for i in 1..=uavs {
         cols.extend(PER_UAV.iter().map(|q| format!("{q}_{i}")));
     }
+    cols.extend(SWARM.map(String::from));
     cols.join(",")
 }
 
 /// One CSV row of two UAVs at time `t`: the leader on n(t) = (0.1 t, 0.001 t^2, 0.1 t), UAV i
-/// at n + F_i + err with F_i = (cos(pi i), sin(pi i), 0) and err = (exp(-t), 0, 0).
+/// at n + F_i + err with F_i = (cos(pi i), sin(pi i), 0) and err = (exp(-t), 0, 0); their
+/// envelopes 2.5 apart (normalised), but 0.9 (overlapping) at t = 2 s.
 fn row(t: f64) -> Vec<f64> {
     let n = [0.1 * t, 0.001 * t * t, 0.1 * t];
     let mut v = vec![t, n[0], n[1], n[2]];
@@ -105,6 +110,7 @@ fn row(t: f64) -> Vec<f64> {
             w + 1.0,
         ]);
     }
+    v.extend([2.5 - 1.6 * (-(t - 2.0) * (t - 2.0)).exp(), 1.0, 2.0]);
     v
 }
 
@@ -233,6 +239,73 @@ fn the_column_table_is_the_documented_format() {
         quadswarm_orchestrator::columns::header(2).join(","),
         header(2)
     );
+}
+
+/// `closest_approach` draws the closest separation against the touching line, with the least
+/// of every tick from `summary.json`; a CSV without its column (written before it) or whose
+/// separation is never finite (one UAV) leaves the figure out and draws the rest.
+#[test]
+fn the_closest_approach_is_drawn_only_where_there_is_one() {
+    let tmp = TempDir::new("closest");
+    let rows: Vec<Vec<f64>> = (0..50).map(|k| row(f64::from(k) * 0.1)).collect();
+    write_run(&tmp.0, &rows);
+    std::fs::write(
+        tmp.0.join("summary.json"),
+        r#"{"scenario":"synthetic","safety":{"min_separation":0.8875,
+            "min_separation_pair":[1,2],"min_separation_t":1.995}}"#,
+    )
+    .unwrap();
+    let written = plot_run(&tmp.0).expect("plot_run");
+    check_figures(&tmp.0, &written, "synthetic");
+    let svg = std::fs::read_to_string(tmp.0.join("plots/closest_approach.svg")).unwrap();
+    for text in [
+        "closest approach of two collision envelopes",
+        "envelopes touch",
+        "least of all ticks: 0.8875 (UAVs 1, 2; 1.995 s)",
+    ] {
+        assert!(svg.contains(text), "closest_approach.svg lacks {text:?}");
+    }
+    // The axis reaches past 2.5, the largest value (under 4 x the touching line): not cut.
+    assert!(!svg.contains("axis cut"), "closest_approach.svg is cut");
+
+    let others = |written: &[PathBuf]| {
+        let names: Vec<String> = written
+            .iter()
+            .map(|p| p.file_stem().unwrap().to_string_lossy().into_owned())
+            .collect();
+        for name in FIGURES {
+            let want = usize::from(name != "closest_approach") * 2;
+            let got = names.iter().filter(|n| *n == name).count();
+            assert_eq!(got, want, "{name}: {names:?}");
+        }
+    };
+    // An older file: the same rows without the swarm's columns.
+    let old = TempDir::new("closest-old");
+    let csv = std::fs::read_to_string(tmp.0.join("timeseries.csv")).unwrap();
+    let cut: Vec<String> = csv
+        .lines()
+        .map(|l| l.rsplitn(SWARM.len() + 1, ',').last().unwrap().to_owned())
+        .collect();
+    assert!(cut[0].ends_with("W4_2"), "{}", cut[0]);
+    std::fs::write(old.0.join("timeseries.csv"), cut.join("\n") + "\n").unwrap();
+    others(&plot_run(&old.0).expect("plot_run of an older file"));
+    // No pair: the separation is infinite throughout.
+    let alone = TempDir::new("closest-alone");
+    let rows: Vec<Vec<f64>> = rows
+        .into_iter()
+        .map(|mut r| {
+            let n = r.len();
+            r[n - 3..].copy_from_slice(&[f64::INFINITY, 0.0, 0.0]);
+            r
+        })
+        .collect();
+    write_run(&alone.0, &rows);
+    assert!(
+        std::fs::read_to_string(alone.0.join("timeseries.csv"))
+            .unwrap()
+            .contains(",inf,0,0\n")
+    );
+    others(&plot_run(&alone.0).expect("plot_run without a pair"));
 }
 
 fn error_of(dir: &Path) -> String {

@@ -1,5 +1,8 @@
 //! The columns of `timeseries.csv`: one table that the recorder writes from and the figures
 //! read by (`plot::data`). A new column is one line here.
+//!
+//! A row is [`LEADING`], then [`PER_UAV`] for each UAV, then [`SWARM`]: the swarm's columns
+//! come last, so that adding them moved no column of the files written before them.
 
 use quadswarm::math::norm3;
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState};
@@ -57,6 +60,30 @@ pub const PER_UAV: [Column; 24] = [
     col("W4", |s| s.state.rotor_speeds[3]),
 ];
 
+/// A column of the whole swarm, after every UAV's.
+pub struct SwarmColumn {
+    pub name: &'static str,
+    pub value: fn(&SwarmFrame) -> f64,
+}
+
+/// The swarm's columns, in the order of the file: the closest pair of the tick's collision
+/// envelopes (`[safety]`), its normalised separation (below 1 they overlap; `inf` for one
+/// UAV) and its two UAVs (1-based, the smaller first; 0 for one UAV).
+pub const SWARM: [SwarmColumn; 3] = [
+    SwarmColumn {
+        name: "closest_separation",
+        value: |f| f.closest.separation,
+    },
+    SwarmColumn {
+        name: "closest_a",
+        value: |f| f64::from(f.closest.pair[0]),
+    },
+    SwarmColumn {
+        name: "closest_b",
+        value: |f| f64::from(f.closest.pair[1]),
+    },
+];
+
 /// The position of the column `name` in [`PER_UAV`] (a compile error if there is none).
 const fn index(name: &str) -> usize {
     let mut k = 0;
@@ -103,12 +130,13 @@ pub fn header(uavs: usize) -> Vec<String> {
     for i in 1..=uavs {
         h.extend(PER_UAV.iter().map(|c| format!("{}_{i}", c.name)));
     }
+    h.extend(SWARM.iter().map(|c| c.name.to_owned()));
     h
 }
 
 /// The number of values in a row of a file with `uavs` UAVs.
 pub fn width(uavs: usize) -> usize {
-    LEADING.len() + uavs * PER_UAV.len()
+    LEADING.len() + uavs * PER_UAV.len() + SWARM.len()
 }
 
 /// The row of `frame`, in the order of [`header`], into `out` (cleared first): what
@@ -126,4 +154,5 @@ pub fn row(frame: &SwarmFrame, monitor: &SwarmMonitor, out: &mut Vec<f64>) {
         };
         out.extend(PER_UAV.iter().map(|c| (c.value)(&sample)));
     }
+    out.extend(SWARM.iter().map(|c| (c.value)(frame)));
 }

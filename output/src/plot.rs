@@ -17,6 +17,9 @@
 //! - `attitude_error`: `eps_phi`, `eps_theta`, `eps_psi`;
 //! - `commands`: `U_s`, `U_p`, `U_q`, `U_r`, a column of panels per UAV;
 //! - `rotor_speeds`: a panel per UAV with its four rotors;
+//! - `closest_approach`: the normalised separation of the closest two collision envelopes at
+//!   each recorded tick, against the line at 1 where they touch, with the least of every tick
+//!   from `summary.json` (only with two UAVs or more, and from a CSV that has the column);
 //! - with `[links]`, `links` ([`links`]): when each edge carried and how old the received data
 //!   was, from every tick, so only a run draws it (the CSV has the recorded rows only).
 //!
@@ -64,8 +67,9 @@ pub fn palette_rgb(i: usize) -> (u8, u8, u8) {
 pub const MAX_POINTS: usize = 4000;
 
 /// The figures [`plot_run`] writes, as file names without extension; each is written as
-/// `<name>.png` and `<name>.svg`.
-pub const FIGURES: [&str; 7] = [
+/// `<name>.png` and `<name>.svg` (`closest_approach` only where there is one: two UAVs or
+/// more, and from a CSV, one that has its column).
+pub const FIGURES: [&str; 8] = [
     "trajectories",
     "formation",
     "formation_error",
@@ -73,6 +77,7 @@ pub const FIGURES: [&str; 7] = [
     "attitude_error",
     "commands",
     "rotor_speeds",
+    "closest_approach",
 ];
 
 /// DejaVu Sans, under the Bitstream Vera licence (`assets/DejaVuSans-LICENSE.txt`).
@@ -90,7 +95,8 @@ pub fn register_font() -> Result<()> {
 }
 
 /// Writes the figures of the run in `out_dir` (from its `timeseries.csv`) into
-/// `<out_dir>/plots/` and returns the files written (PNG then SVG for each of [`FIGURES`]).
+/// `<out_dir>/plots/` and returns the files written (PNG then SVG for each of [`FIGURES`]
+/// that the run has).
 pub fn plot_run(out_dir: &Path) -> Result<Vec<PathBuf>> {
     write_figures(&RunData::load(out_dir)?, out_dir)
 }
@@ -163,6 +169,7 @@ fn write_figures(data: &RunData, out_dir: &Path) -> Result<Vec<PathBuf>> {
     let results: Vec<Result<Vec<PathBuf>>> = std::thread::scope(|s| {
         let handles: Vec<_> = Figure::ALL
             .iter()
+            .filter(|fig| fig.drawable(data))
             .map(|&fig| (fig, s.spawn(move || render(fig, data, dir_ref))))
             .collect();
         handles

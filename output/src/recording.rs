@@ -14,6 +14,7 @@
 //! | `/uav<i>/command` | `quadswarm.Command` | [`channels::COMMAND`] |
 //! | `/uav<i>/controller` | `quadswarm.ControllerTelemetry` | [`channels::CONTROLLER`] |
 //! | `/links` (with `[links]`) | `quadswarm.Links` | [`links`]: every edge and link's state |
+//! | `/safety` (two UAVs or more) | `quadswarm.Safety` | [`channels::SAFETY`]: the closest pair of envelopes |
 //!
 //! `i` is the paper's 1-based UAV id, as in `timeseries.csv`. Every message also carries
 //! `tick` and `t` (s), and the per-UAV ones `uav`. Field names are the Rust field names,
@@ -22,7 +23,8 @@
 //!
 //! For Foxglove's 3-D panel, `foxglove.FrameTransform` topics (`/uav<i>/transform`,
 //! `/leader/transform`) and a `foxglove.SceneUpdate` topic (`/scene`) with Foxglove's own schemas
-//! ([`foxglove`]), at the lower rates of [`scene`].
+//! ([`foxglove`]), at the lower rates of [`scene`]; the scene draws each UAV's collision
+//! envelope, red while it overlaps another.
 //!
 //! Which channels there are and what each frame's messages are is [`encoder`]'s, so the live
 //! view (`run --live`, [`crate::live`]) carries the same channels and the same bytes.

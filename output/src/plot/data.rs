@@ -1,5 +1,6 @@
 //! Reading a run's output folder for the figures: `timeseries.csv` by the column table, and the
-//! outcome from `summary.json`.
+//! outcome from `summary.json`. A CSV written before the swarm's columns ([`SWARM`]) is still
+//! read: those columns are then NaN, and the figures drawn from them are left out.
 
 use std::collections::HashMap;
 use std::fs::File;
@@ -10,7 +11,7 @@ use anyhow::{Context, Result, bail};
 
 use super::decimate::{Columns, Decimator};
 use super::draw::fmt_num;
-pub use crate::columns::{LEADING, PER_UAV, q};
+pub use crate::columns::{LEADING, PER_UAV, SWARM, q};
 
 /// What the figures need from a run: the outcome, and its rows reduced to bounded size by
 /// [`Decimator`] (the whole run while it has at most [`super::decimate::BUCKETS`] rows).
@@ -33,6 +34,16 @@ pub struct RunData {
     /// The simulated time the run covered (`summary.json`'s `simulated_time`), which may lie
     /// past the last kept tick.
     pub simulated_time: Option<f64>,
+    /// The closest approach over every tick, recorded or not (`summary.json`'s `safety`).
+    pub least: Option<Least>,
+}
+
+/// The least normalised separation of two envelopes over a run, its pair and time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Least {
+    pub separation: f64,
+    pub pair: [u64; 2],
+    pub t: f64,
 }
 
 /// Columns of a run laid out as `timeseries.csv` is: `t`, the leader's `n`, then every UAV's.
@@ -43,6 +54,9 @@ pub struct Series {
     pub leader: [Vec<f64>; 3],
     /// `per_uav[i - 1][k]`: quantity `PER_UAV[k]` of UAV `i`.
     per_uav: Vec<Vec<Vec<f64>>>,
+    /// The closest pair's normalised separation (`closest_separation`); its pair's columns
+    /// are for readers of the file, no figure draws them.
+    pub closest: Vec<f64>,
 }
 
 impl Series {
@@ -55,7 +69,13 @@ impl Series {
         let per_uav = (0..uavs)
             .map(|_| (0..PER_UAV.len()).map(|_| next()).collect())
             .collect();
-        Self { t, leader, per_uav }
+        let closest = next();
+        Self {
+            t,
+            leader,
+            per_uav,
+            closest,
+        }
     }
 
     /// Quantity `k` (an index of [`PER_UAV`], see [`q`]) of UAV `i` (1-based).
@@ -122,16 +142,18 @@ impl RunData {
                 csv_path.display()
             );
         }
-        // Slot s of `wanted` receives CSV column wanted[s]: t, nx, ny, nz, then UAV-major.
+        // Slot s of `wanted` receives CSV column wanted[s]: t, nx, ny, nz, then UAV-major,
+        // then the swarm's (NaN in a file from before them).
         let mut wanted = LEADING
             .iter()
-            .map(|c| column(c))
+            .map(|c| column(c).map(Some))
             .collect::<Result<Vec<_>>>()?;
         for i in 1..=uavs {
             for c in &PER_UAV {
-                wanted.push(column(&format!("{}_{i}", c.name))?);
+                wanted.push(Some(column(&format!("{}_{i}", c.name))?));
             }
         }
+        wanted.extend(SWARM.iter().map(|c| index.get(c.name).copied()));
         let mut rows = Decimator::new(wanted.len());
         let mut values = vec![0.0; wanted.len()];
         let mut record = csv::StringRecord::new();
@@ -145,6 +167,10 @@ impl RunData {
             }
             let line = record.position().map_or(0, |p| p.line());
             for (value, &col) in values.iter_mut().zip(&wanted) {
+                let Some(col) = col else {
+                    *value = f64::NAN;
+                    continue;
+                };
                 let text = record.get(col).unwrap_or("");
                 *value = text.parse().with_context(|| {
                     format!(
@@ -198,6 +224,7 @@ impl RunData {
             simulated_time: info
                 .as_ref()
                 .and_then(|i| i.json["simulated_time"].as_f64()),
+            least: info.as_ref().and_then(|i| least(&i.json)),
             uavs,
             lines,
             rows: Series::from_columns(uavs, instants),
@@ -239,6 +266,19 @@ fn read_summary(dir: &Path) -> Result<Option<SummaryInfo>> {
     }))
 }
 
+/// `summary.json`'s closest approach, if it has one (`null` for one UAV).
+fn least(json: &serde_json::Value) -> Option<Least> {
+    let s = &json["safety"];
+    Some(Least {
+        separation: s["min_separation"].as_f64()?,
+        pair: [
+            s["min_separation_pair"][0].as_u64()?,
+            s["min_separation_pair"][1].as_u64()?,
+        ],
+        t: s["min_separation_t"].as_f64()?,
+    })
+}
+
 /// A second half of the check window whose largest error is above this share of the first
 /// half's is not decaying any more: a bounded oscillation, not a convergence still under way.
 pub const STILL_DECAYING: f64 = 0.5;
@@ -251,6 +291,7 @@ pub const STILL_DECAYING: f64 = 0.5;
 ///   (its largest error above [`STILL_DECAYING`] of the first half's);
 /// - not converged: the largest error over the window, which UAV, against the tolerance;
 /// - diverged: which UAV, when, and what crossed which bound;
+/// - collision: which two envelopes overlapped first and when, and the deepest overlap;
 /// - incomplete: when it stopped.
 fn status(info: &SummaryInfo, lines: &Series, uavs: usize) -> String {
     let json = &info.json;
@@ -327,6 +368,29 @@ fn status(info: &SummaryInfo, lines: &Series, uavs: usize) -> String {
             }
             s
         }
+        Some("collision") => {
+            let sf = &json["safety"];
+            let at = |c: &serde_json::Value| -> Option<String> {
+                Some(format!(
+                    "UAVs {} and {} at t = {} s",
+                    c["pair"][0].as_u64()?,
+                    c["pair"][1].as_u64()?,
+                    fmt_num(c["t"].as_f64()?)
+                ))
+            };
+            let deepest = &sf["deepest_collision"];
+            match (
+                at(&sf["first_collision"]),
+                at(deepest),
+                deepest["depth"].as_f64(),
+            ) {
+                (Some(first), Some(deepest), Some(depth)) => format!(
+                    "collision: first {first}; the deepest {deepest}, {} m deep",
+                    fmt_num(depth)
+                ),
+                _ => "collision".to_owned(),
+            }
+        }
         Some("incomplete") => match json["simulated_time"].as_f64() {
             Some(t) => format!("incomplete: the run stopped at t = {} s", fmt_num(t)),
             None => "incomplete".to_owned(),
@@ -344,7 +408,7 @@ mod tests {
     /// One UAV whose error over `[0, 10]` s is `e(t)`, sampled every 0.1 s.
     fn lines(e: impl Fn(f64) -> f64) -> Series {
         let t: Vec<f64> = (0..=100).map(|k| k as f64 * 0.1).collect();
-        let mut columns: Columns = vec![Vec::new(); LEADING.len() + PER_UAV.len()];
+        let mut columns: Columns = vec![Vec::new(); crate::columns::width(1)];
         for &t in &t {
             columns[0].push(t);
             for (k, col) in columns.iter_mut().enumerate().skip(1) {
@@ -401,6 +465,14 @@ mod tests {
         assert_eq!(
             status(&info(d), &flat, 1),
             "diverged at t = 2.443 s: UAV 3, formation error crossed 50"
+        );
+        let c = json!({"outcome": "collision", "safety": {
+            "first_collision": {"pair": [1, 2], "t": 0.605, "depth": 1e-4},
+            "deepest_collision": {"pair": [2, 4], "t": 1.074, "depth": 0.77}}});
+        assert_eq!(
+            status(&info(c), &flat, 1),
+            "collision: first UAVs 1 and 2 at t = 0.605 s; the deepest UAVs 2 and 4 at \
+             t = 1.074 s, 0.77 m deep"
         );
         let i = json!({"outcome": "incomplete", "simulated_time": 1.5});
         assert_eq!(

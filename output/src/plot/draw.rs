@@ -23,7 +23,7 @@ pub use page::{Swatch, header, legend};
 pub use scale::{extent, fmt_num, linear_range, log_range, robust_range, snapshot_rows, wants_log};
 pub use series::{Polyline, clip_y, path3, time_polyline};
 pub use stroke::Stroke;
-pub use time_chart::{Panel, draw_time_panel, time_range};
+pub use time_chart::{MARK, Panel, draw_time_panel, time_range};
 pub use xy_chart::{Labels, xy_chart};
 
 pub type Area<DB> = DrawingArea<DB, Shift>;

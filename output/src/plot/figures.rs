@@ -2,6 +2,7 @@
 //! (`super::draw`) on any plotters backend (PNG and SVG): what each shows, its title, panels,
 //! legend and colours.
 
+mod closest_approach;
 mod formation;
 mod time_series;
 mod trajectories;
@@ -52,10 +53,11 @@ pub enum Figure {
     AttitudeError,
     Commands,
     RotorSpeeds,
+    ClosestApproach,
 }
 
 impl Figure {
-    pub const ALL: [Figure; 7] = [
+    pub const ALL: [Figure; 8] = [
         Figure::Trajectories,
         Figure::Formation,
         Figure::FormationError,
@@ -63,6 +65,7 @@ impl Figure {
         Figure::AttitudeError,
         Figure::Commands,
         Figure::RotorSpeeds,
+        Figure::ClosestApproach,
     ];
 
     /// The file name without extension.
@@ -75,6 +78,16 @@ impl Figure {
             Figure::AttitudeError => "attitude_error",
             Figure::Commands => "commands",
             Figure::RotorSpeeds => "rotor_speeds",
+            Figure::ClosestApproach => "closest_approach",
+        }
+    }
+
+    /// Whether `data` has what the figure shows: every figure but `closest_approach`, which
+    /// needs two UAVs (and, from a CSV, a file with its column).
+    pub fn drawable(self, data: &RunData) -> bool {
+        match self {
+            Figure::ClosestApproach => closest_approach::panel(data).is_some(),
+            _ => true,
         }
     }
 
@@ -99,7 +112,7 @@ impl Figure {
             }
             Figure::Trajectories => (1400, 1100),
             Figure::Formation => (1800, 1000),
-            Figure::FormationError => (1400, 850),
+            Figure::FormationError | Figure::ClosestApproach => (1400, 850),
             Figure::AttitudeError => (1400, 1100),
         }
     }
@@ -117,6 +130,7 @@ impl Figure {
             Figure::AttitudeError => time_series::attitude_error(cx, root),
             Figure::Commands => time_series::commands(cx, root),
             Figure::RotorSpeeds => time_series::rotor_speeds(cx, root),
+            Figure::ClosestApproach => closest_approach::draw(cx, root),
         }
     }
 }

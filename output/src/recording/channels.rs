@@ -7,6 +7,7 @@
 //! of [`quadswarm::messages`]; vectors are JSON arrays.
 
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference};
+use quadswarm::safety::Closest;
 use serde::ser::{Serialize, SerializeStruct, Serializer};
 use serde_json::{Map, Value, json};
 
@@ -210,6 +211,50 @@ pub const CONTROLLER: Channel<ControllerTelemetry> = Channel {
     ],
 };
 
+/// What `/safety` is read from at a tick: the frame's closest pair, and how many UAVs are in
+/// overlap.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SafetySample {
+    pub closest: Closest,
+    pub overlapping: u64,
+}
+
+/// `/safety` (two UAVs or more): the closest two collision envelopes of the tick (`[safety]`).
+/// With fewer than two finite positions (a diverged run's last tick) there is no pair:
+/// `pair_a` and `pair_b` are 0, `separation` and `distance` `null` (JSON has no infinity).
+pub const SAFETY: Channel<SafetySample> = Channel {
+    schema: "quadswarm.Safety",
+    description: "The closest two collision envelopes at tick k ([safety]), and how many UAVs are in overlap",
+    fields: &[
+        integer(
+            "pair_a",
+            "the closest pair's first UAV (1-based, the smaller id)",
+            |s| u64::from(s.closest.pair[0]),
+        ),
+        integer("pair_b", "the closest pair's second UAV (1-based)", |s| {
+            u64::from(s.closest.pair[1])
+        }),
+        number(
+            "separation",
+            "normalised separation |(h_a - h_b) ./ (r_a + r_b)| of their envelopes: below 1 they overlap",
+            |s| s.closest.separation,
+        ),
+        number("distance", "distance of their centres (m)", |s| {
+            s.closest.distance
+        }),
+        number(
+            "depth",
+            "how deep their envelopes overlap along the line of their centres (m), 0 if they do not",
+            |s| s.closest.depth,
+        ),
+        integer(
+            "overlapping",
+            "number of UAVs whose envelope overlaps another's",
+            |s| s.overlapping,
+        ),
+    ],
+};
+
 /// The JSON Schema property of one field.
 fn property<S: Default>(field: &Field<S>) -> Value {
     let description = field.description;
@@ -352,11 +397,12 @@ mod tests {
     /// The schemas list exactly the fields the messages carry, with their types.
     #[test]
     fn schemas_match_messages() {
-        let msgs: [(Value, Value); 4] = [
+        let msgs: [(Value, Value); 5] = [
             message(&REFERENCE),
             message(&STATE),
             message(&COMMAND),
             message(&CONTROLLER),
+            message(&SAFETY),
         ];
         for (schema, msg) in msgs {
             let (name, def_fields) = schema_fields(&schema);

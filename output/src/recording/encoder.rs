@@ -7,7 +7,9 @@ use quadswarm::Scenario;
 use quadswarm::links::LinkTracker;
 use serde::Serialize;
 
-use super::channels::{COMMAND, CONTROLLER, Channel, Message, REFERENCE, STATE, Stamp};
+use super::channels::{
+    COMMAND, CONTROLLER, Channel, Message, REFERENCE, SAFETY, STATE, SafetySample, Stamp,
+};
 use super::foxglove::{
     FRAME_TRANSFORM, FRAME_TRANSFORM_SCHEMA, SCENE_UPDATE, SCENE_UPDATE_SCHEMA, Time,
 };
@@ -26,6 +28,9 @@ pub const LEADER_TRANSFORM_TOPIC: &str = "/leader/transform";
 /// Topic of the scene updates.
 pub const SCENE_TOPIC: &str = "/scene";
 
+/// Topic of the closest approach, every recorded tick (two UAVs or more).
+pub const SAFETY_TOPIC: &str = "/safety";
+
 /// A channel of the recording; UAVs are 0-based here (`State(0)` is `/uav1/state`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Topic {
@@ -37,6 +42,7 @@ pub enum Topic {
     LeaderTransform,
     Scene,
     Links,
+    Safety,
 }
 
 /// A schema: its name and JSON Schema text.
@@ -54,7 +60,7 @@ pub struct ChannelSpec {
 
 /// Schemas and the channels that use them. `run.mcap` adds each group's schemas, then its
 /// channels, group after group, so that the ids of the quadswarm channels are those they had
-/// before the 3-D view, and both are those they had before the links.
+/// before the 3-D view, and each group's are those they had before the groups after it.
 pub struct Group {
     pub schemas: Vec<SchemaSpec>,
     pub channels: Vec<ChannelSpec>,
@@ -68,7 +74,7 @@ fn schema<S: Default>(channel: &Channel<S>) -> Result<SchemaSpec> {
 }
 
 /// Every channel of a recording of `scenario`, in groups: the quadswarm channels, the 3-D view,
-/// and (with `[links]`) `/links`.
+/// (with `[links]`) `/links`, and (with two UAVs or more: one has no pair) `/safety`.
 pub fn declarations(scenario: &Scenario) -> Result<Vec<Group>> {
     let n = scenario.uavs();
     let channel = |topic, name: String, schema| ChannelSpec {
@@ -132,15 +138,27 @@ pub fn declarations(scenario: &Scenario) -> Result<Vec<Group>> {
             channels: vec![channel(Topic::Links, links::TOPIC.into(), 0)],
         });
     }
+    if has_pairs(scenario) {
+        groups.push(Group {
+            schemas: vec![schema(&SAFETY)?],
+            channels: vec![channel(Topic::Safety, SAFETY_TOPIC.into(), 0)],
+        });
+    }
     Ok(groups)
+}
+
+/// Whether the swarm has a closest pair, hence `/safety`.
+fn has_pairs(scenario: &Scenario) -> bool {
+    scenario.uavs() >= 2
 }
 
 /// Where the encoder's messages go: the channel, the channel's sequence number, the log time
 /// (Unix ns) and the JSON.
 pub type Emit<'a> = dyn FnMut(Topic, u32, u64, &[u8]) -> Result<()> + 'a;
 
-/// Turns frames into the recording's messages: one per quadswarm channel (and `/links`) on
-/// every recorded tick (`output.every`), the 3-D view at its lower rates ([`super::scene`]).
+/// Turns frames into the recording's messages: one per quadswarm channel (and `/links`,
+/// `/safety`) on every recorded tick (`output.every`), the 3-D view at its lower rates
+/// ([`super::scene`]).
 pub struct FrameEncoder {
     every: u64,
     dt: f64,
@@ -155,6 +173,7 @@ pub struct FrameEncoder {
     buf: Vec<u8>,
     scene: Scene,
     links: Option<(LinkTracker, Vec<[f64; 3]>)>,
+    safety: bool,
 }
 
 impl FrameEncoder {
@@ -174,6 +193,7 @@ impl FrameEncoder {
                     Vec::with_capacity(scenario.uavs()),
                 )
             }),
+            safety: has_pairs(scenario),
         }
     }
 
@@ -249,6 +269,13 @@ impl FrameEncoder {
             }
             None => None,
         };
+        if self.safety {
+            let sample = SafetySample {
+                closest: frame.closest,
+                overlapping: frame.overlapping.iter().filter(|&&o| o).count() as u64,
+            };
+            put(Topic::Safety, seq, &message(stamp, &SAFETY, &sample))?;
+        }
         self.sequence = seq.wrapping_add(1);
         let stamp = Time::from_ns(time);
         if let Some((uavs, leader)) = self.scene.transforms(frame, stamp) {

@@ -19,7 +19,12 @@
 //! - `graph` (frame `world`): a grey line between every two neighbours of the scenario's graph
 //!   (with `[links]`, a faint red dashed one while their edge is down), a dark one from the
 //!   leader to every UAV that sees it (`d_i > 0`);
-//! - `trail/uav<i>` (frame `world`): the UAV's recent path.
+//! - `trail/uav<i>` (frame `world`): the UAV's recent path;
+//! - `envelope/uav<i>` (frame `uav<i>`, frame-locked): the UAV's collision envelope
+//!   (`[safety]`), a translucent ellipsoid of its radii, grey, red while it overlaps another
+//!   (the frame's `overlapping`). The envelope is axis-aligned in `world`, so its pose undoes
+//!   the vehicle's attitude at the scene tick: frame-locked, it stays on the vehicle between
+//!   updates, and tilts with it only by what the attitude changed since.
 //!
 //! **Decimation**, so that the 3-D view costs a small part of the file (the 120 s paper5 run:
 //! 35.3 MB without it, 38.5 MB with it; README "Opening a run in Foxglove"): transforms every
@@ -41,10 +46,11 @@ use quadswarm::scenario::Formation;
 use super::attitude::quaternion_zyx;
 use super::foxglove::{
     Color, CubePrimitive, CylinderPrimitive, FrameTransform, LinePrimitive, LineType, NoItems,
-    Pose, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive, Time, Vector3,
+    Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive, Time, Vector3,
 };
 use crate::frame::SwarmFrame;
 use quadswarm::links::LinkState;
+use quadswarm::messages::PlantState;
 
 /// Simulated time between two transforms of a frame (20 Hz: smooth once Foxglove interpolates
 /// between them; the 100 Hz of the recorded ticks would cost five times as much for nothing
@@ -98,6 +104,8 @@ struct Vehicle {
     frame: String,
     colour: (u8, u8, u8),
     arm: f64,
+    /// Its collision envelope's radii (m).
+    envelope: [f64; 3],
 }
 
 /// Builds the transforms and scene updates of a run, frame by frame; holds the trails.
@@ -136,6 +144,7 @@ impl Scene {
                     frame: uav_frame(i + 1),
                     colour: crate::plot::palette_rgb(i + 1),
                     arm: scenario.vehicles[i].arm_length,
+                    envelope: scenario.envelopes[i],
                 })
                 .collect(),
             edges: (0..n)
@@ -185,7 +194,7 @@ impl Scene {
             parent_frame_id: WORLD,
             child_frame_id: LEADER,
             translation: n.into(),
-            rotation: super::foxglove::Quaternion::IDENTITY,
+            rotation: Quaternion::IDENTITY,
         });
         Some((uavs, leader))
     }
@@ -213,7 +222,7 @@ impl Scene {
             }
         }
         let n = finite(frame.reference.n);
-        let mut entities = Vec::with_capacity(2 * self.vehicles.len() + 3);
+        let mut entities = Vec::with_capacity(3 * self.vehicles.len() + 3);
         for (i, v) in self.vehicles.iter().enumerate() {
             entities.push(vehicle(v, i + 1, time));
         }
@@ -235,6 +244,10 @@ impl Scene {
                 Color::rgb8(v.colour, 0.8),
             ));
             entities.push(e);
+        }
+        for (i, (v, state)) in self.vehicles.iter().zip(frame.states).enumerate() {
+            let overlaps = frame.overlapping.get(i).copied().unwrap_or(false);
+            entities.push(envelope(v, state, overlaps, time));
         }
         Some(SceneUpdate {
             deletions: NoItems,
@@ -423,6 +436,35 @@ fn vehicle(v: &Vehicle, id: usize, time: Time) -> SceneEntity {
     e
 }
 
+/// Grey, and red while it overlaps: see-through, so that the vehicle inside stays seen.
+const ENVELOPE: ((u8, u8, u8), f64) = ((150, 150, 150), 0.15);
+const OVERLAPPING: ((u8, u8, u8), f64) = ((220, 30, 30), 0.4);
+
+/// A vehicle's collision envelope in its own frame, turned back by its attitude so that it is
+/// axis-aligned in `world`; no sphere while the attitude is not finite.
+fn envelope(v: &Vehicle, state: &PlantState, overlaps: bool, time: Time) -> SceneEntity {
+    let mut e = SceneEntity::new(time, &v.frame, format!("envelope/{}", v.frame), true);
+    if let Some(attitude) = finite(state.attitude) {
+        let q = quaternion_zyx(attitude);
+        let (colour, alpha) = if overlaps { OVERLAPPING } else { ENVELOPE };
+        e.spheres.push(SpherePrimitive {
+            pose: Pose {
+                position: [0.0; 3].into(),
+                // The conjugate: the rotation from `world` into the vehicle's frame.
+                orientation: Quaternion {
+                    x: -q.x,
+                    y: -q.y,
+                    z: -q.z,
+                    w: q.w,
+                },
+            },
+            size: v.envelope.map(|r| mm(2.0 * r)).into(),
+            color: Color::rgb8(colour, alpha),
+        });
+    }
+    e
+}
+
 /// The leader, in its own frame.
 fn leader(time: Time) -> SceneEntity {
     let mut e = SceneEntity::new(time, LEADER, "leader".into(), true);
@@ -519,7 +561,12 @@ mod tests {
                 "trail/uav2",
                 "trail/uav3",
                 "trail/uav4",
-                "trail/uav5"
+                "trail/uav5",
+                "envelope/uav1",
+                "envelope/uav2",
+                "envelope/uav3",
+                "envelope/uav4",
+                "envelope/uav5"
             ]
         );
         let vehicle = &update.entities[0];
@@ -533,6 +580,60 @@ mod tests {
         // 100 s run: the trail holds the last TRAIL_LENGTH, plus the current position.
         let trail = &update.entities[8].lines[0].points;
         assert_eq!(trail.len(), (TRAIL_LENGTH / TRAIL_PERIOD) as usize + 1);
+    }
+
+    /// Each envelope is an ellipsoid of its UAV's radii, axis-aligned in `world` however the
+    /// vehicle is turned, and red exactly while the frame says it overlaps.
+    #[test]
+    fn envelopes_are_upright_and_red_while_they_overlap() {
+        let s = scenario();
+        let mut scene = Scene::new(&s);
+        let states: Vec<PlantState> = (0..s.uavs())
+            .map(|i| PlantState {
+                attitude: [0.3, -0.2, 1.0 + i as f64],
+                ..Default::default()
+            })
+            .collect();
+        let reference = Reference::default();
+        let overlapping = [false, true, true, false, false];
+        let frame = SwarmFrame {
+            overlapping: &overlapping,
+            ..frame_at(0, &s, &states, &reference)
+        };
+        let update = scene
+            .update(&frame, None, Time::from_ns(0))
+            .expect("tick 0");
+        for i in 0..s.uavs() {
+            let e = &update.entities[8 + s.uavs() + i];
+            assert_eq!(e.id, format!("envelope/uav{}", i + 1));
+            assert_eq!(
+                (e.frame_id.as_str(), e.frame_locked),
+                (uav_frame(i + 1).as_str(), true)
+            );
+            let [sphere] = e.spheres.as_slice() else {
+                panic!("one sphere: {:?}", e.spheres)
+            };
+            let r = s.envelopes[i];
+            let size = [sphere.size.x, sphere.size.y, sphere.size.z];
+            assert_eq!(size, r.map(|r| mm(2.0 * r)));
+            assert!(r[2] > r[0], "taller than wide: {r:?}");
+            // The transform's rotation after the pose's: the identity.
+            let (q, p) = (quaternion_zyx(states[i].attitude), sphere.pose.orientation);
+            let w = q.w * p.w - q.x * p.x - q.y * p.y - q.z * p.z;
+            assert!((w.abs() - 1.0).abs() < 1e-12, "world orientation w = {w}");
+            let red = sphere.color.r > 0.8 && sphere.color.g < 0.2;
+            assert_eq!(red, overlapping[i], "UAV {}: {:?}", i + 1, sphere.color);
+            assert!(sphere.color.a < 0.5, "see-through");
+        }
+        // A vehicle whose attitude is lost keeps its entity, with no sphere to place.
+        let mut lost = states.clone();
+        lost[3].attitude[1] = f64::NAN;
+        let frame = frame_at(0, &s, &lost, &reference);
+        let update = scene
+            .update(&frame, None, Time::from_ns(0))
+            .expect("tick 0");
+        assert!(update.entities[8 + s.uavs() + 3].spheres.is_empty());
+        assert_eq!(update.entities[8 + s.uavs() + 2].spheres.len(), 1);
     }
 
     #[test]

@@ -34,6 +34,13 @@ pub struct Panel<'a> {
     pub caption: Option<String>,
     /// The time axis, if not the times of `t` (a run that stopped between two kept ticks).
     pub x: Option<Range<f64>>,
+    /// A linear y axis over exactly this range, whatever the values (a figure that knows which
+    /// part of its values matters): the lines are cut to it, and a note gives the full range
+    /// if some values lie outside.
+    pub y: Option<Range<f64>>,
+    /// A point `(t, y)` marked with a red dot over the lines (a value the lines may not hold,
+    /// such as an extreme between two of their rows).
+    pub mark: Option<(f64, f64)>,
 }
 
 impl<'a> Panel<'a> {
@@ -49,6 +56,8 @@ impl<'a> Panel<'a> {
             log_allowed: false,
             caption: None,
             x: None,
+            y: None,
+            mark: None,
         }
     }
 }
@@ -124,6 +133,24 @@ where
         );
     }
     let full = extent(all());
+    if let Some(r) = &panel.y {
+        let lines = lines(t, panel, false, Some(r));
+        let note = full
+            .filter(|&(lo, hi)| lo < r.start || hi > r.end)
+            .map(|(lo, hi)| format!("axis cut; full range {} … {}", fmt_num(lo), fmt_num(hi)));
+        let fmt = tick_fmt(r.end - r.start);
+        return time_chart(
+            png,
+            area,
+            panel,
+            x,
+            r.clone(),
+            r.clone(),
+            &fmt,
+            &lines,
+            note,
+        );
+    }
     match robust_range(all()) {
         Some(bulk) => {
             let r = linear_range(Some(bulk), 0.05);
@@ -151,6 +178,9 @@ where
 
 /// Panels narrower than this (px) get shorter notes and a narrower label margin.
 const NARROW: u32 = 600;
+
+/// The colour of [`Panel::mark`].
+pub const MARK: RGBColor = RGBColor(200, 40, 40);
 
 /// Markers on each line of a panel.
 const MARKERS_PER_LINE: usize = 8;
@@ -250,6 +280,12 @@ where
             .into_iter()
             .filter_map(|t| nearest(line, t, 0.02 * (x.end - x.start)));
         chart.draw_series(at.map(|p| MarkerAt::new(p, *look, 9)))?;
+    }
+    if let Some((t, y)) = panel.mark
+        && x.contains(&t)
+        && y_lims.contains(&y)
+    {
+        chart.draw_series(std::iter::once(Circle::new((t, y), 6, MARK.filled())))?;
     }
     if let Some(note) = note {
         chart.draw_series(std::iter::once(
