@@ -67,8 +67,8 @@ pub struct SafetyLayer {
     spaces: Vec<HalfSpace>,
 }
 
-/// The smallest gap `s - b` the barrier's square root is taken of: inside the buffer the
-/// barrier asks for the most the pair can give.
+/// The least normalised separation divided by: two centres at one point still give a
+/// direction to push along.
 const MIN_GAP: f64 = 1e-6;
 
 impl SafetyLayer {
