@@ -87,10 +87,47 @@ impl Closest {
     }
 }
 
-/// Whether `(s, i, j)` is closer than `(best_s, best_i, best_j)`: by separation, ties to the
-/// smaller pair, so that any scan order finds the same pair.
-fn closer(s: f64, i: usize, j: usize, best: (f64, usize, usize)) -> bool {
-    s < best.0 || (s == best.0 && (i, j) < (best.1, best.2))
+/// The closest pair of a scan so far, and who overlaps: what both scans do with each pair.
+struct PairScan<'a> {
+    positions: &'a [[f64; 3]],
+    radii: &'a [[f64; 3]],
+    overlapping: &'a mut [bool],
+    /// `(separation, i, j)`; `usize::MAX` before the first pair.
+    best: (f64, usize, usize),
+}
+
+impl<'a> PairScan<'a> {
+    fn new(positions: &'a [[f64; 3]], radii: &'a [[f64; 3]], overlapping: &'a mut [bool]) -> Self {
+        overlapping.iter_mut().for_each(|o| *o = false);
+        Self {
+            positions,
+            radii,
+            overlapping,
+            best: (f64::INFINITY, usize::MAX, usize::MAX),
+        }
+    }
+
+    /// Pair `(i, j)`, `i < j`. Ties go to the smaller pair, so that any scan order finds the
+    /// same one.
+    fn consider(&mut self, i: usize, j: usize) {
+        let p = self.positions;
+        let s = separation(sub(p[i], p[j]), self.radii[i], self.radii[j]);
+        if s < 1.0 {
+            self.overlapping[i] = true;
+            self.overlapping[j] = true;
+        }
+        let b = self.best;
+        if s < b.0 || (s == b.0 && (i, j) < (b.1, b.2)) {
+            self.best = (s, i, j);
+        }
+    }
+
+    fn closest(&self) -> Closest {
+        match self.best {
+            (_, usize::MAX, _) => Closest::NONE,
+            (s, i, j) => Closest::of(self.positions, self.radii, i, j, s),
+        }
+    }
 }
 
 /// Every pair, for reference (tests) and for swarms too small to sort.
@@ -99,24 +136,13 @@ pub fn closest_all_pairs(
     radii: &[[f64; 3]],
     overlapping: &mut [bool],
 ) -> Closest {
-    overlapping.iter_mut().for_each(|o| *o = false);
-    let mut best = (f64::INFINITY, usize::MAX, usize::MAX);
+    let mut pairs = PairScan::new(positions, radii, overlapping);
     for i in 0..positions.len() {
         for j in i + 1..positions.len() {
-            let s = separation(sub(positions[i], positions[j]), radii[i], radii[j]);
-            if s < 1.0 {
-                overlapping[i] = true;
-                overlapping[j] = true;
-            }
-            if closer(s, i, j, best) {
-                best = (s, i, j);
-            }
+            pairs.consider(i, j);
         }
     }
-    if best.1 == usize::MAX {
-        return Closest::NONE;
-    }
-    Closest::of(positions, radii, best.1, best.2, best.0)
+    pairs.closest()
 }
 
 /// The closest pair of a swarm, by sort-and-sweep along x: after sorting the centres by x, a
@@ -150,42 +176,26 @@ impl SeparationScan {
     pub fn scan(&mut self, positions: &[[f64; 3]], overlapping: &mut [bool]) -> Closest {
         let n = positions.len();
         assert_eq!(n, self.radii.len(), "one position per envelope");
-        overlapping.iter_mut().for_each(|o| *o = false);
+        let mut pairs = PairScan::new(positions, &self.radii, overlapping);
         if n < 2 {
             return Closest::NONE;
         }
         // NaN positions sort last and compare with nothing; the monitor reports them.
         self.order
             .sort_unstable_by(|&a, &b| positions[a][0].total_cmp(&positions[b][0]).then(a.cmp(&b)));
-        let mut best = (f64::INFINITY, usize::MAX, usize::MAX);
         for (k, &a) in self.order.iter().enumerate() {
             for &b in &self.order[k + 1..] {
                 // Every pair from here on is at least this far apart (normalised); stop once
                 // that is past both the best so far and the overlap bound (a hair of slack
                 // covers the rounding of the square root).
                 let bound = (positions[b][0] - positions[a][0]) / self.max_pair_x;
-                if bound > best.0.max(1.0) * (1.0 + 1e-12) {
+                if bound > pairs.best.0.max(1.0) * (1.0 + 1e-12) {
                     break;
                 }
-                let (i, j) = if a < b { (a, b) } else { (b, a) };
-                let s = separation(
-                    sub(positions[i], positions[j]),
-                    self.radii[i],
-                    self.radii[j],
-                );
-                if s < 1.0 {
-                    overlapping[i] = true;
-                    overlapping[j] = true;
-                }
-                if closer(s, i, j, best) {
-                    best = (s, i, j);
-                }
+                pairs.consider(a.min(b), a.max(b));
             }
         }
-        if best.1 == usize::MAX {
-            return Closest::NONE;
-        }
-        Closest::of(positions, &self.radii, best.1, best.2, best.0)
+        pairs.closest()
     }
 }
 
