@@ -12,7 +12,7 @@ use crate::estimators::{
     RampDisturbanceObserver, SignConsensusEstimator,
 };
 use crate::laws::AlphaArgs;
-use crate::safety::SafetyLayer;
+use crate::safety::{SafetyLayer, SlotMotion};
 
 /// What the position loop of agent `i` sees at one tick.
 #[derive(Debug, Clone)]
@@ -327,10 +327,44 @@ impl FormationController {
         // of every vehicle's command that brings no two closer: the layer shares out the rest.
         if let (Some(layer), Some(traffic)) = (self.safety.as_mut(), inp.traffic) {
             let common = match inp.leader {
-                Some(r) => r.n_ddot,
-                None => self.leader_motion.map_or([0.0; 3], |o| o.acceleration),
+                Some(r) => SlotMotion {
+                    velocity: r.n_dot,
+                    acceleration: r.n_ddot,
+                },
+                None => match (&self.leader_motion, &self.leader_velocity) {
+                    (Some(o), _) => SlotMotion {
+                        velocity: o.velocity,
+                        acceleration: o.acceleration,
+                    },
+                    (None, Some(est)) => SlotMotion {
+                        velocity: est.each_ref().map(|e| e.value),
+                        acceleration: [0.0; 3],
+                    },
+                    (None, None) => SlotMotion::default(),
+                },
             };
-            out.u = layer.filter(out.u, common, traffic);
+            // What the layer acts on is the vehicle's motion beyond its own slot's, `n + F_i`:
+            // a rotating formation moves and turns its slots apart from the leader, and two
+            // vehicles in their slots are not closing. (Less the law's estimates of drag and
+            // disturbance, `u` would be the acceleration flown, `v' = u + Theta v + w_v` (2);
+            // but in a transient the disturbance observer takes the attitude loop's lag for a
+            // disturbance of up to 3 m/s^2, and with it the layer let 7 of 40 swarms collide
+            // on the tuning seed against 2.)
+            let mut common = common;
+            for l in 0..3 {
+                common.velocity[l] += inp.formation.f_dot[l];
+                common.acceleration[l] += inp.formation.f_ddot[l];
+            }
+            let law = out.u;
+            out.u = layer.filter(out.u, inp.v, common, traffic);
+            // While the layer overrides the law, the errors it leaves are the layer's, not an
+            // uncertainty to adapt to: the robust gains and `Thetahat` hold (conditional
+            // integration), or they wind up in every avoidance and chatter long after.
+            if out.u != law {
+                for d in &mut derivs[..3] {
+                    *d = [0.0; 3];
+                }
+            }
         }
 
         // Explicit Euler on every state of this loop (docs/model.md §9.1).

@@ -13,13 +13,20 @@
 //! they can still stop short of the buffer. Keeping `h' >= -gamma h` is one half-space in the
 //! pair's accelerations,
 //! `g . (a_i - a_j) >= -(gamma h + a s' / sqrt(2 a (s - b)) + (|z|^2 - s'^2) / s)`,
-//! and each vehicle takes half of it. The command is moved onto the
-//! intersection of these half-spaces by cyclic projection (the least change, for one
-//! neighbour in closed form), then held within the acceleration limit. The half-spaces act on
-//! what the vehicle asks beyond the swarm's common acceleration (the leader's), which the other
-//! asks as well and which brings no two closer. A vehicle also turns to
-//! its right of each vehicle it brakes for, by `deflection` times that braking, so that two
-//! meeting head on pass instead of holding each other in a deadlock.
+//! and each vehicle takes [`SHARE`] of it. The command is moved onto the intersection of
+//! these half-spaces by cyclic projection (the least change, for one neighbour in closed
+//! form; the nearest vehicle last, so that it wins where they do not meet), then held within
+//! the acceleration limit. The half-spaces act on what the vehicle asks beyond its slot's
+//! acceleration (`n'' + F_i''`): two vehicles flying their slots are not closing. A vehicle
+//! also turns to its right of each vehicle it brakes for, by `deflection` times that braking,
+//! so that two meeting head on pass instead of holding each other in a deadlock.
+//!
+//! The braking barrier can only stop for what is sensed: two vehicles closing at `c` need
+//! `c^2 / (4 braking)` to stop. So the layer also bounds each vehicle's speed beyond its slot's,
+//! `|w| <= v_max` with `w = v_i - (n' + F_i')`, by the barrier `V = v_max^2 - |w|^2`,
+//! `V' >= -gamma V`: the half-space `-w . a >= -gamma V / 2` on the same part of the command.
+//! By default `v_max` is the speed at which two vehicles closing head on still stop inside the
+//! sensing range ([`SafetyFilter::speed_within`]).
 
 use quadswarm::config::SafetyFilter;
 use quadswarm::messages::{Contact, Traffic};
@@ -28,6 +35,12 @@ use serde::{Deserialize, Serialize};
 /// Sweeps of the cyclic projection: with the few vehicles near at once, it has converged to
 /// rounding long before this.
 const SWEEPS: usize = 16;
+
+/// The part of each pair's barrier condition each vehicle of the pair takes on. Halves would
+/// meet it exactly if both always could; but a vehicle held between two others cannot do its
+/// share for either, and with halves 5 of 80 swarms of the tuning seed collided, with three
+/// quarters 1 (docs/control.md, "Safety").
+const SHARE: f64 = 0.75;
 
 /// One pair's half-space `g . a >= bound` on the vehicle's own acceleration.
 #[derive(Debug, Clone, Copy)]
@@ -51,6 +64,15 @@ impl HalfSpace {
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The motion of the vehicle's slot `n + F_i` (the leader's, as seen or as estimated, plus the
+/// formation's): two vehicles each flying its slot are not closing, so the layer acts only on
+/// what each asks beyond it.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SlotMotion {
+    pub velocity: [f64; 3],
+    pub acceleration: [f64; 3],
 }
 
 /// The layer of one vehicle: its envelope and the filter's settings.
@@ -115,7 +137,7 @@ impl SafetyLayer {
         let most = dot(g, g).sqrt() * self.most();
         HalfSpace {
             g,
-            bound: (-0.5 * bound).min(most),
+            bound: (-SHARE * bound).min(most),
         }
     }
 
@@ -125,18 +147,38 @@ impl SafetyLayer {
         self.limit.unwrap_or(2.0 * self.filter.braking)
     }
 
-    /// The commanded acceleration `u` filtered against `traffic` (sensed a tick before).
-    /// `common` is the acceleration the whole swarm shares (the leader's): the barrier's
-    /// condition is on the pair's relative acceleration, so each vehicle takes its half of it
-    /// on what it asks beyond the common part, which the other asks too.
-    pub fn filter(&mut self, u: [f64; 3], common: [f64; 3], traffic: &Traffic) -> [f64; 3] {
-        let own: [f64; 3] = std::array::from_fn(|l| u[l] - common[l]);
-        let a = self.filter_own(own, traffic);
-        // Nothing near: the law's command to the bit (not `(u - common) + common`).
+    /// The speed bound's half-space for a vehicle flying `w` beyond its slot's velocity.
+    fn speed_space(&self, w: [f64; 3]) -> HalfSpace {
+        let v_max = self
+            .filter
+            .speed_within(self.envelope.iter().fold(0.0, |a, &r| r.max(a)));
+        let spare = v_max * v_max - dot(w, w);
+        let g = w.map(|x| -x);
+        HalfSpace {
+            g,
+            bound: (-0.5 * self.filter.rate * spare).min(dot(g, g).sqrt() * self.most()),
+        }
+    }
+
+    /// The commanded acceleration `u` of a vehicle flying at `velocity`, filtered against
+    /// `traffic` (sensed a tick before). The barrier's condition is on the pair's relative
+    /// acceleration, so each vehicle takes its share of it on what it asks beyond its `slot`'s
+    /// acceleration; the speed bound is on the velocity beyond the slot's.
+    pub fn filter(
+        &mut self,
+        u: [f64; 3],
+        velocity: [f64; 3],
+        slot: SlotMotion,
+        traffic: &Traffic,
+    ) -> [f64; 3] {
+        let own: [f64; 3] = std::array::from_fn(|l| u[l] - slot.acceleration[l]);
+        let w: [f64; 3] = std::array::from_fn(|l| velocity[l] - slot.velocity[l]);
+        let a = self.filter_own(own, w, traffic);
+        // Nothing near: the law's command to the bit (not `(u - slot) + slot`).
         if a == own {
             return u;
         }
-        let out: [f64; 3] = std::array::from_fn(|l| a[l] + common[l]);
+        let out: [f64; 3] = std::array::from_fn(|l| a[l] + slot.acceleration[l]);
         match self.limit {
             Some(lim) => out.map(|x| x.clamp(-lim, lim)),
             None => out,
@@ -144,7 +186,7 @@ impl SafetyLayer {
     }
 
     /// [`Self::filter`] on the vehicle's own part of the command.
-    fn filter_own(&mut self, u: [f64; 3], traffic: &Traffic) -> [f64; 3] {
+    fn filter_own(&mut self, u: [f64; 3], w: [f64; 3], traffic: &Traffic) -> [f64; 3] {
         self.spaces.clear();
         let mut nominal = u;
         for contact in traffic.contacts() {
@@ -161,13 +203,14 @@ impl SafetyLayer {
             }
             self.spaces.push(space);
         }
-        if self.spaces.is_empty() {
-            return u;
-        }
+        self.spaces.push(self.speed_space(w));
+        // When the half-spaces do not meet (a crowd too dense to keep off at once), cyclic
+        // projection ends on the last one it visits: the nearest vehicle, as the traffic comes
+        // nearest first.
         let mut a = nominal;
         for _ in 0..SWEEPS {
             let mut moved = 0.0_f64;
-            for s in &self.spaces {
+            for s in self.spaces.iter().rev() {
                 let (next, by) = s.project(a);
                 a = next;
                 moved = moved.max(by);
@@ -206,14 +249,27 @@ mod tests {
     #[test]
     fn a_far_or_receding_vehicle_changes_nothing() {
         let u = [1.0, -0.5, 0.2];
-        assert_eq!(layer().filter(u, [0.0; 3], &Traffic::default()), u);
         assert_eq!(
-            layer().filter(u, [0.0; 3], &one([4.0, 0.0, 0.0], [0.0; 3])),
+            layer().filter(u, [0.0; 3], SlotMotion::default(), &Traffic::default()),
+            u
+        );
+        assert_eq!(
+            layer().filter(
+                u,
+                [0.0; 3],
+                SlotMotion::default(),
+                &one([4.0, 0.0, 0.0], [0.0; 3])
+            ),
             u
         );
         // Close, but leaving fast.
         assert_eq!(
-            layer().filter(u, [0.0; 3], &one([0.8, 0.0, 0.0], [3.0, 0.0, 0.0])),
+            layer().filter(
+                u,
+                [0.0; 3],
+                SlotMotion::default(),
+                &one([0.8, 0.0, 0.0], [3.0, 0.0, 0.0])
+            ),
             u
         );
     }
@@ -224,6 +280,7 @@ mod tests {
         let a = layer().filter(
             [1.0, 0.0, 0.0],
             [0.0; 3],
+            SlotMotion::default(),
             &one([1.0, 0.0, 0.0], [-2.0, 0.0, 0.0]),
         );
         assert!(a[0] < -1.0, "brakes hard: {a:?}");
@@ -232,7 +289,7 @@ mod tests {
         // And the result satisfies the pair's half of the barrier condition.
         let mut l = layer();
         let t = one([1.0, 0.0, 0.0], [-2.0, 0.0, 0.0]);
-        let out = l.filter([1.0, 0.0, 0.0], [0.0; 3], &t);
+        let out = l.filter([1.0, 0.0, 0.0], [0.0; 3], SlotMotion::default(), &t);
         let s = l.spaces[0];
         assert!(dot(s.g, out) >= s.bound - 1e-12);
     }
@@ -250,7 +307,7 @@ mod tests {
         );
         let u = [2.0, 1.0, 0.0];
         let t = one([0.9, 0.3, 0.0], [-1.0, 0.0, 0.0]);
-        let a = l.filter(u, [0.0; 3], &t);
+        let a = l.filter(u, [0.0; 3], SlotMotion::default(), &t);
         let s = l.spaces[0];
         // On the boundary, and moved along g only.
         assert!((dot(s.g, a) - s.bound).abs() < 1e-12);
@@ -274,6 +331,43 @@ mod tests {
             buffer: 1.2,
             braking: 1.5,
             deflection: 0.5,
+            speed: None,
         }
+    }
+
+    #[test]
+    fn a_vehicle_faster_than_it_can_stop_for_slows_down() {
+        let mut l = layer();
+        let v_max = l_filter().speed_within(0.75);
+        let w = [2.0 * v_max, 0.0, 0.0];
+        // Nothing near, the law asking for more speed still.
+        let a = l.filter(
+            [1.0, 0.2, -0.1],
+            w,
+            SlotMotion::default(),
+            &Traffic::default(),
+        );
+        assert!(a[0] < 0.0, "slows down: {a:?}");
+        // Only along the velocity.
+        assert_eq!([a[1], a[2]], [0.2, -0.1]);
+        // And it holds `V' >= -gamma V` with V = v_max^2 - |w|^2 (or asks for all it has).
+        let spare = v_max * v_max - dot(w, w);
+        let v_dot = -2.0 * dot(w, a);
+        assert!(v_dot >= -l_filter().rate * spare - 1e-9 || (a[0] + 2.0 * 1.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn flying_with_the_slot_is_not_speed() {
+        // The slot moves (leader and formation) at 6 m/s, far above the bound, and turns at
+        // 2 m/s^2: a vehicle flying with it, nothing near, keeps the law's command.
+        let slot = SlotMotion {
+            velocity: [6.0, 0.0, 0.0],
+            acceleration: [0.0, 2.0, 0.0],
+        };
+        let u = [0.1, 2.3, 0.0];
+        assert_eq!(
+            layer().filter(u, [6.0, 0.1, 0.0], slot, &Traffic::default()),
+            u
+        );
     }
 }

@@ -87,6 +87,12 @@ pub struct SafetyFilter {
     /// Sideways push, as a fraction of the braking the barrier adds, to each vehicle's right
     /// of the other: two vehicles meeting head on pass each other instead of stopping.
     pub deflection: f64,
+    /// The most speed (m/s) a vehicle flies beyond the swarm's common velocity (the
+    /// leader's). Unset: the speed at which two vehicles closing head on can still stop, at
+    /// `braking` each, inside `range` ([`SafetyFilter::speed_within`]); a vehicle never flies
+    /// faster than it can stop for what it senses.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<f64>,
 }
 
 /// The leader-position observer remedy: followers estimate `n` by consensus on their
@@ -213,11 +219,24 @@ impl SafetyFilter {
     /// docs/control.md, "Safety", says how they were chosen.
     pub const RECOMMENDED: SafetyFilter = SafetyFilter {
         range: 10.0,
-        rate: 4.0,
+        rate: 2.0,
         buffer: 1.2,
         braking: 1.5,
         deflection: 0.5,
+        speed: None,
     };
+
+    /// The speed bound for a vehicle whose envelope's largest radius is `reach` (m): `speed`,
+    /// or by default `sqrt(braking (range - 2 buffer reach))`. Two vehicles at it, closing head
+    /// on at twice it, stop at `braking` each within `(2 v)^2 / (4 braking) = v^2 / braking`,
+    /// which is then the sensing range less the buffer two such envelopes keep.
+    pub fn speed_within(&self, reach: f64) -> f64 {
+        self.speed.unwrap_or_else(|| {
+            (self.braking * (self.range - 2.0 * self.buffer * reach))
+                .max(0.0)
+                .sqrt()
+        })
+    }
 
     fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
         v.positive(field!(self.range))?;
@@ -234,7 +253,8 @@ impl SafetyFilter {
             ));
         }
         v.positive(field!(self.braking))?;
-        v.non_negative(field!(self.deflection))
+        v.non_negative(field!(self.deflection))?;
+        v.positive_if_set(field!(self.speed))
     }
 }
 
@@ -313,5 +333,34 @@ impl LeaderPositionObserver {
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::SafetyFilter;
+
+    #[test]
+    fn two_vehicles_head_on_at_the_default_speed_stop_within_the_sensing_range() {
+        let f = SafetyFilter::RECOMMENDED;
+        let reach = 0.97;
+        let v = f.speed_within(reach);
+        // Each closes at v and brakes at `braking` from the moment it senses the other.
+        let (dt, mut gap, mut closing) = (1e-5, f.range, 2.0 * v);
+        while closing > 0.0 {
+            gap -= closing * dt;
+            closing -= 2.0 * f.braking * dt;
+        }
+        let kept = 2.0 * f.buffer * reach;
+        assert!(
+            (gap - kept).abs() < 1e-3,
+            "stopped {gap} m apart, for {kept}"
+        );
+        // Set, the speed is the user's.
+        let set = SafetyFilter {
+            speed: Some(1.25),
+            ..f
+        };
+        assert_eq!(set.speed_within(reach), 1.25);
     }
 }
