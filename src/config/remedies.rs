@@ -91,7 +91,7 @@ pub struct SafetyFilter {
     /// leader's). Unset: the speed at which two vehicles closing head on can still stop, at
     /// `braking` each, inside `range` ([`SafetyFilter::speed_within`]); a vehicle never flies
     /// faster than it can stop for what it senses.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default)]
     pub speed: Option<f64>,
 }
 
