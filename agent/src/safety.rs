@@ -104,8 +104,9 @@ impl SafetyLayer {
         }
     }
 
-    /// This vehicle's half of the barrier condition for one sensed vehicle.
-    fn half_space(&self, contact: &Contact) -> HalfSpace {
+    /// This vehicle's share of the barrier condition for one sensed vehicle; `slot` is its
+    /// slot's acceleration, which its own part comes on top of.
+    fn half_space(&self, contact: &Contact, slot: [f64; 3]) -> HalfSpace {
         let f = &self.filter;
         let r: [f64; 3] = std::array::from_fn(|l| self.envelope[l] + contact.radii[l]);
         // The sensed offset is a tick old: advance it by the relative velocity.
@@ -134,11 +135,30 @@ impl SafetyLayer {
         // Past what the vehicle can give along g the condition cannot be met (too close, too
         // fast): ask for all it has, and no more, so that one hopeless pair does not swamp
         // the others.
-        let most = dot(g, g).sqrt() * self.most();
         HalfSpace {
             g,
-            bound: (-SHARE * bound).min(most),
+            bound: (-self.share(g, slot) * bound).min(self.most_along(g, slot)),
         }
+    }
+
+    /// This vehicle's share of a pair's condition along `g`: [`SHARE`] when both have the same
+    /// room to brake in, and more or less in proportion to the room it has. The room is what
+    /// the acceleration limit leaves beyond the slot's acceleration along `g`; the other's,
+    /// along `-g`, is taken as its mirror (their slots share the leader's acceleration). On a
+    /// fast circle the vehicle on the inside has all the room, the outside one little.
+    fn share(&self, g: [f64; 3], slot: [f64; 3]) -> f64 {
+        let Some(lim) = self.limit else {
+            return SHARE;
+        };
+        let reach: f64 = g.iter().map(|x| x.abs() * lim).sum();
+        let (mine, theirs) = (
+            (reach - dot(g, slot)).max(0.0),
+            (reach + dot(g, slot)).max(0.0),
+        );
+        if mine + theirs == 0.0 {
+            return SHARE;
+        }
+        (2.0 * SHARE * mine / (mine + theirs)).min(1.0)
     }
 
     /// The most acceleration (m/s^2) the layer asks of the vehicle for one pair: the
@@ -147,8 +167,26 @@ impl SafetyLayer {
         self.limit.unwrap_or(2.0 * self.filter.braking)
     }
 
+    /// The most `g . a` the vehicle's own part `a` can give on top of its slot's acceleration
+    /// `slot`: within the acceleration limit the whole command is held to, what the slot
+    /// already takes is not there to brake with (a fast circle takes 2 of the 3 m/s^2).
+    fn most_along(&self, g: [f64; 3], slot: [f64; 3]) -> f64 {
+        match self.limit {
+            Some(lim) => (g.iter().map(|x| x.abs() * lim).sum::<f64>() - dot(g, slot)).max(0.0),
+            None => dot(g, g).sqrt() * self.most(),
+        }
+    }
+
+    /// `a` (the own part) held to where the whole command is within the acceleration limit.
+    fn within_limit(&self, a: [f64; 3], slot: [f64; 3]) -> [f64; 3] {
+        match self.limit {
+            Some(lim) => std::array::from_fn(|l| a[l].clamp(-lim - slot[l], lim - slot[l])),
+            None => a,
+        }
+    }
+
     /// The speed bound's half-space for a vehicle flying `w` beyond its slot's velocity.
-    fn speed_space(&self, w: [f64; 3]) -> HalfSpace {
+    fn speed_space(&self, w: [f64; 3], slot: [f64; 3]) -> HalfSpace {
         let v_max = self
             .filter
             .speed_within(self.envelope.iter().fold(0.0, |a, &r| r.max(a)));
@@ -156,7 +194,7 @@ impl SafetyLayer {
         let g = w.map(|x| -x);
         HalfSpace {
             g,
-            bound: (-0.5 * self.filter.rate * spare).min(dot(g, g).sqrt() * self.most()),
+            bound: (-0.5 * self.filter.rate * spare).min(self.most_along(g, slot)),
         }
     }
 
@@ -173,7 +211,7 @@ impl SafetyLayer {
     ) -> [f64; 3] {
         let own: [f64; 3] = std::array::from_fn(|l| u[l] - slot.acceleration[l]);
         let w: [f64; 3] = std::array::from_fn(|l| velocity[l] - slot.velocity[l]);
-        let a = self.filter_own(own, w, traffic);
+        let a = self.filter_own(own, w, slot.acceleration, traffic);
         // Nothing near: the law's command to the bit (not `(u - slot) + slot`).
         if a == own {
             return u;
@@ -186,11 +224,17 @@ impl SafetyLayer {
     }
 
     /// [`Self::filter`] on the vehicle's own part of the command.
-    fn filter_own(&mut self, u: [f64; 3], w: [f64; 3], traffic: &Traffic) -> [f64; 3] {
+    fn filter_own(
+        &mut self,
+        u: [f64; 3],
+        w: [f64; 3],
+        slot: [f64; 3],
+        traffic: &Traffic,
+    ) -> [f64; 3] {
         self.spaces.clear();
         let mut nominal = u;
         for contact in traffic.contacts() {
-            let space = self.half_space(contact);
+            let space = self.half_space(contact, slot);
             // Turn right of the other (about the vertical) in proportion to the braking this
             // pair alone asks of the law's command.
             let (_, braking) = space.project(u);
@@ -203,10 +247,10 @@ impl SafetyLayer {
             }
             self.spaces.push(space);
         }
-        self.spaces.push(self.speed_space(w));
+        self.spaces.push(self.speed_space(w, slot));
         // When the half-spaces do not meet (a crowd too dense to keep off at once), cyclic
         // projection ends on the last one it visits: the nearest vehicle, as the traffic comes
-        // nearest first.
+        // nearest first, then the acceleration limit (the box the whole command is held to).
         let mut a = nominal;
         for _ in 0..SWEEPS {
             let mut moved = 0.0_f64;
@@ -214,6 +258,11 @@ impl SafetyLayer {
                 let (next, by) = s.project(a);
                 a = next;
                 moved = moved.max(by);
+            }
+            let held = self.within_limit(a, slot);
+            if held != a {
+                moved = moved.max(1.0);
+                a = held;
             }
             if moved == 0.0 {
                 break;
@@ -354,6 +403,31 @@ mod tests {
         let spare = v_max * v_max - dot(w, w);
         let v_dot = -2.0 * dot(w, a);
         assert!(v_dot >= -l_filter().rate * spare - 1e-9 || (a[0] + 2.0 * 1.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_vehicle_with_room_to_brake_takes_more_and_the_command_stays_within_the_limit() {
+        let mut l = SafetyLayer::new(l_filter(), [0.3, 0.3, 0.75], 0.001, Some(3.0));
+        // The other is 1 m ahead on x, closing at 2 m/s.
+        let t = one([1.0, 0.0, 0.0], [-2.0, 0.0, 0.0]);
+        let turning = |ax: f64| SlotMotion {
+            velocity: [0.0; 3],
+            acceleration: [ax, 0.0, 0.0],
+        };
+        let g = [-1.0 / 0.6, 0.0, 0.0];
+        // The slot accelerating towards the other (2 of the 3 m/s^2) leaves room to brake;
+        // away from it, little.
+        let (with_room, cramped) = (l.share(g, [2.0, 0.0, 0.0]), l.share(g, [-2.0, 0.0, 0.0]));
+        assert!(
+            with_room > SHARE && cramped < SHARE,
+            "{with_room} {cramped}"
+        );
+        assert_eq!(l.share(g, [0.0; 3]), SHARE);
+        for ax in [-2.0, 0.0, 2.0] {
+            let out = l.filter([ax, 0.0, 0.0], [0.0; 3], turning(ax), &t);
+            assert!(out.iter().all(|x| x.abs() <= 3.0), "{out:?}");
+            assert!(out[0] < ax, "brakes: {out:?}");
+        }
     }
 
     #[test]

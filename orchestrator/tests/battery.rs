@@ -409,13 +409,13 @@ fn the_recommended_controller_meets_the_targets_on_a_sample() {
             c.generate_spec(120.0).command_line()
         );
     }
-    // Measured on this sample with the layer's speed bound: no deadlock, 2 of 50 still collide
-    // (two dense crossings; 9 before the bound, when vehicles started 10-15 m off closed faster
-    // than the layer's range let them stop): these bounds catch a layer that gets worse.
+    // Measured on this sample with the layer's speed bound: 1 deadlock, no collision (9 before
+    // the bound, when vehicles started 10-15 m off closed faster than the layer's range let
+    // them stop): these bounds catch a layer that gets worse.
     let deadlocked = results.iter().filter(|r| r.deadlocked).count();
     let collided = results.iter().filter(|r| r.collided).count();
     assert!(deadlocked <= 1, "{deadlocked} deadlocks");
-    assert!(collided <= 2, "{collided} of 50 collided");
+    assert!(collided <= 1, "{collided} of 50 collided");
 }
 
 /// `battery --links`: 40 short cases hold every graph, disturbance and link class once, the
