@@ -6,6 +6,7 @@
 pub mod config;
 pub mod deploy;
 pub mod fault;
+pub mod features;
 pub mod generate;
 pub mod graph;
 pub mod links;

@@ -219,21 +219,8 @@ fn inproc_run(scenario: &Scenario, ticks: u64) -> Result<(Duration, u64)> {
 
 /// Restricts this process, and every process it starts from now on, to `cpus`.
 pub fn pin_to(cpus: &[usize]) -> Result<()> {
-    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET and sched_setaffinity get a valid
-    // pointer to it and its size.
-    unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        for &c in cpus {
-            libc::CPU_SET(c, &mut set);
-        }
-        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            bail!(
-                "--pin {cpus:?}: cannot pin to these CPUs: {}",
-                std::io::Error::last_os_error()
-            );
-        }
-    }
-    Ok(())
+    crate::processes::set_affinity(0, cpus)
+        .map_err(|e| anyhow::anyhow!("--pin {cpus:?}: cannot pin to these CPUs: {e}"))
 }
 
 /// The CPUs of `--pin`.

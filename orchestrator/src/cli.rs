@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -114,11 +114,12 @@ pub enum Command {
     Leader(crate::roles::leader::ProcessArgs),
     /// Serve as one host of a run across hosts (`run --deploy`): take the orchestrator's job,
     /// start the roles placed here, bridge their topics to the other hosts over Zenoh,
-    /// supervise them and clean up.
+    /// supervise them and clean up. Needs a build with the `hosts` feature.
     Host(crate::host::HostArgs),
     /// Write the credentials of a deployment: a certificate authority and one certificate per
     /// host (for the address of its endpoint), so that every link is QUIC with mutual TLS 1.3
-    /// authentication and only this deployment's orchestrator can hand its hosts a run.
+    /// authentication and only this deployment's orchestrator can hand its hosts a run. Needs
+    /// a build with the `hosts` feature.
     Keys(KeysArgs),
     /// Replay one role of a recorded run (`run --replayable`) alone, fed from the recording
     /// with exactly what it read in the run, and compare everything it sends with what it
@@ -164,7 +165,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub threads: bool,
     /// Run across hosts as this deployment file says (which host runs which roles; README,
-    /// "Across hosts"). Each other host runs `quadswarm host --listen <its endpoint>`.
+    /// "Across hosts"). Each other host runs `quadswarm host --listen <its endpoint>`. Needs a
+    /// build with the `hosts` feature.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["inproc", "threads"])]
     pub deploy: Option<PathBuf>,
     /// The orchestrator's credentials for a deployment over quic/ endpoints: the folder
@@ -194,6 +196,7 @@ pub struct RunArgs {
     /// Watch the run in Foxglove while it flies: a Foxglove WebSocket server on ADDR (this
     /// machine only; default 127.0.0.1:8765) with the channels of run.mcap; paced at 1x real
     /// time unless --realtime says otherwise; the viewer's pause, play and speed reach the run.
+    /// Needs a build with the `live` feature.
     #[arg(long, value_name = "ADDR", num_args = 0..=1,
           default_missing_value = crate::live::DEFAULT_ADDR,
           value_parser = crate::live::parse_addr)]
@@ -396,7 +399,7 @@ fn dispatch(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Clean => clean(),
-        Command::Keys(args) => keys(&args),
+        Command::Keys(args) => crate::hosts::keys(&args),
         Command::Replay(args) => crate::replay::run(&args),
         Command::List => list(),
         Command::Check { config, set } => {
@@ -565,7 +568,11 @@ fn run(args: &RunArgs) -> Result<ExitCode> {
         })
     } else {
         let deploy = match &args.deploy {
-            Some(file) => Some(load_deploy(file, &scenario, args.keys.as_deref())?),
+            Some(file) => Some(crate::hosts::load_deploy(
+                file,
+                &scenario,
+                args.keys.as_deref(),
+            )?),
             None => None,
         };
         let opts = crate::processes::ProcessOptions {
@@ -668,48 +675,6 @@ fn list() -> Result<ExitCode> {
 }
 
 /// `quadswarm clean`: removes every run whose owner is gone, and says what it removed.
-fn keys(args: &KeysArgs) -> Result<ExitCode> {
-    use quadswarm_runtime::zenoh::credentials::{Identity, endpoint_address, issue};
-    let d = quadswarm::deploy::Deployment::load(&args.deploy)?;
-    let who: Vec<Identity> = d
-        .host
-        .iter()
-        .enumerate()
-        .map(|(h, spec)| Identity {
-            name: spec.name.clone(),
-            orchestrator: h == 0,
-            address: spec
-                .endpoint
-                .as_deref()
-                .and_then(endpoint_address)
-                .map(str::to_owned),
-        })
-        .collect();
-    let folders = issue(&args.out, &who)?;
-    say(format_args!(
-        "{}: the deployment's authority (ca.key never leaves this machine)",
-        args.out.display()
-    ));
-    for ((h, spec), folder) in d.host.iter().enumerate().zip(&folders) {
-        match &spec.endpoint {
-            None => say(format_args!(
-                "{}: the orchestrator's (here): quadswarm run <scenario> --deploy {} --keys {}",
-                folder.display(),
-                args.deploy.display(),
-                folder.display()
-            )),
-            Some(e) => say(format_args!(
-                "{}: copy to host `{}` (host[{h}]), then there: quadswarm host --listen {} --name {} --keys <that folder>",
-                folder.display(),
-                spec.name,
-                e.replacen("tcp/", "quic/", 1),
-                spec.name
-            )),
-        }
-    }
-    Ok(ExitCode::SUCCESS)
-}
-
 fn clean() -> Result<ExitCode> {
     let removed = RunNamespace::cleanup_stale().context("cleaning up stale runs")?;
     if removed.is_empty() {
@@ -1091,37 +1056,6 @@ pub struct BenchArgs {
     pub keys: Option<PathBuf>,
 }
 
-/// The deployment file of `--deploy`, checked against the scenario, and the credentials of
-/// `--keys`, checked against its endpoints (TLS with them, plain TCP only on loopback).
-fn load_deploy(
-    file: &Path,
-    scenario: &Scenario,
-    keys: Option<&Path>,
-) -> Result<crate::processes::DeployOptions> {
-    let placement = quadswarm::deploy::Deployment::load_placement(file, scenario.uavs())?;
-    let credentials = match keys {
-        Some(dir) => Some(quadswarm_runtime::zenoh::Credentials::load(dir).context("--keys")?),
-        None => None,
-    };
-    for h in 1..placement.hosts().len() {
-        if let Some(e) = placement.endpoint(h) {
-            quadswarm_runtime::zenoh::session::check_endpoint(e, credentials.is_some()).map_err(
-                |reason| {
-                    anyhow!(
-                        "{}: key `host[{h}].endpoint`: `{e}`: {reason}",
-                        file.display()
-                    )
-                },
-            )?;
-        }
-    }
-    Ok(crate::processes::DeployOptions {
-        file: std::fs::canonicalize(file).unwrap_or_else(|_| file.to_owned()),
-        placement,
-        credentials,
-    })
-}
-
 fn bench(args: &BenchArgs) -> Result<ExitCode> {
     init_orchestrator_logging();
     if let Some(cpus) = &args.pin {
@@ -1182,7 +1116,11 @@ fn bench(args: &BenchArgs) -> Result<ExitCode> {
     let config = std::fs::canonicalize(&config).unwrap_or(config);
     let opts = crate::bench::BenchOptions {
         deploy: match &args.deploy {
-            Some(file) => Some(load_deploy(file, &scenario, args.keys.as_deref())?),
+            Some(file) => Some(crate::hosts::load_deploy(
+                file,
+                &scenario,
+                args.keys.as_deref(),
+            )?),
             None => None,
         },
         ..opts

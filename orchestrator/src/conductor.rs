@@ -191,11 +191,10 @@ impl<E: Endpoint> Conductor<E> {
                 break;
             }
             supervise(&|| got.progress())?;
-            wait(
-                &self.endpoint,
-                self.budget.strategy(strategy, start.elapsed()),
-                slice,
-            )?;
+            let turn_strategy = self.budget.strategy(strategy, start.elapsed());
+            let turn = Instant::now();
+            wait(&self.endpoint, turn_strategy, slice)?;
+            self.budget.turn(turn_strategy, turn.elapsed());
         }
         self.budget.observe(start.elapsed());
         self.grant_after(k + 1)?;

@@ -66,19 +66,26 @@ pub fn cores_by_cut(graph: &quadswarm::CommGraph, cpus: usize) -> Vec<usize> {
 
 /// Pins process `pid` to CPU `cpu`; a failure is logged, not fatal (a measurement option).
 fn pin_process(pid: u32, cpu: usize) {
-    // SAFETY: a zeroed cpu_set_t is the empty set; sched_setaffinity gets a valid pointer to
-    // it and its size.
+    if let Err(e) = set_affinity(pid as libc::pid_t, &[cpu]) {
+        tracing::warn!(pid, cpu, "cannot pin: {e}");
+    }
+}
+
+/// Restricts process `pid` (0: this one, and every process it starts from now on) to `cpus`.
+pub fn set_affinity(pid: libc::pid_t, cpus: &[usize]) -> std::io::Result<()> {
+    // SAFETY: a zeroed cpu_set_t is the empty set; CPU_SET and sched_setaffinity get a valid
+    // pointer to it and its size.
     let ok = unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
-        libc::CPU_SET(cpu, &mut set);
-        libc::sched_setaffinity(
-            pid as libc::pid_t,
-            std::mem::size_of::<libc::cpu_set_t>(),
-            &set,
-        ) == 0
+        for &c in cpus {
+            libc::CPU_SET(c, &mut set);
+        }
+        libc::sched_setaffinity(pid, std::mem::size_of::<libc::cpu_set_t>(), &set) == 0
     };
-    if !ok {
-        tracing::warn!(pid, cpu, "cannot pin: {}", std::io::Error::last_os_error());
+    if ok {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
     }
 }
 
@@ -88,7 +95,7 @@ pub struct DeployOptions {
     pub file: PathBuf,
     pub placement: Placement,
     /// The orchestrator's credentials (`--keys`); None on loopback.
-    pub credentials: Option<quadswarm_runtime::zenoh::Credentials>,
+    pub credentials: Option<crate::hosts::Credentials>,
 }
 
 impl ProcessOptions {

@@ -8,6 +8,7 @@
 //!   killed and a link cut are detected, named and cleaned up on every host. Without the
 //!   namespaces these tests say why and pass, unless `QS_NETNS=1` (as `.ci/run` sets) makes
 //!   their absence a failure.
+#![cfg(feature = "hosts")]
 
 mod common;
 

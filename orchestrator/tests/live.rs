@@ -9,6 +9,7 @@
 //!
 //! Without `python3` or its `venv` module the viewer's checks are skipped with the reason,
 //! unless `QS_PYTHON=1` (as `.ci/run` sets) makes that a failure; the bits are compared anyway.
+#![cfg(feature = "live")]
 
 mod common;
 

@@ -12,6 +12,7 @@
 //!
 //! Without python3 the client's checks are skipped with the reason, unless `QS_PYTHON=1`
 //! (as `.ci/run` sets) makes that a failure.
+#![cfg(feature = "hosts")]
 
 mod common;
 

@@ -74,6 +74,7 @@ pub(crate) fn service_error<E: StdError + Send + Sync + 'static>(
 
 /// `e` and its sources, `: `-separated (as anyhow's `{:#}`): the errors here name their cause
 /// as a source and not again in their message, so a message is said once.
+#[cfg(feature = "hosts")]
 pub fn chain(e: &dyn std::error::Error) -> String {
     let mut s = e.to_string();
     let mut cause = e.source();

@@ -18,4 +18,5 @@ pub mod local;
 pub mod lockstep;
 pub mod transport;
 mod wait;
+#[cfg(feature = "hosts")]
 pub mod zenoh;

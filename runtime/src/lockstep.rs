@@ -199,7 +199,9 @@ impl<E: Endpoint> RoleLink<E> {
                 None => Duration::MAX,
             };
             let strategy = self.budget.strategy(self.opts.wait, start.elapsed());
+            let turn = Instant::now();
             wait(&self.endpoint, strategy, slice)?;
+            self.budget.turn(strategy, turn.elapsed());
         }
     }
 

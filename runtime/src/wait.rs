@@ -2,7 +2,7 @@
 
 use std::fmt;
 use std::str::FromStr;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// How [`Endpoint::wait`](crate::transport::Endpoint::wait) waits. Parsed from and printed as
 /// `auto`, `block`, `spin` or `spin:<duration>` (e.g. `spin:20us`; units `ns`, `us`/`µs`,
@@ -34,10 +34,20 @@ pub enum WaitStrategy {
 /// the CPU) beat sleeping at every size from 5 to 256 UAVs, while a fixed spin of 1 ms lost
 /// to sleeping from 128 UAVs on, whose inputs come after more than a millisecond: their
 /// waits spun, slept anyway and then paid the wake-up.
+///
+/// Spinning only pays while this process's CPU is free for it and for its senders. A spinning
+/// process yields the CPU between polls; beside a process that computes (a browser, a
+/// parallel job), each yield hands it a whole scheduler slice, and paper5 took 45 s instead of
+/// 4 s. So a turn of a spinning loop that took longer than [`SpinBudget::PREEMPTED`] (another
+/// task held this CPU, for a slice no role of a flying swarm computes for) makes the waits
+/// block for [`SpinBudget::BACK_OFF`]; then they spin again, and the first long turn sends
+/// them back.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SpinBudget {
     /// Running mean of the waits' lengths (ns), each capped at [`SpinBudget::MAX`].
     typical_ns: f64,
+    /// Until when the waits block because another task took this CPU.
+    blocked_until: Option<Instant>,
 }
 
 impl SpinBudget {
@@ -50,6 +60,10 @@ impl SpinBudget {
     const MARGIN: f64 = 16.0;
     /// Weight of the newest wait in the running mean.
     const WEIGHT: f64 = 1.0 / 16.0;
+    /// A turn of spinning longer than this was another task's scheduler slice.
+    pub const PREEMPTED: Duration = Duration::from_micros(1500);
+    /// How long the waits block after such a turn before they try spinning again.
+    pub const BACK_OFF: Duration = Duration::from_millis(500);
 
     /// How long a wait may spin before it blocks.
     pub fn budget(&self) -> Duration {
@@ -62,9 +76,21 @@ impl SpinBudget {
     /// block after it; any other strategy as it is.
     pub fn strategy(&self, s: WaitStrategy, waited: Duration) -> WaitStrategy {
         match s {
-            WaitStrategy::Auto if waited < self.budget() => WaitStrategy::Spin,
+            WaitStrategy::Auto if waited < self.budget() && !self.contended() => WaitStrategy::Spin,
             WaitStrategy::Auto => WaitStrategy::Block,
             s => s,
+        }
+    }
+
+    /// Whether the waits block now because another task took this CPU.
+    fn contended(&self) -> bool {
+        self.blocked_until.is_some_and(|t| Instant::now() < t)
+    }
+
+    /// A turn of a wait loop (poll, then wait with `strategy`) took `took`.
+    pub fn turn(&mut self, strategy: WaitStrategy, took: Duration) {
+        if strategy == WaitStrategy::Spin && took > Self::PREEMPTED {
+            self.blocked_until = Some(Instant::now() + Self::BACK_OFF);
         }
     }
 
@@ -181,6 +207,27 @@ mod tests {
         for s in [WaitStrategy::Block, WaitStrategy::Spin] {
             assert_eq!(b.strategy(s, 10 * SpinBudget::MAX), s);
         }
+    }
+
+    #[test]
+    fn a_spin_another_task_preempted_makes_the_waits_block_for_a_while() {
+        let mut b = SpinBudget::default();
+        let auto = WaitStrategy::Auto;
+        // Turns as short as a flying swarm's, or of blocking however long, change nothing.
+        b.turn(WaitStrategy::Spin, SpinBudget::PREEMPTED / 2);
+        b.turn(WaitStrategy::Block, 100 * MS);
+        assert_eq!(b.strategy(auto, Duration::ZERO), WaitStrategy::Spin);
+        // A turn of spinning that lasted a scheduler slice: block.
+        b.turn(WaitStrategy::Spin, 2 * SpinBudget::PREEMPTED);
+        assert_eq!(b.strategy(auto, Duration::ZERO), WaitStrategy::Block);
+        // Other strategies are still left as they are.
+        assert_eq!(
+            b.strategy(WaitStrategy::Spin, Duration::ZERO),
+            WaitStrategy::Spin
+        );
+        // Once the back-off is over, spin again.
+        b.blocked_until = Some(Instant::now() - MS);
+        assert_eq!(b.strategy(auto, Duration::ZERO), WaitStrategy::Spin);
     }
 
     #[test]
