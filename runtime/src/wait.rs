@@ -38,16 +38,18 @@ pub enum WaitStrategy {
 /// Spinning only pays while this process's CPU is free for it and for its senders. A spinning
 /// process yields the CPU between polls; beside a process that computes (a browser, a
 /// parallel job), each yield hands it a whole scheduler slice, and paper5 took 45 s instead of
-/// 4 s. So a turn of a spinning loop that took longer than [`SpinBudget::PREEMPTED`] (another
-/// task held this CPU, for a slice no role of a flying swarm computes for) makes the waits
-/// block for [`SpinBudget::BACK_OFF`]; then they spin again, and the first long turn sends
-/// them back.
+/// 4 s. So when [`SpinBudget::CONTENDED`] of the last eight turns of spinning each took longer
+/// than [`SpinBudget::PREEMPTED`] (another task held this CPU, for slices no role of a flying
+/// swarm computes for; one such turn now and then is the swarm's own), the waits block for
+/// [`SpinBudget::BACK_OFF`]; then they spin again, and the next long turns send them back.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct SpinBudget {
     /// Running mean of the waits' lengths (ns), each capped at [`SpinBudget::MAX`].
     typical_ns: f64,
     /// Until when the waits block because another task took this CPU.
     blocked_until: Option<Instant>,
+    /// The last eight turns of spinning, newest in the lowest bit: 1 if it was long.
+    long_turns: u8,
 }
 
 impl SpinBudget {
@@ -61,9 +63,11 @@ impl SpinBudget {
     /// Weight of the newest wait in the running mean.
     const WEIGHT: f64 = 1.0 / 16.0;
     /// A turn of spinning longer than this was another task's scheduler slice.
-    pub const PREEMPTED: Duration = Duration::from_micros(1500);
+    pub const PREEMPTED: Duration = Duration::from_millis(1);
+    /// This many long turns of the last eight mean another task wants this CPU.
+    pub const CONTENDED: u32 = 3;
     /// How long the waits block after such a turn before they try spinning again.
-    pub const BACK_OFF: Duration = Duration::from_millis(500);
+    pub const BACK_OFF: Duration = Duration::from_secs(2);
 
     /// How long a wait may spin before it blocks.
     pub fn budget(&self) -> Duration {
@@ -89,8 +93,13 @@ impl SpinBudget {
 
     /// A turn of a wait loop (poll, then wait with `strategy`) took `took`.
     pub fn turn(&mut self, strategy: WaitStrategy, took: Duration) {
-        if strategy == WaitStrategy::Spin && took > Self::PREEMPTED {
+        if strategy != WaitStrategy::Spin {
+            return;
+        }
+        self.long_turns = (self.long_turns << 1) | u8::from(took > Self::PREEMPTED);
+        if self.long_turns.count_ones() >= Self::CONTENDED {
             self.blocked_until = Some(Instant::now() + Self::BACK_OFF);
+            self.long_turns = 0;
         }
     }
 
@@ -217,8 +226,14 @@ mod tests {
         b.turn(WaitStrategy::Spin, SpinBudget::PREEMPTED / 2);
         b.turn(WaitStrategy::Block, 100 * MS);
         assert_eq!(b.strategy(auto, Duration::ZERO), WaitStrategy::Spin);
-        // A turn of spinning that lasted a scheduler slice: block.
+        // One turn of spinning that lasted a scheduler slice is the swarm's own; a few of
+        // the last eight are another task's: block.
         b.turn(WaitStrategy::Spin, 2 * SpinBudget::PREEMPTED);
+        assert_eq!(b.strategy(auto, Duration::ZERO), WaitStrategy::Spin);
+        for _ in 1..SpinBudget::CONTENDED {
+            b.turn(WaitStrategy::Spin, SpinBudget::PREEMPTED / 4);
+            b.turn(WaitStrategy::Spin, 2 * SpinBudget::PREEMPTED);
+        }
         assert_eq!(b.strategy(auto, Duration::ZERO), WaitStrategy::Block);
         // Other strategies are still left as they are.
         assert_eq!(
