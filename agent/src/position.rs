@@ -323,40 +323,11 @@ impl FormationController {
         out.u = self.limit(u_raw);
         // The observers below see the command the vehicle flies, so that they do not take an
         // avoidance manoeuvre for a disturbance to cancel.
-        // The swarm's common acceleration, the leader's (as seen, or as estimated), is the part
-        // of every vehicle's command that brings no two closer: the layer shares out the rest.
-        if let (Some(layer), Some(traffic)) = (self.safety.as_mut(), inp.traffic) {
-            let common = match inp.leader {
-                Some(r) => SlotMotion {
-                    velocity: r.n_dot,
-                    acceleration: r.n_ddot,
-                },
-                None => match (&self.leader_motion, &self.leader_velocity) {
-                    (Some(o), _) => SlotMotion {
-                        velocity: o.velocity,
-                        acceleration: o.acceleration,
-                    },
-                    (None, Some(est)) => SlotMotion {
-                        velocity: est.each_ref().map(|e| e.value),
-                        acceleration: [0.0; 3],
-                    },
-                    (None, None) => SlotMotion::default(),
-                },
-            };
-            // What the layer acts on is the vehicle's motion beyond its own slot's, `n + F_i`:
-            // a rotating formation moves and turns its slots apart from the leader, and two
-            // vehicles in their slots are not closing. (Less the law's estimates of drag and
-            // disturbance, `u` would be the acceleration flown, `v' = u + Theta v + w_v` (2);
-            // but in a transient the disturbance observer takes the attitude loop's lag for a
-            // disturbance of up to 3 m/s^2, and with it the layer let 7 of 40 swarms collide
-            // on the tuning seed against 2.)
-            let mut common = common;
-            for l in 0..3 {
-                common.velocity[l] += inp.formation.f_dot[l];
-                common.acceleration[l] += inp.formation.f_ddot[l];
-            }
+        if let (Some(slot), Some(traffic)) = (self.slot_motion(inp), inp.traffic)
+            && let Some(layer) = self.safety.as_mut()
+        {
             let law = out.u;
-            out.u = layer.filter(out.u, inp.v, common, traffic);
+            out.u = layer.filter(out.u, inp.v, slot, traffic);
             // While the layer overrides the law, the errors it leaves are the layer's, not an
             // uncertainty to adapt to: the robust gains and `Thetahat` hold (conditional
             // integration), or they wind up in every avoidance and chatter long after.
@@ -393,6 +364,39 @@ impl FormationController {
             }
         }
         out
+    }
+
+    /// The motion of the vehicle's slot `n + F_i` (the leader's as seen, or as estimated, plus
+    /// the formation's), which the safety layer leaves to the law; `None` without the layer.
+    /// Two vehicles flying their slots are not closing, and a rotating formation moves and turns
+    /// its slots apart from the leader. (Less the law's estimates of drag and disturbance, `u`
+    /// would be the acceleration flown, `v' = u + Theta v + w_v` (2); but in a transient the
+    /// disturbance observer takes the attitude loop's lag for a disturbance of up to 3 m/s^2,
+    /// and with it the layer let 7 of 40 swarms collide on the tuning seed against 2.)
+    fn slot_motion(&self, inp: &PositionInputs<'_>) -> Option<SlotMotion> {
+        self.safety.as_ref()?;
+        let leader = match inp.leader {
+            Some(r) => SlotMotion {
+                velocity: r.n_dot,
+                acceleration: r.n_ddot,
+            },
+            None => match (&self.leader_motion, &self.leader_velocity) {
+                (Some(o), _) => SlotMotion {
+                    velocity: o.velocity,
+                    acceleration: o.acceleration,
+                },
+                (None, Some(est)) => SlotMotion {
+                    velocity: est.each_ref().map(|e| e.value),
+                    acceleration: [0.0; 3],
+                },
+                (None, None) => SlotMotion::default(),
+            },
+        };
+        let f = &inp.formation;
+        Some(SlotMotion {
+            velocity: std::array::from_fn(|l| leader.velocity[l] + f.f_dot[l]),
+            acceleration: std::array::from_fn(|l| leader.acceleration[l] + f.f_ddot[l]),
+        })
     }
 
     /// The command-limit remedies, in the order: per-axis clip, minimum thrust, tilt.
