@@ -21,25 +21,42 @@ pub unsafe trait Message: Copy + Debug + Send + Sync + 'static {
     /// The name of the type across processes (a backend checks it when two processes open
     /// the same topic).
     const TYPE_NAME: &'static str;
+
+    /// The tick the message belongs to, if it belongs to one (a transport wakes a reader
+    /// once the last message of a tick it waits for has come).
+    fn tick_of(&self) -> Option<u64> {
+        None
+    }
 }
 
-/// Implements [`Message`] for plain-data message types, named `quadswarm::<Type>`.
+/// Implements [`Message`] for plain-data message types, named `quadswarm::<Type>`; those
+/// after `ticked:` belong to one tick, their field `tick`.
 macro_rules! message {
-    ($($t:ident),*) => { $(
-        // SAFETY: each is `#[repr(C)]` with only integer, float and array fields (below).
-        unsafe impl Message for $t {
-            const TYPE_NAME: &'static str = concat!("quadswarm::", stringify!($t));
-        }
-    )* };
+    ($($t:ident),* ; ticked: $($u:ident),*) => {
+        $(
+            // SAFETY: each is `#[repr(C)]` with only integer, float and array fields (below).
+            unsafe impl Message for $t {
+                const TYPE_NAME: &'static str = concat!("quadswarm::", stringify!($t));
+            }
+        )*
+        $(
+            // SAFETY: as above.
+            unsafe impl Message for $u {
+                const TYPE_NAME: &'static str = concat!("quadswarm::", stringify!($u));
+                fn tick_of(&self) -> Option<u64> {
+                    Some(self.tick)
+                }
+            }
+        )*
+    };
 }
 message!(
-    PlantState,
+    Ready;
+    ticked: PlantState,
     Reference,
     SharedData,
     Command,
     ControllerTelemetry,
-    RunControl,
-    Ready,
     Traffic
 );
 
@@ -218,6 +235,20 @@ pub struct RunControl {
     pub tick_limit: u64,
     pub stop: u32,
     pub _pad: u32,
+}
+
+// SAFETY: `#[repr(C)]` with only integer fields.
+unsafe impl Message for RunControl {
+    const TYPE_NAME: &'static str = "quadswarm::RunControl";
+
+    /// A grant belongs to the last tick it allows; a stop to none, so it wakes every reader
+    /// whatever it waits for.
+    fn tick_of(&self) -> Option<u64> {
+        match self.stop {
+            0 => self.tick_limit.checked_sub(1),
+            _ => None,
+        }
+    }
 }
 
 /// A process announces that all its ports exist (the start-up barrier).

@@ -229,6 +229,20 @@ impl Topic {
     }
 }
 
+/// The groups of inputs a role waits for together within a tick, in this order
+/// ([`Wiring::awaited`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputGroup {
+    /// What a role needs before it sends anything of the tick: the agent's own state, the
+    /// reference and its traffic; the plant's command; the leader's states of the tick before.
+    Own = 0,
+    /// The agent's neighbours' shared data, which each sends once its own inputs came.
+    Neighbours = 1,
+    /// The orchestrator's grant of the tick (the lockstep bound): a role that waits for
+    /// something else is not woken by grants, only by a stop.
+    Grant = 2,
+}
+
 /// The wiring of a run over one graph.
 #[derive(Debug, Clone, Copy)]
 pub struct Wiring<'g> {
@@ -337,6 +351,33 @@ impl<'g> Wiring<'g> {
         }
     }
 
+    /// What role `reader` waits for within a tick, in the groups it waits for together, indexed
+    /// by [`InputGroup`]: the agent first its own state, the reference (iff
+    /// `d_i > 0`) and its traffic, then its neighbours' shared data (which they send once their
+    /// own state came); the plant its command; the leader, with traffic, every state of the
+    /// tick before; every role the grants. A group's messages all carry the same tick, and a backend may wake the
+    /// reader only once the last of them has come (`Endpoint::expect`).
+    pub fn awaited(&self, reader: ProcessId) -> Vec<Vec<Topic>> {
+        let (own, neighbours) = match reader {
+            ProcessId::Agent(i) => {
+                let mut own = vec![Topic::State(i)];
+                if self.sees_leader(i) {
+                    own.push(Topic::Reference);
+                }
+                if self.has_traffic() {
+                    own.push(Topic::Traffic(i));
+                }
+                (own, self.neighbours(i).map(Topic::Shared).collect())
+            }
+            ProcessId::Plant(i) => (vec![Topic::Command(i)], vec![]),
+            ProcessId::Leader if self.has_traffic() => {
+                ((1..=self.uavs()).map(Topic::State).collect(), vec![])
+            }
+            ProcessId::Leader => (vec![], vec![]),
+        };
+        vec![own, neighbours, vec![Topic::Control]]
+    }
+
     /// Who reads `topic`: everyone it wakes, and the orchestrator, which reads every topic but
     /// its own and the traffic (a function of the states it reads).
     pub fn readers(&self, topic: Topic) -> Vec<Node> {
@@ -406,6 +447,34 @@ mod tests {
         assert_eq!(w.readers(Topic::Reference), [agent(1), Node::Orchestrator]);
         assert_eq!(w.readers(Topic::Control).len(), 7, "all 2N + 1 roles");
         assert!(w.readers(Topic::Telemetry(3)) == [Node::Orchestrator]);
+    }
+
+    #[test]
+    fn a_role_awaits_only_topics_that_wake_it_each_once() {
+        let g = path3();
+        let w = Wiring::new(&g);
+        for p in ProcessId::all(3) {
+            let awaited: Vec<Topic> = w.awaited(p).concat();
+            for t in &awaited {
+                assert!(w.wakes(*t).contains(&Node::Role(p)), "{p} awaits {t}");
+            }
+            let distinct: BTreeSet<String> = awaited.iter().map(Topic::to_string).collect();
+            assert_eq!(distinct.len(), awaited.len(), "{p}");
+        }
+        assert_eq!(
+            w.awaited(ProcessId::Agent(1)),
+            [
+                vec![Topic::State(1), Topic::Reference],
+                vec![Topic::Shared(2)],
+                vec![Topic::Control]
+            ]
+        );
+        assert_eq!(
+            w.awaited(ProcessId::Agent(2))[InputGroup::Neighbours as usize],
+            [Topic::Shared(1), Topic::Shared(3)]
+        );
+        let leader = w.awaited(ProcessId::Leader);
+        assert!(leader[InputGroup::Own as usize].is_empty(), "no traffic");
     }
 
     #[test]

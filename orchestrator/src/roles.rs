@@ -97,6 +97,7 @@ fn load(args: &RoleArgs, uav: Option<usize>) -> Result<Scenario, RoleSetupError>
 /// The process of role `id`: joins run `--run-id` over shared memory and runs the role until
 /// the run ends or the orchestrator stops it.
 pub fn run_process(args: &RoleArgs, id: ProcessId) -> Result<()> {
+    name_process(id);
     let scenario = load(args, id.uav())?;
     let ns = RunNamespace::new(args.run_id.clone())?;
     let transport = match (&args.deploy, &args.host) {
@@ -113,6 +114,20 @@ pub fn run_process(args: &RoleArgs, id: ProcessId) -> Result<()> {
         .endpoint(Node::Role(id))
         .with_context(|| format!("{id}: connecting to the run"))?;
     run_on(endpoint, id, &scenario, args.options())
+}
+
+/// Names this process after its role (`agent-3`), as `top`, `ps -o comm` and `perf report
+/// --sort comm` show it; every role is otherwise `quadswarm`. The kernel keeps 15 bytes:
+/// `agent-1000` fits.
+fn name_process(id: ProcessId) {
+    let Ok(name) = std::ffi::CString::new(id.to_string()) else {
+        return;
+    };
+    // SAFETY: PR_SET_NAME reads a NUL-terminated string of which it keeps 15 bytes; `name`
+    // outlives the call.
+    unsafe {
+        libc::prctl(libc::PR_SET_NAME, name.as_ptr() as libc::c_ulong, 0, 0, 0);
+    }
 }
 
 /// Wires role `id` on `endpoint` and runs it: the same code in a process and in a thread.

@@ -163,6 +163,12 @@ pub fn enable() {
     RECORDER.with(|r| *r.borrow_mut() = Some(HopLatencies::default()));
 }
 
+/// Whether this thread records (then its sends are stamped: the roles of a run record
+/// together or not at all).
+pub fn enabled() -> bool {
+    RECORDER.with(|r| r.borrow().is_some())
+}
+
 /// Records one received message, if this thread records.
 pub fn record(hop: Option<Hop>, sent_ns: u64) {
     let Some(hop) = hop else { return };

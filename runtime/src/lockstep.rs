@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use quadswarm::fault::{Fault, FaultKind};
 use quadswarm::messages::{Message, Ready, RunControl, Stamped};
-use quadswarm::wiring::{Port, ProcessId, Topic};
+use quadswarm::wiring::{InputGroup, Port, ProcessId, Topic};
 
 use crate::latency::{self, Hop};
 use crate::transport::SpinBudget;
@@ -53,9 +53,12 @@ impl<E: Endpoint, T: Message + Stamped> Outbox<E, T> {
         self.send_waking(value, true)
     }
 
-    /// Sends `value`, stamped now, waking its readers only if `wake`.
+    /// Sends `value`, stamped now if this thread records hop latencies (a clock read per
+    /// message otherwise spent for nothing), waking its readers only if `wake`.
     pub fn send_waking(&self, mut value: T, wake: bool) -> Result<usize, TransportError> {
-        value.set_sent_ns(latency::now_ns());
+        if latency::enabled() {
+            value.set_sent_ns(latency::now_ns());
+        }
         if wake {
             self.publisher.send(value)
         } else {
@@ -158,30 +161,64 @@ impl<E: Endpoint> RoleLink<E> {
         Ok(())
     }
 
-    fn drain_control(&mut self) -> Result<(), LockstepError> {
+    /// Takes the orchestrator's queued grants; whether there were any.
+    fn drain_control(&mut self) -> Result<bool, LockstepError> {
+        let mut any = false;
         while let Some(c) = self.control.try_recv()? {
             self.granted = self.granted.max(c.tick_limit);
             self.stopped |= c.stop != 0;
+            any = true;
         }
-        Ok(())
+        Ok(any)
     }
 
     /// Waits until `poll` yields a value; `None` if the orchestrator stopped the run.
-    /// `what` names the awaited input for the watchdog's message.
+    /// `what` names the awaited input for the watchdog's message. Every message for this
+    /// process wakes it: for its inputs of a tick, [`wait_for_inputs`](Self::wait_for_inputs).
     pub fn wait_for<T>(
         &mut self,
         what: impl Fn() -> String,
+        poll: impl FnMut(&Self) -> Result<Option<T>, LockstepError>,
+    ) -> Result<Option<T>, LockstepError> {
+        self.wait_until(None, what, poll)
+    }
+
+    /// [`wait_for`](Self::wait_for) an input of `group` of tick `tick` (the wiring's
+    /// `Wiring::awaited`): a sleeping wait is woken once the whole group has come, and not by
+    /// each of its messages.
+    pub fn wait_for_inputs<T>(
+        &mut self,
+        tick: u64,
+        group: InputGroup,
+        what: impl Fn() -> String,
+        poll: impl FnMut(&Self) -> Result<Option<T>, LockstepError>,
+    ) -> Result<Option<T>, LockstepError> {
+        self.wait_until(Some((tick, group)), what, poll)
+    }
+
+    fn wait_until<T>(
+        &mut self,
+        inputs: Option<(u64, InputGroup)>,
+        what: impl Fn() -> String,
         mut poll: impl FnMut(&Self) -> Result<Option<T>, LockstepError>,
     ) -> Result<Option<T>, LockstepError> {
-        let start = Instant::now();
+        // The input first: it has usually come, and then neither the grants (a receive) nor
+        // the clock (a system call on some machines) are looked at. A stop takes effect at the
+        // first input that has not come, or when the grants run out.
+        let mut start = None;
         loop {
-            self.drain_control()?;
+            if let Some(x) = poll(self)? {
+                self.budget
+                    .observe(start.map_or(Duration::ZERO, |s: Instant| s.elapsed()));
+                return Ok(Some(x));
+            }
+            let start = *start.get_or_insert_with(Instant::now);
+            // A grant that came since the poll may be what it waits for: poll again.
+            if self.drain_control()? && !self.stopped {
+                continue;
+            }
             if self.stopped {
                 return Ok(None);
-            }
-            if let Some(x) = poll(self)? {
-                self.budget.observe(start.elapsed());
-                return Ok(Some(x));
             }
             if let Some(limit) = self.opts.watchdog
                 && start.elapsed() > limit
@@ -199,9 +236,20 @@ impl<E: Endpoint> RoleLink<E> {
                 None => Duration::MAX,
             };
             let strategy = self.budget.strategy(self.opts.wait, start.elapsed());
-            let turn = Instant::now();
-            wait(&self.endpoint, strategy, slice)?;
-            self.budget.turn(strategy, turn.elapsed());
+            if strategy != WaitStrategy::Spin
+                && let Some((tick, group)) = inputs
+                && !self.endpoint.expect(tick, group)
+            {
+                // Everything came between the poll and now: poll again.
+                continue;
+            }
+            if strategy == WaitStrategy::Spin {
+                let turn = Instant::now();
+                wait(&self.endpoint, strategy, slice)?;
+                self.budget.turn(strategy, turn.elapsed());
+            } else {
+                wait(&self.endpoint, strategy, slice)?;
+            }
         }
     }
 
@@ -245,7 +293,9 @@ impl<E: Endpoint> RoleLink<E> {
     /// Waits until the orchestrator allows tick `k`; false if it stopped the run.
     pub fn wait_for_grant(&mut self, k: u64) -> Result<bool, LockstepError> {
         Ok(self
-            .wait_for(
+            .wait_for_inputs(
+                k,
+                InputGroup::Grant,
                 || format!("the orchestrator's grant of tick {k}"),
                 |link| Ok((link.granted > k).then_some(())),
             )?

@@ -34,7 +34,7 @@
 use std::time::Duration;
 
 use quadswarm::messages::Message;
-use quadswarm::wiring::{Node, Port};
+use quadswarm::wiring::{InputGroup, Node, Port};
 
 pub use crate::error::{BackendError, Result, TransportError};
 pub use crate::wait::{ParseWaitStrategyError, SpinBudget, WaitOutcome, WaitStrategy};
@@ -68,6 +68,14 @@ pub trait Endpoint {
     /// waits for ever), as `strategy` says. Drain every subscriber afterwards, whatever the
     /// outcome.
     fn wait(&self, strategy: WaitStrategy, timeout: Duration) -> Result<WaitOutcome>;
+
+    /// Before a [`wait`](Self::wait) for the inputs of `group` of tick `tick` (the wiring's
+    /// `Wiring::awaited`): asks to be woken once the last of them has come rather than by
+    /// each; false if they all have already (then the wait would sleep for nothing). A backend
+    /// without the means wakes on every send and returns true.
+    fn expect(&self, _tick: u64, _group: InputGroup) -> bool {
+        true
+    }
 }
 
 /// The sending side of one topic.

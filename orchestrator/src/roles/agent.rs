@@ -6,7 +6,7 @@ use quadswarm::lockstep;
 use quadswarm::messages::{
     Command, ControllerTelemetry, PlantState, Reference, SharedData, Traffic,
 };
-use quadswarm::wiring::{ProcessId, Topic, Wiring};
+use quadswarm::wiring::{InputGroup, ProcessId, Topic, Wiring};
 use quadswarm_agent::{Agent, AgentConfig, AgentInputs};
 use quadswarm_runtime::lockstep::{Flow, Outbox, RoleLink, RoleStep, TickInlet};
 use quadswarm_runtime::transport::Endpoint;
@@ -77,7 +77,9 @@ impl<E: Endpoint> AgentRole<E> {
     ) -> Result<Option<Vec<SharedData>>> {
         let got = std::cell::RefCell::new(&mut self.got);
         let (ids, inlets) = (&self.neighbour_ids, &mut self.neighbours);
-        Ok(link.wait_for(
+        Ok(link.wait_for_inputs(
+            k,
+            InputGroup::Neighbours,
             || {
                 let got = got.borrow();
                 let missing: Vec<String> = got
@@ -111,19 +113,35 @@ impl<E: Endpoint> RoleStep<E> for AgentRole<E> {
             self.agent.inject_nan();
         }
         let (plant, state) = (self.plant, &mut self.state);
-        let Some(own) = link.wait_for(|| format!("state {k} from {plant}"), |_| state.take(k))?
+        // Own state, reference and traffic are one group: a sleeping wait ends when all came.
+        let Some(own) = link.wait_for_inputs(
+            k,
+            InputGroup::Own,
+            || format!("state {k} from {plant}"),
+            |_| state.take(k),
+        )?
         else {
             return Ok(Flow::Stopped);
         };
         let leader = match self.reference.as_mut() {
-            Some(r) => match link.wait_for(|| format!("reference {k}"), |_| r.take(k))? {
+            Some(r) => match link.wait_for_inputs(
+                k,
+                InputGroup::Own,
+                || format!("reference {k}"),
+                |_| r.take(k),
+            )? {
                 Some(x) => Some(x),
                 None => return Ok(Flow::Stopped),
             },
             None => None,
         };
         let traffic = match self.traffic.as_mut() {
-            Some(r) => match link.wait_for(|| format!("traffic {k} from leader"), |_| r.take(k))? {
+            Some(r) => match link.wait_for_inputs(
+                k,
+                InputGroup::Own,
+                || format!("traffic {k} from leader"),
+                |_| r.take(k),
+            )? {
                 Some(x) => Some(x),
                 None => return Ok(Flow::Stopped),
             },

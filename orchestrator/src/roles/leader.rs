@@ -6,7 +6,7 @@ use anyhow::Result;
 use quadswarm::Scenario;
 use quadswarm::messages::{PlantState, Reference, Traffic};
 use quadswarm::safety::TrafficRadar;
-use quadswarm::wiring::{ProcessId, Topic};
+use quadswarm::wiring::{InputGroup, ProcessId, Topic};
 use quadswarm_leader::VirtualLeader;
 use quadswarm_runtime::lockstep::{Flow, Outbox, RoleLink, RoleStep, TickInlet};
 use quadswarm_runtime::transport::Endpoint;
@@ -71,7 +71,9 @@ impl<E: Endpoint> TrafficStation<E> {
             self.got.iter_mut().for_each(|g| *g = None);
             let got = std::cell::RefCell::new(&mut self.got);
             let inlets = &mut self.states;
-            let all = link.wait_for(
+            let all = link.wait_for_inputs(
+                prev,
+                InputGroup::Own,
                 || {
                     let missing: Vec<String> = got
                         .borrow()

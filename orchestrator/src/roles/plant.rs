@@ -3,7 +3,7 @@
 use anyhow::Result;
 use quadswarm::Scenario;
 use quadswarm::messages::{Command, PlantState};
-use quadswarm::wiring::{ProcessId, Topic};
+use quadswarm::wiring::{InputGroup, ProcessId, Topic};
 use quadswarm_plant::QuadrotorPlant;
 use quadswarm_runtime::lockstep::{Flow, Outbox, RoleLink, RoleStep, TickInlet};
 use quadswarm_runtime::transport::Endpoint;
@@ -50,8 +50,12 @@ impl<E: Endpoint> RoleStep<E> for PlantRole<'_, E> {
     fn tick(&mut self, link: &mut RoleLink<E>, k: u64) -> Result<Flow> {
         let agent = self.agent;
         let command = &mut self.command;
-        let Some(cmd) =
-            link.wait_for(|| format!("command {k} from {agent}"), |_| command.take(k))?
+        let Some(cmd) = link.wait_for_inputs(
+            k,
+            InputGroup::Own,
+            || format!("command {k} from {agent}"),
+            |_| command.take(k),
+        )?
         else {
             return Ok(Flow::Stopped);
         };

@@ -19,6 +19,7 @@ use iceoryx2::prelude::{
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 use quadswarm::messages::Message;
 
+use super::doorbell::Doorbell;
 use super::namespace::RunNamespace;
 use super::sizing::{PortLimits, RunLimits, ServiceSizing};
 use crate::error::{Result, TransportError, service_error};
@@ -49,6 +50,11 @@ const FOREVER: Duration = Duration::from_secs(i16::MAX as u64);
 /// timeout is rounded up to this.
 const MIN_TIMEOUT: Duration = Duration::from_micros(1);
 
+/// The doorbell file of process `process` in the run's root directory (doorbell.rs).
+fn doorbell_path(ns: &RunNamespace, process: &str) -> std::path::PathBuf {
+    ns.root_path().join(format!("bell-{process}"))
+}
+
 /// The name of the inbox (event service) of process `process`.
 fn inbox_name(process: &str) -> String {
     format!("wake/{process}")
@@ -59,7 +65,9 @@ fn inbox_name(process: &str) -> String {
 ///
 /// Senders write into shared memory ([`Outlet::send`]) and then notify the inbox of every
 /// receiver; a receiver sleeps in [`Endpoint::wait`] on its inbox and, after every wake-up,
-/// drains all its [`Inlet`]s. One inbox per process (a semaphore event, service.rs), waited
+/// drains all its [`Inlet`]s. A receiver with a doorbell (a role: [`RunLimits::doorbells`])
+/// says what it sleeps for ([`Endpoint::expect`]), and its inputs' senders notify it only when
+/// the last of those has come (doorbell.rs). One inbox per process (a semaphore event, service.rs), waited
 /// on with the listener's own blocking wait, a finite wait ended by the endpoint's timer
 /// (timer.rs): iceoryx2 0.10's WaitSet can lose wake-ups and is not used.
 ///
@@ -71,6 +79,10 @@ pub struct Endpoint {
     // Ports first: fields drop in declaration order.
     listener: Listener<Svc>,
     notifiers: RefCell<HashMap<String, Rc<Wake>>>,
+    /// This process's own doorbell, if it has one.
+    bell: Option<Rc<Doorbell>>,
+    /// The doorbells of the receivers this process's outlets ring.
+    bells: RefCell<HashMap<String, Rc<Doorbell>>>,
     _inbox: event::PortFactory<Svc>,
     node: Node<Svc>,
     /// Started by the first finite wait (timer.rs).
@@ -158,9 +170,20 @@ impl Endpoint {
             })?;
             Ok((service, listener))
         })?;
+        let bell = match limits.doorbell_groups(process_name) {
+            Some(sizes) => Some(Rc::new(open_doorbell(
+                ns,
+                process_name,
+                process_name,
+                &sizes,
+            )?)),
+            None => None,
+        };
         Ok(Self {
             listener,
             notifiers: RefCell::new(HashMap::new()),
+            bell,
+            bells: RefCell::new(HashMap::new()),
             _inbox: inbox_service,
             node,
             timer: std::cell::OnceCell::new(),
@@ -207,15 +230,25 @@ impl Endpoint {
             Ok((factory, publisher))
         })?;
         let mut targets: Vec<Rc<Wake>> = Vec::with_capacity(wake.len());
+        let mut rings = Vec::new();
         for receiver in wake {
             let w = self.wake_for(receiver)?;
-            if !targets.iter().any(|t| Rc::ptr_eq(t, &w)) {
+            if let Some((slot, group)) = self.limits.doorbell_slot(receiver, service) {
+                let bell = self.doorbell_of(receiver)?;
+                rings.push(Ring {
+                    bell,
+                    slot,
+                    group,
+                    wake: w,
+                });
+            } else if !targets.iter().any(|t| Rc::ptr_eq(t, &w)) {
                 targets.push(w);
             }
         }
         Ok(Outlet {
             publisher,
             wake: targets,
+            rings,
             factory,
             process: self.name.clone(),
             service: service.to_owned(),
@@ -234,12 +267,25 @@ impl Endpoint {
                 .map_err(|e| service_error(&self.name, service, "create subscriber", e))?;
             Ok((factory, subscriber))
         })?;
+        let bell = match (&self.bell, self.limits.doorbell_slot(&self.name, service)) {
+            (Some(b), Some((slot, _))) => Some((Rc::clone(b), slot)),
+            _ => None,
+        };
         Ok(Inlet {
             subscriber,
+            bell,
             factory,
             process: self.name.clone(),
             service: service.to_owned(),
         })
+    }
+
+    /// Asks the senders of group `group` of this process's awaited inputs (its doorbell) to
+    /// notify its inbox once the last of them of tick `tick` has come, and no earlier; false
+    /// if they all have already (then do not wait). Without a doorbell: true, every send
+    /// notifies.
+    pub fn expect(&self, tick: u64, group: usize) -> bool {
+        self.bell.as_ref().is_none_or(|b| b.expect(tick, group))
     }
 
     /// Waits for a notification of this process's inbox, at most `timeout` (a timeout of
@@ -429,6 +475,18 @@ impl Endpoint {
         Ok(w)
     }
 
+    fn doorbell_of(&self, receiver: &str) -> Result<Rc<Doorbell>> {
+        if let Some(b) = self.bells.borrow().get(receiver) {
+            return Ok(Rc::clone(b));
+        }
+        let sizes = self.limits.doorbell_groups(receiver).unwrap_or_default();
+        let b = Rc::new(open_doorbell(&self.ns, &self.name, receiver, &sizes)?);
+        self.bells
+            .borrow_mut()
+            .insert(receiver.to_owned(), Rc::clone(&b));
+        Ok(b)
+    }
+
     fn service_name(&self, service: &str) -> Result<ServiceName> {
         ServiceName::new(service).map_err(|e| TransportError::InvalidName {
             process: self.name.clone(),
@@ -462,6 +520,19 @@ fn after_dead_processes<T>(node: &Node<Svc>, mut open: impl FnMut() -> Result<T>
             open()
         }
     }
+}
+
+/// Maps the doorbell of process `owner` (from process `process`).
+fn open_doorbell(
+    ns: &RunNamespace,
+    process: &str,
+    owner: &str,
+    sizes: &[usize],
+) -> Result<Doorbell> {
+    let path = doorbell_path(ns, owner);
+    std::fs::create_dir_all(ns.root_path())
+        .and_then(|()| Doorbell::open(&path, sizes))
+        .map_err(|e| service_error(process, &path.display().to_string(), "map doorbell", e))
 }
 
 /// Opens the inbox of process `owner` (from process `process`).
@@ -503,10 +574,22 @@ fn open_event(
 /// Sending side of one pub-sub service, plus the inboxes to wake after each send.
 pub struct Outlet<T: Message> {
     publisher: Publisher<Svc, Wire<T>, ()>,
+    /// The inboxes every send notifies.
     wake: Vec<Rc<Wake>>,
+    /// The doorbells every send rings (those receivers await the samples in a group).
+    rings: Vec<Ring>,
     factory: publish_subscribe::PortFactory<Svc, Wire<T>, ()>,
     process: String,
     service: String,
+}
+
+/// One receiver's doorbell as an outlet rings it: the outlet's slot and group there, and the
+/// receiver's inbox to notify when a sample completes the group it sleeps for.
+struct Ring {
+    bell: Rc<Doorbell>,
+    slot: usize,
+    group: usize,
+    wake: Rc<Wake>,
 }
 
 impl<T: Message> Debug for Outlet<T> {
@@ -524,7 +607,8 @@ impl<T: Message> Debug for Outlet<T> {
 
 impl<T: Message> Outlet<T> {
     /// Copies `value` into shared memory, delivers it to every subscriber, then notifies every
-    /// inbox named at creation. Returns the number of subscribers it was delivered to.
+    /// inbox named at creation (for a receiver with a doorbell: if `value` completed what it
+    /// sleeps for). Returns the number of subscribers it was delivered to.
     ///
     /// Fails with [`TransportError::BufferFull`] if a subscriber's buffer was full (the others
     /// got the sample and every inbox was still notified).
@@ -538,15 +622,28 @@ impl<T: Message> Outlet<T> {
         sent
     }
 
-    /// [`send`](Self::send) without waking anyone: for readers a later send wakes.
+    /// [`send`](Self::send) without notifying the inboxes: for readers a later send wakes.
+    /// The doorbells are still rung: a receiver that sleeps for this sample wakes.
     pub fn deliver(&self, value: T) -> Result<usize> {
-        self.publisher.send_copy(Wire(value)).map_err(|e| match e {
+        let sent = self.publisher.send_copy(Wire(value)).map_err(|e| match e {
             SendError::UnableToDeliver => TransportError::BufferFull {
                 process: self.process.clone(),
                 service: self.service.clone(),
             },
             e => service_error(&self.process, &self.service, "send", e),
-        })
+        });
+        for r in &self.rings {
+            let complete = value
+                .tick_of()
+                .is_none_or(|k| r.bell.ring(r.slot, r.group, k));
+            if complete {
+                r.wake
+                    .notifier
+                    .notify()
+                    .map_err(|e| service_error(&self.process, &r.wake.inbox, "notify", e))?;
+            }
+        }
+        sent
     }
 
     /// Subscribers currently attached to the service (in any process).
@@ -563,6 +660,8 @@ impl<T: Message> Outlet<T> {
 /// Receiving side of one pub-sub service.
 pub struct Inlet<T: Message> {
     subscriber: Subscriber<Svc, Wire<T>, ()>,
+    /// This process's doorbell and the inlet's slot there, if the process awaits it.
+    bell: Option<(Rc<Doorbell>, usize)>,
     factory: publish_subscribe::PortFactory<Svc, Wire<T>, ()>,
     process: String,
     service: String,
@@ -582,7 +681,13 @@ impl<T: Message> Inlet<T> {
     /// one publisher arrive in order; across publishers the order is not defined.
     pub fn try_recv(&self) -> Result<Option<T>> {
         match self.subscriber.receive() {
-            Ok(Some(sample)) => Ok(Some(sample.payload().0)),
+            Ok(Some(sample)) => {
+                let value = sample.payload().0;
+                if let (Some((bell, slot)), Some(k)) = (&self.bell, value.tick_of()) {
+                    bell.took(*slot, k);
+                }
+                Ok(Some(value))
+            }
             Ok(None) => Ok(None),
             Err(e) => Err(service_error(&self.process, &self.service, "receive", e)),
         }

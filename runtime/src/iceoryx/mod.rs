@@ -15,6 +15,7 @@
 //! * [`IceoryxTransport`] / [`IceoryxEndpoint`]: the seam on top: service names are the
 //!   topics' names, and whom a send wakes comes from the wiring, never from the caller.
 
+mod doorbell;
 mod endpoint;
 mod namespace;
 pub mod pingpong;
@@ -30,7 +31,7 @@ use quadswarm::CommGraph;
 use quadswarm::deploy::Placement;
 use quadswarm::lockstep::QUEUE_DEPTH;
 use quadswarm::messages::Message;
-use quadswarm::wiring::{Node, Port, ProcessId, Topic, Wiring};
+use quadswarm::wiring::{InputGroup, Node, Port, ProcessId, Topic, Wiring};
 
 pub use endpoint::{Endpoint, Inlet, Outlet};
 pub use service::SemaphoreIpc;
@@ -142,6 +143,10 @@ impl transport::Endpoint for IceoryxEndpoint {
     fn wait(&self, strategy: WaitStrategy, timeout: Duration) -> Result<WaitOutcome> {
         self.raw.wait(strategy, timeout)
     }
+
+    fn expect(&self, tick: u64, group: InputGroup) -> bool {
+        self.raw.expect(tick, group as usize)
+    }
 }
 
 impl<T: Message> Publish<T> for Outlet<T> {
@@ -219,6 +224,17 @@ pub fn run_limits(graph: &CommGraph) -> RunLimits {
     RunLimits {
         services: service_limits(&wiring),
         inboxes: inbox_limits(&wiring, graph.len()),
+        doorbells: ProcessId::all(graph.len())
+            .into_iter()
+            .map(|p| {
+                let groups = wiring.awaited(p);
+                let names = groups
+                    .iter()
+                    .map(|g| g.iter().map(Topic::to_string).collect())
+                    .collect();
+                (p.to_string(), names)
+            })
+            .collect(),
     }
 }
 

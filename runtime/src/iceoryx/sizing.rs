@@ -87,4 +87,28 @@ impl PortLimits {
 pub struct RunLimits {
     pub services: std::collections::HashMap<String, PortLimits>,
     pub inboxes: std::collections::HashMap<String, usize>,
+    /// Per process that has a doorbell (doorbell.rs): the services it awaits, in its groups
+    /// (`Wiring::awaited`). A send on one of them rings the receiver's doorbell instead of
+    /// notifying its inbox.
+    pub doorbells: std::collections::HashMap<String, Vec<Vec<String>>>,
+}
+
+impl RunLimits {
+    /// Where `service` is in `process`'s doorbell: its slot and group.
+    pub fn doorbell_slot(&self, process: &str, service: &str) -> Option<(usize, usize)> {
+        let groups = self.doorbells.get(process)?;
+        let mut slot = 0;
+        for (g, services) in groups.iter().enumerate() {
+            if let Some(i) = services.iter().position(|s| s == service) {
+                return Some((slot + i, g));
+            }
+            slot += services.len();
+        }
+        None
+    }
+
+    /// The sizes of `process`'s groups, if it has a doorbell.
+    pub fn doorbell_groups(&self, process: &str) -> Option<Vec<usize>> {
+        Some(self.doorbells.get(process)?.iter().map(Vec::len).collect())
+    }
 }
