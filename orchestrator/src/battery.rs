@@ -632,9 +632,14 @@ fn run_case(
 ) -> Result<CaseResult, BatteryError> {
     let mut swarm = InProcessSwarm::new(scenario);
     let mut monitor = SwarmMonitor::new(scenario);
-    let ended = run_ticks(scenario, &mut swarm, &mut monitor, interrupted, |_, _| {
-        Ok(())
-    })
+    let ended = run_ticks(
+        scenario,
+        &mut swarm,
+        &mut monitor,
+        false,
+        interrupted,
+        |_, _| Ok(()),
+    )
     .and_then(|ended| ended);
     if let Err(e) = ended {
         return Err(if e.downcast_ref::<Interrupted>().is_some() {

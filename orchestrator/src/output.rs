@@ -259,6 +259,7 @@ mod tests {
             &scenario,
             &mut swarm,
             &mut monitor,
+            true,
             &std::sync::atomic::AtomicBool::new(false),
             |frame, monitor| {
                 csv.record(frame, monitor)?;

@@ -8,6 +8,7 @@ use std::time::Instant;
 use anyhow::Result;
 use indicatif::ProgressBar;
 use quadswarm::Scenario;
+use quadswarm::links::LinkTracker;
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
 use quadswarm::safety::{Closest, SeparationScan};
 
@@ -32,6 +33,9 @@ pub struct FrameBuffers {
     pub closest: Closest,
     pub overlapping: Vec<bool>,
     positions: Vec<[f64; 3]>,
+    /// With `[links]` and an output that shows them: every message followed through the link
+    /// models, once a tick for every output ([`FrameBuffers::track_links`]).
+    links: Option<LinkTracker>,
 }
 
 impl FrameBuffers {
@@ -42,6 +46,23 @@ impl FrameBuffers {
             .extend(self.states.iter().map(|s| s.position));
         self.overlapping.resize(self.states.len(), false);
         self.closest = scan.scan(&self.positions, &mut self.overlapping);
+    }
+
+    /// Follows the tick's messages through the link models (the states give the ranges);
+    /// nothing without `[links]` or unless `follow` (no output shows them).
+    pub fn track_links(&mut self, scenario: &Scenario, tick: u64, follow: bool) {
+        if !follow {
+            return;
+        }
+        if self.links.is_none() {
+            self.links = scenario
+                .link_models()
+                .map(|m| LinkTracker::new(m, &scenario.graph));
+        }
+        if let Some(tracker) = &mut self.links {
+            // The positions of the separation scan, just taken from these states.
+            tracker.step(tick, &self.positions, self.reference.n);
+        }
     }
 
     /// Tick `tick` (at `t` s) as the outputs see it.
@@ -56,6 +77,7 @@ impl FrameBuffers {
             telemetry: &self.telemetry,
             closest: self.closest,
             overlapping: &self.overlapping,
+            links: self.links.as_ref(),
         }
     }
 }
@@ -166,10 +188,12 @@ pub fn drive_until(
         "ticks",
     ));
     let start = Instant::now();
+    let follow_links = mcap.is_some() || live.is_some() || figures.is_some();
     let ticked = run_ticks(
         scenario,
         runtime,
         &mut monitor,
+        follow_links,
         interrupted,
         |frame, monitor| {
             recorder.record(frame, monitor)?;
@@ -295,10 +319,13 @@ pub fn drive_until(
 /// the run itself ended (a runtime error, or [`Interrupted`]); the monitor has seen every
 /// tick run either way, so the caller can still give a verdict. The battery calls this with a
 /// hook that records nothing: the same verdict as `quadswarm run --inproc`, without the files.
+/// With `follow_links`, the frames carry the links' state (`SwarmFrame::links`), for the
+/// outputs that show it.
 pub fn run_ticks(
     scenario: &Scenario,
     runtime: &mut dyn SwarmRuntime,
     monitor: &mut SwarmMonitor,
+    follow_links: bool,
     interrupted: &AtomicBool,
     mut each_frame: impl FnMut(&SwarmFrame, &SwarmMonitor) -> Result<()>,
 ) -> Result<Result<()>> {
@@ -312,6 +339,7 @@ pub fn run_ticks(
             return Ok(Err(e));
         }
         buf.scan_separation(&mut scan);
+        buf.track_links(scenario, tick, follow_links);
         let frame = buf.frame(tick, scenario.time(tick));
         each_frame(&frame, monitor)?;
         monitor.observe(&frame);

@@ -1,5 +1,6 @@
 //! One tick of the whole swarm as the orchestrator sees it, whichever runtime produced it.
 
+use quadswarm::links::LinkTracker;
 use quadswarm::messages::{Command, ControllerTelemetry, PlantState, Reference, SharedData};
 use quadswarm::safety::Closest;
 
@@ -18,4 +19,8 @@ pub struct SwarmFrame<'a> {
     pub closest: Closest,
     /// Per UAV, whether its envelope overlaps another's.
     pub overlapping: &'a [bool],
+    /// With `[links]`, where the outputs that show them want them: every message followed
+    /// through the link models up to this tick (`tracker.state()` is this tick's), once for
+    /// all of them.
+    pub links: Option<&'a LinkTracker>,
 }

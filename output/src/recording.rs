@@ -497,6 +497,7 @@ mod tests {
                 telemetry: &telemetry,
                 closest: quadswarm::safety::Closest::NONE,
                 overlapping: &[],
+                links: None,
             };
             mcap.record(&frame).expect("recorded");
         }

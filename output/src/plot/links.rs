@@ -44,8 +44,8 @@ struct Bin {
 
 /// Collects the figure's data from the frames, every tick.
 pub struct LinkFigure {
-    tracker: LinkTracker,
-    positions: Vec<[f64; 3]>,
+    /// The graph's edges, as the frames' link state numbers them.
+    edges: Vec<(usize, usize)>,
     dt: f64,
     ticks_per_bin: u64,
     bins: Vec<Bin>,
@@ -57,26 +57,26 @@ pub struct LinkFigure {
 impl LinkFigure {
     /// `None` when the scenario has no `[links]`.
     pub fn new(scenario: &Scenario) -> Option<Self> {
-        let tracker = LinkTracker::new(scenario.link_models()?, &scenario.graph);
-        let edges = tracker.edges().len();
+        let edges = LinkTracker::new(scenario.link_models()?, &scenario.graph)
+            .edges()
+            .to_vec();
+        let n = edges.len();
         Some(Self {
             ticks_per_bin: scenario.ticks.div_ceil(BINS as u64).max(1),
-            tracker,
-            positions: Vec::with_capacity(scenario.uavs()),
+            edges,
             dt: scenario.dt(),
             bins: vec![Bin::default(); BINS],
-            up: vec![0; edges * BINS],
+            up: vec![0; n * BINS],
             last_tick: None,
         })
     }
 
+    /// Takes the frame's link state (none: the driver did not follow the links).
     pub fn record(&mut self, frame: &SwarmFrame) {
-        self.positions.clear();
-        self.positions
-            .extend(frame.states.iter().map(|s| s.position));
-        let state = self
-            .tracker
-            .step(frame.tick, &self.positions, frame.reference.n);
+        let Some(tracker) = frame.links else {
+            return;
+        };
+        let state = tracker.state();
         let b = ((frame.tick / self.ticks_per_bin) as usize).min(BINS - 1);
         take(&mut self.bins[b], &mut self.up, b, state, self.dt);
         self.last_tick = Some(frame.tick);
@@ -93,7 +93,7 @@ impl LinkFigure {
             .with_context(|| format!("cannot create the folder {}", dir.display()))?;
         let used = ((last / self.ticks_per_bin) as usize + 1).min(BINS);
         let data = self.figure_data(used);
-        let size = size(self.tracker.edges().len());
+        let size = size(self.edges.len());
         let png = dir.join(format!("{STEM}.png"));
         let svg = dir.join(format!("{STEM}.svg"));
         {
@@ -115,7 +115,7 @@ impl LinkFigure {
 
     fn figure_data(&self, used: usize) -> FigureData {
         let span = self.ticks_per_bin as f64 * self.dt;
-        let edges = self.tracker.edges().len();
+        let edges = self.edges.len();
         let share = (0..edges)
             .map(|e| {
                 (0..used)
@@ -138,8 +138,7 @@ impl LinkFigure {
             .fold((0.0, 0u64), |(s, c), b| (s + b.age_sum_ms, c + b.age_count));
         FigureData {
             labels: self
-                .tracker
-                .edges()
+                .edges
                 .iter()
                 .map(|&(a, b)| format!("{}-{}", a + 1, b + 1))
                 .collect(),
@@ -364,8 +363,11 @@ mod tests {
         );
         let mut fig = LinkFigure::new(&s).expect("links");
         let states = vec![PlantState::default(); s.uavs()];
+        let positions = vec![[0.0; 3]; s.uavs()];
         let reference = Reference::default();
+        let mut tracker = LinkTracker::new(s.link_models().expect("links"), &s.graph);
         for tick in 0..s.ticks {
+            tracker.step(tick, &positions, reference.n);
             fig.record(&SwarmFrame {
                 tick,
                 t: s.time(tick),
@@ -376,6 +378,7 @@ mod tests {
                 telemetry: &[],
                 closest: quadswarm::safety::Closest::NONE,
                 overlapping: &[],
+                links: Some(&tracker),
             });
         }
         let data = fig.figure_data(BINS);

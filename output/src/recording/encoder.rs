@@ -4,7 +4,6 @@
 
 use anyhow::Result;
 use quadswarm::Scenario;
-use quadswarm::links::LinkTracker;
 use serde::Serialize;
 
 use super::channels::{
@@ -172,7 +171,8 @@ pub struct FrameEncoder {
     /// Serialisation buffer, reused for every message.
     buf: Vec<u8>,
     scene: Scene,
-    links: Option<(LinkTracker, Vec<[f64; 3]>)>,
+    /// With `[links]`: the `/links` channel, from the frames' link state.
+    links: bool,
     safety: bool,
 }
 
@@ -187,12 +187,7 @@ impl FrameEncoder {
             scene_sequence: 0,
             buf: Vec::with_capacity(4096),
             scene: Scene::new(scenario),
-            links: scenario.link_models().map(|m| {
-                (
-                    LinkTracker::new(m, &scenario.graph),
-                    Vec::with_capacity(scenario.uavs()),
-                )
-            }),
+            links: scenario.spec.links.is_active(),
             safety: has_pairs(scenario),
         }
     }
@@ -212,14 +207,9 @@ impl FrameEncoder {
         tick.is_multiple_of(self.every)
     }
 
-    /// Takes every frame of the run, in order (the links are followed tick by tick), and gives
-    /// `emit` the messages of the recorded ones.
+    /// Takes every frame of the run, in order, and gives `emit` the messages of the recorded
+    /// ones (`/links` from the frames' link state, which the driver follows tick by tick).
     pub fn encode(&mut self, frame: &SwarmFrame, emit: &mut Emit) -> Result<()> {
-        if let Some((tracker, positions)) = &mut self.links {
-            positions.clear();
-            positions.extend(frame.states.iter().map(|s| s.position));
-            tracker.step(frame.tick, positions, frame.reference.n);
-        }
         if !self.records(frame.tick) {
             return Ok(());
         }
@@ -257,8 +247,8 @@ impl FrameEncoder {
                 &message(stamp, &CONTROLLER, &frame.telemetry[i]),
             )?;
         }
-        let link_state = match &self.links {
-            Some((tracker, _)) => {
+        let link_state = match frame.links.filter(|_| self.links) {
+            Some(tracker) => {
                 let state = tracker.state();
                 put(
                     Topic::Links,

@@ -516,6 +516,7 @@ mod tests {
             telemetry: &[],
             closest: quadswarm::safety::Closest::NONE,
             overlapping: &[],
+            links: None,
         }
     }
 
@@ -598,6 +599,7 @@ mod tests {
         let overlapping = [false, true, true, false, false];
         let frame = SwarmFrame {
             overlapping: &overlapping,
+            links: None,
             ..frame_at(0, &s, &states, &reference)
         };
         let update = scene
