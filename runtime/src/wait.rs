@@ -20,20 +20,24 @@ pub enum WaitStrategy {
     /// CPU runs, and its send needs no wake-up), then block for the rest of the timeout.
     SpinThenBlock { spin: Duration },
     /// Spin (as [`Spin`](Self::Spin)) while a wait has lasted less than what this process's
-    /// waits usually last, several times over, then block: [`SpinBudget`]. A swarm that
-    /// flies spins, whatever its size; a swarm that waits (for a debugger, a stalled process)
-    /// sleeps. Only the lockstep's wait loops, which know when a wait started, adapt; an
+    /// waits usually last, several times over, then block; and do not spin at all where the
+    /// waits usually last long: [`SpinBudget`]. A small swarm that flies spins; a large one,
+    /// and one that waits (for a debugger, a stalled process), sleeps. Only the lockstep's wait loops, which know when a wait started, adapt; an
     /// endpoint told `Auto` directly spins for [`SpinBudget::MIN`], then blocks.
     Auto,
 }
 
+/// [`SpinBudget::LONG`], in microseconds.
+const SPIN_UNTIL_US: u64 = 250;
+
 /// What [`WaitStrategy::Auto`] measures in one process: how long its waits for an input
 /// usually last (a running mean), and so how long a wait may spin before it blocks.
 ///
-/// Measured on 2 vCPUs (BENCHMARKS.md, "Against swarm size"): spinning (polling and yielding
-/// the CPU) beat sleeping at every size from 5 to 256 UAVs, while a fixed spin of 1 ms lost
-/// to sleeping from 128 UAVs on, whose inputs come after more than a millisecond: their
-/// waits spun, slept anyway and then paid the wake-up.
+/// Measured on 2 vCPUs (BENCHMARKS.md, "One wake-up per group of inputs"): spinning (polling
+/// and yielding the CPU) beats sleeping where a process's inputs come within a couple of
+/// hundred microseconds (paper5: 1.5-2x), and loses where they come after a round of the run
+/// queue (ring 64, 129 processes), since a sleeping role is woken once per group of its
+/// inputs. So waits that usually last longer than [`SpinBudget::LONG`] sleep at once.
 ///
 /// Spinning only pays while this process's CPU is free for it and for its senders. A spinning
 /// process yields the CPU between polls; beside a process that computes (a browser, a
@@ -69,8 +73,17 @@ impl SpinBudget {
     /// How long the waits block after such a turn before they try spinning again.
     pub const BACK_OFF: Duration = Duration::from_secs(2);
 
+    /// Waits that usually last longer than this do not spin at all: their inputs come after
+    /// a round of the run queue, so a spinning wait yields to one spinner after another that
+    /// finds nothing, while a sleeping one costs a single wake-up from the doorbell of its
+    /// inputs (measured in BENCHMARKS.md, "One wake-up per group of inputs").
+    pub const LONG: Duration = Duration::from_micros(SPIN_UNTIL_US);
+
     /// How long a wait may spin before it blocks.
     pub fn budget(&self) -> Duration {
+        if self.typical_ns > Self::LONG.as_nanos() as f64 {
+            return Duration::ZERO;
+        }
         let ns = (self.typical_ns * Self::MARGIN).min(Self::MAX.as_nanos() as f64);
         Duration::from_nanos(ns as u64).max(Self::MIN)
     }
@@ -247,32 +260,36 @@ mod tests {
 
     #[test]
     fn the_budget_follows_the_waits_and_stays_within_its_bounds() {
-        // Waits of 2 ms (a large swarm): the budget settles at 16 times that, capped at 20 ms.
+        // Waits of 2 ms (a large swarm): longer than `LONG`, so they sleep at once.
         let mut b = SpinBudget::default();
         for _ in 0..500 {
             b.observe(2 * MS);
         }
-        assert_eq!(b.budget(), SpinBudget::MAX);
-        assert_eq!(b.strategy(WaitStrategy::Auto, 19 * MS), WaitStrategy::Spin);
-        // Waits of 0.5 ms: 8 ms.
+        assert_eq!(b.budget(), Duration::ZERO);
+        assert_eq!(
+            b.strategy(WaitStrategy::Auto, Duration::ZERO),
+            WaitStrategy::Block
+        );
+        // Waits of 0.2 ms: spin for 16 times that, 3.2 ms.
         let mut b = SpinBudget::default();
         for _ in 0..500 {
-            b.observe(MS / 2);
+            b.observe(Duration::from_micros(200));
         }
         let budget = b.budget().as_secs_f64();
-        assert!((budget - 8e-3).abs() < 1e-5, "{budget}");
+        assert!((budget - 3.2e-3).abs() < 1e-5, "{budget}");
+        assert_eq!(b.strategy(WaitStrategy::Auto, 3 * MS), WaitStrategy::Spin);
         // Short waits (a small swarm): back to the shortest.
         for _ in 0..500 {
             b.observe(Duration::from_micros(10));
         }
         assert_eq!(b.budget(), SpinBudget::MIN);
-        // A stall of an hour counts as the longest spin: the next waits still sleep after
-        // at most 20 ms.
+        // A stall of an hour counts as the longest wait (20 ms): the next waits sleep at
+        // once, until the short ones bring the mean back under `LONG`.
         b.observe(Duration::from_secs(3600));
-        assert!(b.budget() <= SpinBudget::MAX);
-        assert_eq!(
-            b.strategy(WaitStrategy::Auto, SpinBudget::MAX),
-            WaitStrategy::Block
-        );
+        assert_eq!(b.budget(), Duration::ZERO);
+        for _ in 0..100 {
+            b.observe(Duration::from_micros(10));
+        }
+        assert_eq!(b.budget(), SpinBudget::MIN);
     }
 }
