@@ -119,6 +119,10 @@ pub enum GenerateError {
     Drop { p: f64 },
     #[error("--switching {min},{max} s: needs 0 < MIN <= MAX")]
     Switching { min: f64, max: f64 },
+    #[error("--path-loss {m} m: must be finite and > 0")]
+    PathLoss { m: f64 },
+    #[error("--burst {good},{bad} s: needs GOOD > 0 and BAD > 0, both finite")]
+    Burst { good: f64, bad: f64 },
     #[error("dt {dt} s: must be finite and > 0")]
     Dt { dt: f64 },
     #[error(
@@ -338,6 +342,11 @@ pub struct GenerateSpec {
     pub drop: Option<f64>,
     /// `[links]`: seeded random switching, every edge up and down for `[min, max]` s in turn.
     pub switching: Option<[f64; 2]>,
+    /// `[links]`: path loss, half the messages lost at this distance (m).
+    pub path_loss: Option<f64>,
+    /// `[links]`: bursts of loss, `[good, bad]`: the mean time (s) between bursts and their
+    /// mean length.
+    pub burst: Option<[f64; 2]>,
     /// Each UAV starts near the slot across the formation from its own (UAV `i + N/2`'s), so
     /// that the straight paths to the slots cross in the middle.
     pub crossing: bool,
@@ -369,6 +378,8 @@ impl Default for GenerateSpec {
             delay_ms: None,
             drop: None,
             switching: None,
+            path_loss: None,
+            burst: None,
         }
     }
 }
@@ -431,6 +442,12 @@ impl GenerateSpec {
         }
         if let Some([lo, hi]) = self.switching {
             words.push(format!("--switching {lo},{hi}"));
+        }
+        if let Some(m) = self.path_loss {
+            words.push(format!("--path-loss {m}"));
+        }
+        if let Some([good, bad]) = self.burst {
+            words.push(format!("--burst {good},{bad}"));
         }
         if let Some(name) = &self.name {
             words.push(format!("--name {name}"));
@@ -591,6 +608,16 @@ fn validate(spec: &GenerateSpec) -> Result<(), GenerateError> {
         && !(min.is_finite() && max.is_finite() && min > 0.0 && min <= max)
     {
         return Err(GenerateError::Switching { min, max });
+    }
+    if let Some(m) = spec.path_loss
+        && !(m.is_finite() && m > 0.0)
+    {
+        return Err(GenerateError::PathLoss { m });
+    }
+    if let Some([good, bad]) = spec.burst
+        && !(good.is_finite() && bad.is_finite() && good > 0.0 && bad > 0.0)
+    {
+        return Err(GenerateError::Burst { good, bad });
     }
     if !(spec.dt.is_finite() && spec.dt > 0.0) {
         return Err(GenerateError::Dt { dt: spec.dt });

@@ -14,18 +14,21 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Delay, LinksSection, MissingPolicy};
+use crate::config::{Burst, Delay, LinksSection, MissingPolicy, PathLoss};
 use crate::graph::CommGraph;
 
 pub use tracker::{DirectedLink, LinkState, LinkTracker};
 
-/// One link's delay (ticks, drawn uniformly in `[min, max]`), drops and range. Its own
-/// plain form, not the file's [`Delay`], so that a keyframe (postcard) can hold it.
+/// One link's delay (ticks, drawn uniformly in `[min, max]`), drops, range, path loss and
+/// bursts. Its own plain form, not the file's [`Delay`], so that a keyframe (postcard) can
+/// hold it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Model {
     delay: [u64; 2],
     drop: f64,
     range: Option<f64>,
+    path_loss: Option<PathLoss>,
+    burst: Option<Burst>,
 }
 
 fn delay_ticks(d: Delay) -> [u64; 2] {
@@ -41,6 +44,9 @@ enum Draw {
     Drop = 1,
     Delay = 2,
     Dwell = 3,
+    PathLoss = 4,
+    BurstDwell = 5,
+    BurstLoss = 6,
 }
 
 /// The sender id of the leader's links in the draws.
@@ -60,6 +66,9 @@ pub struct LinkModels {
     toggles: BTreeMap<(usize, usize), Vec<u64>>,
     /// The same per leader link (0-based UAV).
     leader_toggles: BTreeMap<usize, Vec<u64>>,
+    /// Bursts: per directed link (sender, receiver; the leader is [`LEADER`]), the ticks at
+    /// which its channel turns bad, good, bad, ... in turn.
+    bursts: BTreeMap<(u64, u64), Vec<u64>>,
     pub missing: MissingPolicy,
     max_delay: u64,
 }
@@ -96,6 +105,32 @@ fn uniform(seed: u64, kind: Draw, a: u64, b: u64, n: u64) -> f64 {
     (x >> 11) as f64 / (1u64 << 53) as f64
 }
 
+/// The ticks at which the Gilbert-Elliott channel of the directed link `from -> to` turns
+/// bad, good, bad, ... over a run of `ticks` of `dt` s: each stay geometric, of mean `b.good`
+/// or `b.bad` (s), drawn in turn; the channel starts good.
+fn burst_toggles(seed: u64, b: &Burst, dt: f64, ticks: u64, from: u64, to: u64) -> Vec<u64> {
+    let mut at = Vec::new();
+    let mut k = 0u64;
+    for n in 0.. {
+        let mean = if n % 2 == 0 { b.good } else { b.bad };
+        // The chance per tick of leaving the state: a stay of `l` ticks has probability
+        // `(1 - p)^(l - 1) p`, of mean `1 / p` ticks.
+        let p = (dt / mean).min(1.0);
+        let u = uniform(seed, Draw::BurstDwell, from, to, n);
+        let stay = if p >= 1.0 {
+            1
+        } else {
+            1 + ((1.0 - u).ln() / (1.0 - p).ln()).floor() as u64
+        };
+        k = k.saturating_add(stay);
+        if k >= ticks {
+            break;
+        }
+        at.push(k);
+    }
+    at
+}
+
 fn edge(a: usize, b: usize) -> (usize, usize) {
     (a.min(b), a.max(b))
 }
@@ -118,6 +153,8 @@ impl LinkModels {
             delay: delay_ticks(spec.delay),
             drop: spec.drop,
             range: spec.range,
+            path_loss: spec.path_loss,
+            burst: spec.burst,
         };
         let overrides = spec
             .edge
@@ -127,6 +164,7 @@ impl LinkModels {
                     delay: o.delay.map_or(neighbours.delay, delay_ticks),
                     drop: o.drop.unwrap_or(neighbours.drop),
                     range: o.range.or(neighbours.range),
+                    ..neighbours
                 };
                 (zero(o.between), m)
             })
@@ -178,6 +216,24 @@ impl LinkModels {
                     .map(|&i| (i - 1, toggles_of(s.dwell, LEADER, (i - 1) as u64)))
                     .collect()
             });
+        let mut bursts = BTreeMap::new();
+        if let Some(b) = &spec.burst {
+            for &[i, j] in edges {
+                let (a, c) = ((i - 1) as u64, (j - 1) as u64);
+                for (from, to) in [(a, c), (c, a)] {
+                    bursts.insert((from, to), burst_toggles(spec.seed, b, dt, ticks, from, to));
+                }
+            }
+        }
+        if let Some(b) = &spec.leader.burst {
+            for &i in leaders {
+                let to = (i - 1) as u64;
+                bursts.insert(
+                    (LEADER, to),
+                    burst_toggles(spec.seed, b, dt, ticks, LEADER, to),
+                );
+            }
+        }
         let max_delay = std::iter::once(spec.delay.max())
             .chain(std::iter::once(spec.leader.delay.max()))
             .chain(overrides.values().map(|m| m.delay[1]))
@@ -190,11 +246,14 @@ impl LinkModels {
                 delay: delay_ticks(spec.leader.delay),
                 drop: spec.leader.drop,
                 range: spec.leader.range,
+                path_loss: spec.leader.path_loss,
+                burst: spec.leader.burst,
             },
             edges: overrides,
             schedule,
             toggles,
             leader_toggles,
+            bursts,
             missing: spec.missing,
             max_delay,
         })
@@ -256,6 +315,28 @@ impl LinkModels {
         m.drop > 0.0 && uniform(self.seed, Draw::Drop, from, to, sent) < m.drop
     }
 
+    /// Whether the directed link `from -> to`'s burst channel is bad at tick `k`.
+    pub fn in_burst(&self, from: u64, to: u64, k: u64) -> bool {
+        !Self::not_toggled(self.bursts.get(&(from, to)), k)
+    }
+
+    /// Whether the radio loses the message: path loss at `distance` m, or the burst channel.
+    fn lost_on_air(&self, m: &Model, from: u64, to: u64, sent: u64, distance: f64) -> bool {
+        if let Some(pl) = &m.path_loss
+            && uniform(self.seed, Draw::PathLoss, from, to, sent) < pl.loss(distance)
+        {
+            return true;
+        }
+        m.burst.is_some_and(|b| {
+            let p = if self.in_burst(from, to, sent) {
+                b.loss_bad
+            } else {
+                b.loss_good
+            };
+            p > 0.0 && uniform(self.seed, Draw::BurstLoss, from, to, sent) < p
+        })
+    }
+
     /// When the message UAV `from` sent UAV `to` (0-based) at tick `sent` arrives, the two
     /// `distance` m apart then; `None`: never (dropped, out of range, or the edge was down).
     pub fn arrival(&self, from: usize, to: usize, sent: u64, distance: f64) -> Option<u64> {
@@ -267,7 +348,7 @@ impl LinkModels {
             return None;
         }
         let (a, b) = (from as u64, to as u64);
-        if self.dropped(m, a, b, sent) {
+        if self.dropped(m, a, b, sent) || self.lost_on_air(m, a, b, sent, distance) {
             return None;
         }
         Some(sent + self.delay(m, a, b, sent))
@@ -346,7 +427,9 @@ impl LinkModels {
             return None;
         }
         let b = to as u64;
-        if self.dropped(&self.leader, LEADER, b, sent) {
+        if self.dropped(&self.leader, LEADER, b, sent)
+            || self.lost_on_air(&self.leader, LEADER, b, sent, distance)
+        {
             return None;
         }
         Some(sent + self.delay(&self.leader, LEADER, b, sent))
@@ -356,7 +439,7 @@ impl LinkModels {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{RandomSwitching, ScheduleStep};
+    use crate::config::{Burst, PathLoss, RandomSwitching, ScheduleStep};
 
     const EDGES: [[usize; 2]; 3] = [[1, 2], [2, 3], [3, 1]];
 
@@ -462,6 +545,17 @@ mod tests {
             delay: Delay::Uniform { min: 1, max: 5 },
             drop: 0.1,
             switching: Some(RandomSwitching { dwell: [1.0, 2.0] }),
+            path_loss: Some(PathLoss {
+                half_range: 8.0,
+                exponent: 3.0,
+                shadowing: 2.0,
+            }),
+            burst: Some(Burst {
+                good: 1.0,
+                bad: 0.2,
+                loss_bad: 0.9,
+                loss_good: 0.0,
+            }),
             ..Default::default()
         });
         let bytes = postcard::to_allocvec(&l).expect("written");
@@ -603,5 +697,118 @@ mod tests {
             None,
             "UAV 3 still sees the leader"
         );
+    }
+
+    #[test]
+    fn a_burst_channel_keeps_the_statistics_of_its_parameters() {
+        // 2 000 s of 1 ms ticks: bursts of 0.1 s every 0.5 s, 80 % lost in one, 2 % between.
+        let ticks = 2_000_000;
+        let burst = Burst {
+            good: 0.5,
+            bad: 0.1,
+            loss_bad: 0.8,
+            loss_good: 0.02,
+        };
+        let spec = LinksSection {
+            seed: 9,
+            burst: Some(burst),
+            ..Default::default()
+        };
+        let l = LinkModels::new(&spec, &EDGES, &[1], 0.001, ticks).expect("active");
+        let bad: Vec<bool> = (0..ticks).map(|k| l.in_burst(0, 1, k)).collect();
+        assert!(!bad[0], "every channel starts good");
+        let stays = dwells(&bad);
+        // Alternating stays, good first; each geometric, so its mean is known to about
+        // 1 / sqrt(count) of itself (about 2 % here): 4 standard errors either way.
+        let mean = |v: Vec<usize>| v.iter().sum::<usize>() as f64 / v.len() as f64;
+        let good: Vec<usize> = stays.iter().step_by(2).copied().collect();
+        let bursts: Vec<usize> = stays.iter().skip(1).step_by(2).copied().collect();
+        let (n_good, n_bad) = (good.len() as f64, bursts.len() as f64);
+        let (mg, mb) = (mean(good), mean(bursts));
+        assert!(
+            (mg - 500.0).abs() < 4.0 * 500.0 / n_good.sqrt(),
+            "good stays {mg}"
+        );
+        assert!(
+            (mb - 100.0).abs() < 4.0 * 100.0 / n_bad.sqrt(),
+            "bursts {mb}"
+        );
+        let share = bad.iter().filter(|&&b| b).count() as f64 / ticks as f64;
+        assert!(
+            (share - 1.0 / 6.0).abs() < 0.01,
+            "in a burst {share} of the time"
+        );
+        // The losses: at the rate of the state each message is sent in, and in bursts (a loss
+        // follows a loss far more often than the mean rate).
+        let lost: Vec<bool> = (0..ticks)
+            .map(|k| l.arrival(0, 1, k, 0.0).is_none())
+            .collect();
+        let rate = lost.iter().filter(|&&x| x).count() as f64 / ticks as f64;
+        assert!((rate - burst.mean_loss()).abs() < 0.01, "{rate} lost");
+        let in_burst = (0..ticks as usize).filter(|&k| bad[k]);
+        let lost_in_burst = in_burst.clone().filter(|&k| lost[k]).count() as f64;
+        let in_burst_rate = lost_in_burst / in_burst.count() as f64;
+        assert!(
+            (in_burst_rate - 0.8).abs() < 0.01,
+            "{in_burst_rate} in bursts"
+        );
+        let pairs = lost.windows(2).filter(|w| w[0]).count() as f64;
+        let after_a_loss = lost.windows(2).filter(|w| w[0] && w[1]).count() as f64 / pairs;
+        assert!(
+            after_a_loss > 3.0 * rate,
+            "{after_a_loss} after a loss, {rate} in all"
+        );
+        // The other direction of the edge has its own channel, the leader links none.
+        assert!((0..ticks).any(|k| l.in_burst(0, 1, k) != l.in_burst(1, 0, k)));
+        assert!((0..ticks).all(|k| !l.in_burst(LEADER, 0, k)));
+    }
+
+    #[test]
+    fn path_loss_grows_with_distance_as_its_curve_says() {
+        let pl = PathLoss {
+            half_range: 20.0,
+            exponent: 2.5,
+            shadowing: 4.0,
+        };
+        assert!((pl.loss(20.0) - 0.5).abs() < 1e-12);
+        assert_eq!(pl.loss(0.0), 0.0);
+        let mut last = 0.0;
+        for d in [1.0, 5.0, 10.0, 19.0, 21.0, 40.0, 100.0] {
+            let p = pl.loss(d);
+            assert!(p > last && p < 1.0, "{d} m: {p}");
+            last = p;
+        }
+        // One shadowing's worth of path loss past the half range: Phi(1).
+        let d1 = 20.0 * 10f64.powf(4.0 / (10.0 * 2.5));
+        assert!(
+            (pl.loss(d1) - 0.841_344_746).abs() < 1e-6,
+            "{}",
+            pl.loss(d1)
+        );
+        let hard = PathLoss {
+            shadowing: 0.0,
+            ..pl
+        };
+        assert_eq!((hard.loss(19.9), hard.loss(20.0)), (0.0, 1.0));
+        // The messages are lost at that rate, and the leader links have their own curve.
+        let spec = LinksSection {
+            seed: 2,
+            path_loss: Some(pl),
+            leader: crate::config::LeaderLinks {
+                path_loss: Some(hard),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let l = models(spec);
+        let n = 50_000u64;
+        let lost = (0..n).filter(|&k| l.arrival(0, 1, k, d1).is_none()).count() as f64;
+        // Binomial: sd = sqrt(n p (1 - p)) ~ 82 messages; 5 sd either way.
+        assert!(
+            (lost - 0.841_344_746 * n as f64).abs() < 410.0,
+            "{lost} of {n}"
+        );
+        assert!((0..n).all(|k| l.leader_arrival(0, k, 19.9).is_some()));
+        assert!((0..n).all(|k| l.leader_arrival(0, k, 20.0).is_none()));
     }
 }

@@ -790,6 +790,15 @@ pub struct NewArgs {
     /// (a neighbour whose edge is down is left out of the consensus for that tick).
     #[arg(long, value_name = "MIN,MAX", value_parser = parse_dwell)]
     pub switching: Option<[f64; 2]>,
+    /// Links: lose messages the more the farther apart the two vehicles (or a vehicle and the
+    /// leader) are, half of them at this distance (log-distance path loss, exponent 2, 4 dB
+    /// shadowing).
+    #[arg(long, value_name = "METRES")]
+    pub path_loss: Option<f64>,
+    /// Links: bursts of loss, a Gilbert-Elliott channel on each direction of every link: a
+    /// burst every GOOD s on average, BAD s long on average, every message in it lost.
+    #[arg(long, value_name = "GOOD,BAD", value_parser = parse_burst)]
+    pub burst: Option<[f64; 2]>,
     /// Star only: the hub's id [default: 1].
     #[arg(long, value_name = "ID")]
     pub hub: Option<usize>,
@@ -843,6 +852,8 @@ impl NewArgs {
             delay_ms: self.delay,
             drop: self.drop,
             switching: self.switching,
+            path_loss: self.path_loss,
+            burst: self.burst,
         }
     }
 }
@@ -854,6 +865,16 @@ fn parse_dwell(s: &str) -> Result<[f64; 2], String> {
     Ok([
         lo.trim().parse().map_err(|_| bad())?,
         hi.trim().parse().map_err(|_| bad())?,
+    ])
+}
+
+/// `GOOD,BAD` (s) of `--burst`; whether it makes sense is the generator's to say.
+fn parse_burst(s: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("`{s}`: expected GOOD,BAD in seconds, e.g. 5,0.5");
+    let (good, burst) = s.split_once(',').ok_or_else(bad)?;
+    Ok([
+        good.trim().parse().map_err(|_| bad())?,
+        burst.trim().parse().map_err(|_| bad())?,
     ])
 }
 

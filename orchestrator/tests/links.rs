@@ -87,6 +87,60 @@ fn delays_drops_and_switching_give_the_same_bits_in_every_runtime_and_replay() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn path_loss_and_bursts_give_the_same_bits_in_every_runtime_and_replay() {
+    let dir = out_dir("links-radio");
+    // paper5's vehicles fly 1-4 m apart and up to a few metres from the leader: half the
+    // messages lost at 3 m, bursts of 0.1 s every 0.4 s on each direction.
+    let config = with_links(
+        &dir,
+        3.0,
+        "seed = 5\npath_loss = { half_range = 3.0, exponent = 3.0, shadowing = 3.0 }\n\
+         burst = { good = 0.4, bad = 0.1, loss_bad = 0.9 }\n\
+         leader = { path_loss = { half_range = 4.0 }, burst = { good = 0.5, bad = 0.05 } }\n",
+    );
+    let check = quadswarm(&["check", &config.display().to_string()]);
+    let said = text(&check.stdout) + &text(&check.stderr);
+    assert_eq!(check.status.code(), Some(0), "{said}");
+    assert!(
+        said.contains("path loss: half lost at 3 m (exponent 3, shadowing 3 dB)")
+            && said.contains("bursts: 0.4 s between, 0.1 s long, 90 % lost in one"),
+        "{said}"
+    );
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
+    let (inproc, threads, processes) = (dir.join("inproc"), dir.join("threads"), dir.join("procs"));
+    let code = run(&config, &inproc, &["--inproc"]);
+    assert_eq!(run(&config, &threads, &["--threads"]), code);
+    assert_eq!(run(&config, &processes, &["--replayable"]), code);
+    assert!(
+        csv(&inproc) == csv(&threads),
+        "threads differ from in process"
+    );
+    assert!(
+        csv(&inproc) == csv(&processes),
+        "processes differ from in process"
+    );
+    let plain = dir.join("plain");
+    let paper5 = shortened("configs/paper5.toml", 3.0, &dir.join("p"));
+    run(&paper5, &plain, &["--inproc"]);
+    assert!(csv(&plain) != csv(&inproc), "the radio changed nothing");
+    let r = quadswarm(&[
+        "replay",
+        &processes.display().to_string(),
+        "all",
+        "--from-tick",
+        "1500",
+    ]);
+    let lines = text(&r.stdout);
+    assert_eq!(r.status.code(), Some(0), "{}{lines}", text(&r.stderr));
+    assert_eq!(
+        lines.lines().filter(|l| l.contains(": identical ")).count(),
+        11,
+        "{lines}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// paper5 for 40 s (its check over the last 10) under link models: the verdict and the
 /// window's worst error.
 fn verdict(tag: &str, links: &str) -> (i32, f64) {

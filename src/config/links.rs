@@ -41,6 +41,98 @@ pub struct LinksSection {
     /// in `dwell = [min, max]` (s); every edge starts up.
     #[serde(default)]
     pub switching: Option<RandomSwitching>,
+    /// Loss that grows with the distance between the two vehicles (every edge).
+    #[serde(default)]
+    pub path_loss: Option<PathLoss>,
+    /// Bursts of loss: a Gilbert-Elliott channel on each direction of every edge.
+    #[serde(default)]
+    pub burst: Option<Burst>,
+}
+
+/// Loss that grows with distance, as a radio's does: log-distance path loss with log-normal
+/// shadowing, against the receiver's threshold. A message sent `d` m is lost with probability
+/// `Phi(10 n log10(d / half_range) / shadowing)` (`Phi` the standard normal distribution):
+/// one half at `half_range`, where the mean received power meets the threshold, falling
+/// closer and rising farther, the faster the larger the exponent and the smaller the
+/// shadowing. Without shadowing, `half_range` is a hard range.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathLoss {
+    /// The distance (m) at which half the messages are lost.
+    pub half_range: f64,
+    /// The path-loss exponent `n`: 2 in free space, 2.7 to 3.5 among obstacles.
+    #[serde(default = "PathLoss::free_space")]
+    pub exponent: f64,
+    /// The standard deviation (dB) of the shadowing.
+    #[serde(default = "PathLoss::typical_shadowing")]
+    pub shadowing: f64,
+}
+
+impl PathLoss {
+    fn free_space() -> f64 {
+        2.0
+    }
+
+    fn typical_shadowing() -> f64 {
+        4.0
+    }
+
+    /// The probability that a message sent `distance` m is lost.
+    pub fn loss(&self, distance: f64) -> f64 {
+        if distance <= 0.0 {
+            return 0.0;
+        }
+        let db = 10.0 * self.exponent * (distance / self.half_range).log10();
+        if self.shadowing == 0.0 {
+            return if db >= 0.0 { 1.0 } else { 0.0 };
+        }
+        // Phi(x) = erfc(-x / sqrt 2) / 2; libm's is the same on every machine.
+        0.5 * libm::erfc(-db / self.shadowing / std::f64::consts::SQRT_2)
+    }
+
+    fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
+        v.positive(field!(self.half_range))?;
+        v.positive(field!(self.exponent))?;
+        v.non_negative(field!(self.shadowing))
+    }
+}
+
+/// Bursts of loss: a two-state (Gilbert-Elliott) channel on each directed link. It stays in
+/// its good state for a time drawn from a geometric distribution of mean `good` (s), then in
+/// its bad state for one of mean `bad` (the mean burst), and so on; each message is lost with
+/// the probability of the state it is sent in. Every channel starts good; over a long run it
+/// is bad a share `bad / (good + bad)` of the time.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Burst {
+    /// The mean time (s) between bursts.
+    pub good: f64,
+    /// The mean length (s) of a burst.
+    pub bad: f64,
+    /// The probability that a message sent in a burst is lost.
+    #[serde(default = "Burst::all")]
+    pub loss_bad: f64,
+    /// The probability that a message sent between bursts is lost.
+    #[serde(default)]
+    pub loss_good: f64,
+}
+
+impl Burst {
+    fn all() -> f64 {
+        1.0
+    }
+
+    /// The share of the messages lost over a long run.
+    pub fn mean_loss(&self) -> f64 {
+        (self.good * self.loss_good + self.bad * self.loss_bad) / (self.good + self.bad)
+    }
+
+    fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
+        v.positive(field!(self.good))?;
+        v.positive(field!(self.bad))?;
+        LinksSection::probability(v, "loss_bad", self.loss_bad)?;
+        LinksSection::probability(v, "loss_good", self.loss_good)
+    }
 }
 
 /// A message's delay in ticks.
@@ -105,6 +197,12 @@ pub struct LeaderLinks {
     /// Seeded random switching of each leader link, as `switching` is for the edges.
     #[serde(default)]
     pub switching: Option<RandomSwitching>,
+    /// Loss that grows with the UAV's distance from the leader's position `n`.
+    #[serde(default)]
+    pub path_loss: Option<PathLoss>,
+    /// Bursts of loss on each leader link.
+    #[serde(default)]
+    pub burst: Option<Burst>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -210,12 +308,34 @@ impl LinksSection {
                 max as f64 * dt * 1e3
             ),
         };
+        let radio = |pl: &Option<PathLoss>, b: &Option<Burst>| {
+            let mut s = String::new();
+            if let Some(pl) = pl {
+                s.push_str(&format!(
+                    ", path loss: half lost at {} m (exponent {}, shadowing {} dB)",
+                    pl.half_range, pl.exponent, pl.shadowing
+                ));
+            }
+            if let Some(b) = b {
+                s.push_str(&format!(
+                    ", bursts: {} s between, {} s long, {:.0} % lost in one and {:.0} % between \
+                     ({:.1} % in all)",
+                    b.good,
+                    b.bad,
+                    b.loss_bad * 100.0,
+                    b.loss_good * 100.0,
+                    b.mean_loss() * 100.0
+                ));
+            }
+            s
+        };
         let mut s = format!(
-            "links (seed {}): delay {}, drop {:.1} %, range {}; late or missing messages: {}",
+            "links (seed {}): delay {}, drop {:.1} %, range {}{}; late or missing messages: {}",
             self.seed,
             delay(&self.delay),
             self.drop * 100.0,
             self.range.map_or("none".into(), |r| format!("{r} m")),
+            radio(&self.path_loss, &self.burst),
             match self.missing {
                 MissingPolicy::Hold => "the freshest received is held",
                 MissingPolicy::Drop => "the neighbour is left out of (8) that tick",
@@ -229,6 +349,7 @@ impl LinksSection {
                 .range
                 .map_or("none".into(), |r| format!("{r} m")),
         ));
+        s.push_str(&radio(&self.leader.path_loss, &self.leader.burst));
         if let Some(sw) = &self.leader.switching {
             s.push_str(&format!(
                 ", switching: random, every leader link up and down for {}-{} s in turn",
@@ -271,7 +392,7 @@ impl LinksSection {
         if (0.0..=1.0).contains(&p) {
             Ok(())
         } else {
-            Err(v.invalid(name, format!("is a probability: 0 <= drop <= 1, got {p}")))
+            Err(v.invalid(name, format!("is a probability: 0 <= {name} <= 1, got {p}")))
         }
     }
 
@@ -301,6 +422,10 @@ impl LinksSection {
                 ));
             }
         }
+        section!(v, optional self.path_loss)?;
+        section!(v, optional self.burst)?;
+        section!(leader, optional own.path_loss)?;
+        section!(leader, optional own.burst)?;
         let uavs = graph.uavs;
         let check_edge = |v: &Validator, name: &str, e: [usize; 2]| {
             if let Some(&bad) = e.iter().find(|&&i| i == 0 || i > uavs) {
@@ -431,6 +556,36 @@ mod tests {
                 "[[links.schedule]]\nat = 1.0\nedges = [[1, 2]]\nleader = [3]\n",
                 "links.schedule[0].leader",
                 "names UAV 3, which has no leader link",
+            ),
+            (
+                "path_loss = { half_range = 0.0 }\n",
+                "links.path_loss.half_range",
+                "must be > 0",
+            ),
+            (
+                "path_loss = { half_range = 10.0, shadowing = -1.0 }\n",
+                "links.path_loss.shadowing",
+                ">= 0",
+            ),
+            (
+                "path_loss = { half_range = 10.0, exponent = 0.0 }\n",
+                "links.path_loss.exponent",
+                "must be > 0",
+            ),
+            (
+                "burst = { good = 1.0, bad = 0.1, loss_bad = 2.0 }\n",
+                "links.burst.loss_bad",
+                "is a probability",
+            ),
+            (
+                "leader = { burst = { good = 0.0, bad = 0.1 } }\n",
+                "links.leader.burst.good",
+                "must be > 0",
+            ),
+            (
+                "burst = { good = 1.0 }\n",
+                "burst = { good = 1.0 }",
+                "missing field `bad`",
             ),
         ] {
             let e = with_links(links).expect_err(links);

@@ -66,7 +66,8 @@ pub use gains::{AlphaDerivative, DeltaSection, Gains};
 pub use graph::GraphSection;
 pub use initial::InitialSection;
 pub use links::{
-    Delay, EdgeLink, LeaderLinks, LinksSection, MissingPolicy, RandomSwitching, ScheduleStep,
+    Burst, Delay, EdgeLink, LeaderLinks, LinksSection, MissingPolicy, PathLoss, RandomSwitching,
+    ScheduleStep,
 };
 pub use output::OutputSection;
 pub use remedies::{

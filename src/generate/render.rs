@@ -411,7 +411,12 @@ fn remedies_section(spec: &GenerateSpec, plan: &Plan) -> String {
 
 /// `[links]` when a link option was given (nothing otherwise: the file is as without links).
 fn links_section(spec: &GenerateSpec) -> String {
-    if spec.delay_ms.is_none() && spec.drop.is_none() && spec.switching.is_none() {
+    if spec.delay_ms.is_none()
+        && spec.drop.is_none()
+        && spec.switching.is_none()
+        && spec.path_loss.is_none()
+        && spec.burst.is_none()
+    {
         return String::new();
     }
     let mut lines = vec![
@@ -442,6 +447,32 @@ fn links_section(spec: &GenerateSpec) -> String {
             num(lo),
             num(hi)
         ));
+    }
+    if let Some(m) = spec.path_loss {
+        lines.push(format!(
+            "# Lost the more the farther apart: half at {} m (log-distance path loss, \
+             log-normal shadowing).",
+            num(m)
+        ));
+        let pl = format!(
+            "path_loss = {{ half_range = {}, exponent = 2.0, shadowing = 4.0 }}",
+            num(m)
+        );
+        lines.push(pl.clone());
+        leader.push(pl);
+    }
+    if let Some([good, bad]) = spec.burst {
+        lines.push(
+            "# Bursts of loss, a Gilbert-Elliott channel on each direction of every link."
+                .to_string(),
+        );
+        let b = format!(
+            "burst = {{ good = {}, bad = {}, loss_bad = 1.0, loss_good = 0.0 }}",
+            num(good),
+            num(bad)
+        );
+        lines.push(b.clone());
+        leader.push(b);
     }
     if !leader.is_empty() {
         lines.push(format!("leader = {{ {} }}", leader.join(", ")));
