@@ -858,24 +858,25 @@ impl NewArgs {
     }
 }
 
-/// `MIN,MAX` (s) of `--switching`; whether it makes sense is the generator's to say.
-fn parse_dwell(s: &str) -> Result<[f64; 2], String> {
-    let bad = || format!("`{s}`: expected MIN,MAX in seconds, e.g. 1,10");
-    let (lo, hi) = s.split_once(',').ok_or_else(bad)?;
+/// Two numbers `A,B`; `expected` says what they are, for the error. Whether they make sense
+/// is the generator's to say.
+fn parse_pair(s: &str, expected: &str) -> Result<[f64; 2], String> {
+    let bad = || format!("`{s}`: expected {expected}");
+    let (a, b) = s.split_once(',').ok_or_else(bad)?;
     Ok([
-        lo.trim().parse().map_err(|_| bad())?,
-        hi.trim().parse().map_err(|_| bad())?,
+        a.trim().parse().map_err(|_| bad())?,
+        b.trim().parse().map_err(|_| bad())?,
     ])
 }
 
-/// `GOOD,BAD` (s) of `--burst`; whether it makes sense is the generator's to say.
+/// `MIN,MAX` (s) of `--switching`.
+fn parse_dwell(s: &str) -> Result<[f64; 2], String> {
+    parse_pair(s, "MIN,MAX in seconds, e.g. 1,10")
+}
+
+/// `GOOD,BAD` (s) of `--burst`.
 fn parse_burst(s: &str) -> Result<[f64; 2], String> {
-    let bad = || format!("`{s}`: expected GOOD,BAD in seconds, e.g. 5,0.5");
-    let (good, burst) = s.split_once(',').ok_or_else(bad)?;
-    Ok([
-        good.trim().parse().map_err(|_| bad())?,
-        burst.trim().parse().map_err(|_| bad())?,
-    ])
+    parse_pair(s, "GOOD,BAD in seconds, e.g. 5,0.5")
 }
 
 /// A value parser that lists `names` in the help and parses with `parse`.

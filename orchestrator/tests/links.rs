@@ -1,4 +1,4 @@
-//! Links that delay, drop and switch (`[links]`): the same bits in process, as threads and
+//! Links that delay, drop, switch, fade with distance and burst (`[links]`): the same bits in process, as threads and
 //! over processes, every role replays identically, and what they do to the formation.
 
 mod common;
@@ -25,6 +25,49 @@ fn run(config: &Path, out: &Path, extra: &[&str]) -> i32 {
     code
 }
 
+/// Flies `config` in process, as threads and over processes (recording for replay), into
+/// `dir`: the same exit code and `timeseries.csv` in all three, and not those of paper5 of
+/// `seconds` without links; the processes' run folder.
+fn same_bits_in_every_runtime(config: &Path, dir: &Path, seconds: f64) -> PathBuf {
+    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
+    let (inproc, threads, processes) = (dir.join("inproc"), dir.join("threads"), dir.join("procs"));
+    let code = run(config, &inproc, &["--inproc"]);
+    assert_eq!(run(config, &threads, &["--threads"]), code);
+    assert_eq!(run(config, &processes, &["--replayable"]), code);
+    assert!(
+        csv(&inproc) == csv(&threads),
+        "threads differ from in process"
+    );
+    assert!(
+        csv(&inproc) == csv(&processes),
+        "processes differ from in process"
+    );
+    let plain = dir.join("plain");
+    let paper5 = shortened("configs/paper5.toml", seconds, &dir.join("p"));
+    run(&paper5, &plain, &["--inproc"]);
+    assert!(csv(&plain) != csv(&inproc), "the links changed nothing");
+    processes
+}
+
+/// Each agent's link state is part of the role: every role of the recorded run replays
+/// identically from tick `from` (0, or a keyframe).
+fn every_role_replays_identically(processes: &Path, from: &str) {
+    let r = quadswarm(&[
+        "replay",
+        &processes.display().to_string(),
+        "all",
+        "--from-tick",
+        from,
+    ]);
+    let lines = text(&r.stdout);
+    assert_eq!(r.status.code(), Some(0), "{}{lines}", text(&r.stderr));
+    assert_eq!(
+        lines.lines().filter(|l| l.contains(": identical ")).count(),
+        11,
+        "{lines}"
+    );
+}
+
 #[test]
 fn delays_drops_and_switching_give_the_same_bits_in_every_runtime_and_replay() {
     let dir = out_dir("links-runtimes");
@@ -48,41 +91,10 @@ fn delays_drops_and_switching_give_the_same_bits_in_every_runtime_and_replay() {
     assert!(said.contains("longest delay 30 ms"), "{said}");
     assert!(said.contains("consensus delay bound"), "{said}");
     assert!(said.contains("off from the leader for up to"), "{said}");
-    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
-    let (inproc, threads, processes) = (dir.join("inproc"), dir.join("threads"), dir.join("procs"));
-    let code = run(&config, &inproc, &["--inproc"]);
-    assert_eq!(run(&config, &threads, &["--threads"]), code);
-    assert_eq!(run(&config, &processes, &["--replayable"]), code);
-    assert!(
-        csv(&inproc) == csv(&threads),
-        "threads differ from in process"
-    );
-    assert!(
-        csv(&inproc) == csv(&processes),
-        "processes differ from in process"
-    );
+    let processes = same_bits_in_every_runtime(&config, &dir, 4.0);
     assert_eq!(summary(&processes)["ticks_run"], 4000);
-    // The links change the flight: without them the bits differ.
-    let plain = dir.join("plain");
-    let paper5 = shortened("configs/paper5.toml", 4.0, &dir.join("p"));
-    run(&paper5, &plain, &["--inproc"]);
-    assert!(csv(&plain) != csv(&inproc), "the links changed nothing");
-    // Each agent's link state is part of the role: it replays, from tick 0 and a keyframe.
     for from in ["0", "2500"] {
-        let r = quadswarm(&[
-            "replay",
-            &processes.display().to_string(),
-            "all",
-            "--from-tick",
-            from,
-        ]);
-        let lines = text(&r.stdout);
-        assert_eq!(r.status.code(), Some(0), "{}{lines}", text(&r.stderr));
-        assert_eq!(
-            lines.lines().filter(|l| l.contains(": identical ")).count(),
-            11,
-            "{lines}"
-        );
+        every_role_replays_identically(&processes, from);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -107,37 +119,8 @@ fn path_loss_and_bursts_give_the_same_bits_in_every_runtime_and_replay() {
             && said.contains("bursts: 0.4 s between, 0.1 s long, 90 % lost in one"),
         "{said}"
     );
-    let csv = |d: &Path| std::fs::read(d.join("timeseries.csv")).expect("timeseries.csv");
-    let (inproc, threads, processes) = (dir.join("inproc"), dir.join("threads"), dir.join("procs"));
-    let code = run(&config, &inproc, &["--inproc"]);
-    assert_eq!(run(&config, &threads, &["--threads"]), code);
-    assert_eq!(run(&config, &processes, &["--replayable"]), code);
-    assert!(
-        csv(&inproc) == csv(&threads),
-        "threads differ from in process"
-    );
-    assert!(
-        csv(&inproc) == csv(&processes),
-        "processes differ from in process"
-    );
-    let plain = dir.join("plain");
-    let paper5 = shortened("configs/paper5.toml", 3.0, &dir.join("p"));
-    run(&paper5, &plain, &["--inproc"]);
-    assert!(csv(&plain) != csv(&inproc), "the radio changed nothing");
-    let r = quadswarm(&[
-        "replay",
-        &processes.display().to_string(),
-        "all",
-        "--from-tick",
-        "1500",
-    ]);
-    let lines = text(&r.stdout);
-    assert_eq!(r.status.code(), Some(0), "{}{lines}", text(&r.stderr));
-    assert_eq!(
-        lines.lines().filter(|l| l.contains(": identical ")).count(),
-        11,
-        "{lines}"
-    );
+    let processes = same_bits_in_every_runtime(&config, &dir, 3.0);
+    every_role_replays_identically(&processes, "1500");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
