@@ -364,30 +364,40 @@ impl LinkModels {
         at.into_iter().collect()
     }
 
-    /// The longest time any UAV is cut off from the leader by switching over a run of `ticks`:
-    /// no path of up edges from it to a UAV that sees the leader (the ranges, which depend on
-    /// where the vehicles fly, are not counted). Such a UAV hears nothing of where the leader
-    /// goes, so it flies on its own estimate of the leader's motion until an edge returns.
+    /// The longest time any UAV is cut off from the leader by switching over a run of `ticks`
+    /// (the first of the longest, of [`LinkModels::cut_offs`]).
     pub fn longest_cut_off(&self, graph: &CommGraph, ticks: u64) -> Option<CutOff> {
+        self.cut_offs(graph, ticks)
+            .into_iter()
+            .fold(None, |longest: Option<CutOff>, c| {
+                if longest.is_none_or(|l| c.ticks > l.ticks) {
+                    Some(c)
+                } else {
+                    longest
+                }
+            })
+    }
+
+    /// Every stretch over a run of `ticks` in which a UAV is cut off from the leader by
+    /// switching: no path of up edges from it to a UAV that sees the leader (the ranges, which
+    /// depend on where the vehicles fly, are not counted). Such a UAV hears nothing of where
+    /// the leader goes, so it flies on its own estimate of the leader's motion until an edge
+    /// returns. In the order they end; those the run's end cuts short last, by UAV.
+    pub fn cut_offs(&self, graph: &CommGraph, ticks: u64) -> Vec<CutOff> {
         let n = graph.len();
         let mut since: Vec<Option<u64>> = vec![None; n];
-        let mut longest: Option<CutOff> = None;
-        let end = |uav: usize, from: u64, to: u64, longest: &mut Option<CutOff>| {
-            if longest.is_none_or(|l| to - from > l.ticks) {
-                *longest = Some(CutOff {
-                    uav,
-                    from,
-                    ticks: to - from,
-                });
-            }
-        };
+        let mut stretches = Vec::new();
         for k in self.switch_ticks().into_iter().filter(|&k| k < ticks) {
             let reached = self.reaches_leader(graph, k);
             for i in 0..n {
                 match (reached[i], since[i]) {
                     (false, None) => since[i] = Some(k),
                     (true, Some(from)) => {
-                        end(i, from, k, &mut longest);
+                        stretches.push(CutOff {
+                            uav: i,
+                            from,
+                            ticks: k - from,
+                        });
                         since[i] = None;
                     }
                     _ => {}
@@ -396,10 +406,14 @@ impl LinkModels {
         }
         for (i, from) in since.iter().enumerate() {
             if let Some(from) = *from {
-                end(i, from, ticks, &mut longest);
+                stretches.push(CutOff {
+                    uav: i,
+                    from,
+                    ticks: ticks - from,
+                });
             }
         }
-        longest
+        stretches
     }
 
     /// Per UAV, whether a path of edges up at tick `k` joins it to a UAV that sees the leader.

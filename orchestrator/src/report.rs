@@ -53,6 +53,23 @@ fn collision(summary: &Summary) -> String {
     )
 }
 
+/// `cut off from the leader by switching: UAV 3 for 2.10 s (longest 12.40-13.90 s); ...`, for
+/// a run in which some UAV had no path of edges to the leader.
+fn cut_off(summary: &Summary) -> Option<String> {
+    let cut: Vec<String> = summary
+        .uavs
+        .iter()
+        .filter_map(|u| {
+            let [a, b] = u.longest_cut_off_s?;
+            Some(format!(
+                "UAV {} for {:.2} s (longest {a:.2}-{b:.2} s)",
+                u.uav, u.cut_off_s
+            ))
+        })
+        .collect();
+    (!cut.is_empty()).then(|| format!("cut off from the leader by switching: {}", cut.join("; ")))
+}
+
 /// `closest approach: ...`, for every run of two or more UAVs.
 fn closest_approach(summary: &Summary) -> String {
     let sf = &summary.safety;
@@ -150,6 +167,9 @@ pub fn render(summary: &Summary) -> String {
     };
     let _ = writeln!(s, "{}", closest_approach(summary));
     let _ = writeln!(s, "{verdict}");
+    if let Some(line) = cut_off(summary) {
+        let _ = writeln!(s, "{line}");
+    }
     if !summary.safety.deadlocks.is_empty() {
         let pairs: Vec<String> = summary
             .safety

@@ -124,6 +124,37 @@ fn path_loss_and_bursts_give_the_same_bits_in_every_runtime_and_replay() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn the_verdict_names_who_switching_cut_off_from_the_leader_and_when() {
+    let dir = out_dir("links-cut-off");
+    // From 1 s to 3 s UAV 3 has no edge: no path to UAV 1, the one that sees the leader.
+    let config = with_links(
+        &dir,
+        4.0,
+        "[[links.schedule]]\nat = 1.0\nedges = [[1, 2], [4, 5], [5, 1]]\n\
+         [[links.schedule]]\nat = 3.0\nedges = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 1]]\n",
+    );
+    let out = dir.join("procs");
+    let (c, o) = (config.display().to_string(), out.display().to_string());
+    let r = quadswarm(&["run", &c, "--outputs", "csv", "--out", &o]);
+    let said = text(&r.stdout);
+    assert!(
+        said.contains(
+            "cut off from the leader by switching: UAV 3 for 2.00 s (longest 1.00-3.00 s)\n"
+        ),
+        "{said}{}",
+        text(&r.stderr)
+    );
+    let uavs = &summary(&out)["uavs"];
+    assert_eq!(uavs[2]["cut_off_s"], 2.0);
+    assert_eq!(uavs[2]["longest_cut_off_s"], serde_json::json!([1.0, 3.0]));
+    for i in [0, 1, 3, 4] {
+        assert_eq!(uavs[i]["cut_off_s"], 0.0, "UAV {}", i + 1);
+        assert!(uavs[i]["longest_cut_off_s"].is_null(), "UAV {}", i + 1);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// paper5 for 40 s (its check over the last 10) under link models: the verdict and the
 /// window's worst error.
 fn verdict(tag: &str, links: &str) -> (i32, f64) {

@@ -116,6 +116,10 @@ pub struct UavSummary {
     /// allowance while also falling back below the first half's peak: a bounded oscillation
     /// (a limit cycle), not a growing error. It counts as converged, and the verdict says so.
     pub bounded_oscillation: bool,
+    /// How long (s) switching cut it off from the leader in the run (`[links]`), and the
+    /// longest such stretch, `[from, to]` (s).
+    pub cut_off_s: f64,
+    pub longest_cut_off_s: Option<[f64; 2]>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -193,6 +197,8 @@ pub struct SwarmMonitor {
     envelopes: Vec<[f64; 3]>,
     safety_layer: bool,
     last_positions: Vec<[f64; 3]>,
+    /// The stretches of the whole run in which switching cuts a UAV off from the leader.
+    cut_offs: Vec<quadswarm::links::CutOff>,
 }
 
 impl SwarmMonitor {
@@ -238,6 +244,10 @@ impl SwarmMonitor {
             envelopes: s.envelopes.clone(),
             safety_layer: s.spec.remedies.safety_filter.is_some(),
             last_positions: vec![[0.0; 3]; s.uavs()],
+            cut_offs: s
+                .link_models()
+                .map(|m| m.cut_offs(&s.graph, s.ticks))
+                .unwrap_or_default(),
         }
     }
 
@@ -479,6 +489,21 @@ impl SwarmMonitor {
         }
         if self.safety_layer {
             self.safety.deadlocks = self.deadlocks();
+        }
+        // The stretches as far as the run got.
+        let dt = self.dt;
+        for c in &self.cut_offs {
+            let ticks = c.ticks.min(self.ticks_run.saturating_sub(c.from));
+            if ticks == 0 {
+                continue;
+            }
+            let u = &mut self.uavs[c.uav];
+            let s = ticks as f64 * dt;
+            u.cut_off_s += s;
+            if u.longest_cut_off_s.is_none_or(|[a, b]| s > b - a) {
+                let from = c.from as f64 * dt;
+                u.longest_cut_off_s = Some([from, from + s]);
+            }
         }
         let outcome = if self.divergence.is_some() {
             Outcome::Diverged

@@ -121,6 +121,10 @@ pub struct UavFile {
     pub bounded_oscillation: bool,
     /// Ticks in which its collision envelope overlapped another's.
     pub overlap_ticks: u64,
+    /// How long (s) switching cut it off from the leader (`[links]`), and the longest such
+    /// stretch, `[from, to]` (s; `null` if never).
+    pub cut_off_s: f64,
+    pub longest_cut_off_s: Option<[f64; 2]>,
 }
 
 impl<'a> SummaryFile<'a> {
@@ -169,6 +173,8 @@ impl<'a> SummaryFile<'a> {
                     converged: u.converged,
                     bounded_oscillation: u.bounded_oscillation,
                     overlap_ticks: u.overlap_ticks,
+                    cut_off_s: u.cut_off_s,
+                    longest_cut_off_s: u.longest_cut_off_s,
                 })
                 .collect(),
         }
@@ -410,6 +416,8 @@ mod tests {
                         converged: false,
                         bounded_oscillation: false,
                         overlap_ticks: u64::MAX,
+                        cut_off_s: x,
+                        longest_cut_off_s: Some([x, x]),
                     })
                     .collect(),
             };
