@@ -244,10 +244,15 @@ mod tests {
             })
             .collect();
         let mut slept = 0;
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
         for k in 0..N {
             if b.expect(k, 0) {
                 slept += 1;
                 while notified.load(SeqCst) < slept {
+                    assert!(
+                        std::time::Instant::now() < deadline,
+                        "tick {k}: the wake-up of a sleep was lost"
+                    );
                     std::thread::yield_now();
                 }
             }
