@@ -172,33 +172,14 @@ impl<E: Endpoint> RoleLink<E> {
         Ok(any)
     }
 
-    /// Waits until `poll` yields a value; `None` if the orchestrator stopped the run.
-    /// `what` names the awaited input for the watchdog's message. Every message for this
-    /// process wakes it: for its inputs of a tick, [`wait_for_inputs`](Self::wait_for_inputs).
-    pub fn wait_for<T>(
-        &mut self,
-        what: impl Fn() -> String,
-        poll: impl FnMut(&Self) -> Result<Option<T>, LockstepError>,
-    ) -> Result<Option<T>, LockstepError> {
-        self.wait_until(None, what, poll)
-    }
-
-    /// [`wait_for`](Self::wait_for) an input of `group` of tick `tick` (the wiring's
-    /// `Wiring::awaited`): a sleeping wait is woken once the whole group has come, and not by
-    /// each of its messages.
+    /// Waits until `poll` yields a value, an input of `group` of tick `tick` (the wiring's
+    /// `Wiring::awaited`); `None` if the orchestrator stopped the run. `what` names the awaited
+    /// input for the watchdog's message. A sleeping wait is woken once the whole group has
+    /// come, and not by each of its messages.
     pub fn wait_for_inputs<T>(
         &mut self,
         tick: u64,
         group: InputGroup,
-        what: impl Fn() -> String,
-        poll: impl FnMut(&Self) -> Result<Option<T>, LockstepError>,
-    ) -> Result<Option<T>, LockstepError> {
-        self.wait_until(Some((tick, group)), what, poll)
-    }
-
-    fn wait_until<T>(
-        &mut self,
-        inputs: Option<(u64, InputGroup)>,
         what: impl Fn() -> String,
         mut poll: impl FnMut(&Self) -> Result<Option<T>, LockstepError>,
     ) -> Result<Option<T>, LockstepError> {
@@ -236,19 +217,16 @@ impl<E: Endpoint> RoleLink<E> {
                 None => Duration::MAX,
             };
             let strategy = self.budget.strategy(self.opts.wait, start.elapsed());
-            if strategy != WaitStrategy::Spin
-                && let Some((tick, group)) = inputs
-                && !self.endpoint.expect(tick, group)
-            {
+            let spin = strategy == WaitStrategy::Spin;
+            if !spin && !self.endpoint.expect(tick, group) {
                 // Everything came between the poll and now: poll again.
                 continue;
             }
-            if strategy == WaitStrategy::Spin {
-                let turn = Instant::now();
-                wait(&self.endpoint, strategy, slice)?;
+            // Only a spinning turn's length says anything (`SpinBudget::turn`).
+            let turn = spin.then(Instant::now);
+            wait(&self.endpoint, strategy, slice)?;
+            if let Some(turn) = turn {
                 self.budget.turn(strategy, turn.elapsed());
-            } else {
-                wait(&self.endpoint, strategy, slice)?;
             }
         }
     }

@@ -171,8 +171,6 @@ pub struct FrameEncoder {
     /// Serialisation buffer, reused for every message.
     buf: Vec<u8>,
     scene: Scene,
-    /// With `[links]`: the `/links` channel, from the frames' link state.
-    links: bool,
     safety: bool,
 }
 
@@ -187,7 +185,6 @@ impl FrameEncoder {
             scene_sequence: 0,
             buf: Vec::with_capacity(4096),
             scene: Scene::new(scenario),
-            links: scenario.spec.links.is_active(),
             safety: has_pairs(scenario),
         }
     }
@@ -247,7 +244,9 @@ impl FrameEncoder {
                 &message(stamp, &CONTROLLER, &frame.telemetry[i]),
             )?;
         }
-        let link_state = match frame.links.filter(|_| self.links) {
+        // A frame carries the links' state exactly when the scenario has `[links]`, the runs
+        // whose recording has the `/links` channel.
+        let link_state = match frame.links {
             Some(tracker) => {
                 let state = tracker.state();
                 put(
