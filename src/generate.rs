@@ -385,6 +385,15 @@ impl Default for GenerateSpec {
 }
 
 impl GenerateSpec {
+    /// Whether any link option was given (the scenario then has `[links]`).
+    pub fn has_links(&self) -> bool {
+        self.delay_ms.is_some()
+            || self.drop.is_some()
+            || self.switching.is_some()
+            || self.path_loss.is_some()
+            || self.burst.is_some()
+    }
+
     /// The `quadswarm new` command line that gives this spec (written into the file's header,
     /// so a generated file says how to make it again).
     pub fn command_line(&self) -> String {

@@ -135,6 +135,13 @@ pub struct SharedData {
     /// Estimate of `w_h` from the ramp observer (zero unless that remedy is on), so that a
     /// neighbour's `h_j'` is known as `v_j + w_h_hat_j` in `d alpha/dt`.
     pub position_disturbance_estimate: [f64; 3],
+    /// How old (ticks) the sender's freshest information of the leader is, along the freshest
+    /// path of messages from the leader to it: 0 for a UAV that heard the leader in the tick
+    /// before. The link failsafe's measure of being cut off.
+    pub leader_age: u64,
+    /// 1 while the sender is cut off from the leader or still catching up after it (the link
+    /// failsafe): its estimates and position are not yet the settled swarm's. 0 otherwise.
+    pub catching_up: u64,
     /// CLOCK_MONOTONIC time (ns) the runtime sent it at, for `quadswarm bench`'s hop
     /// latencies; 0 until sent. Nothing of the law or the outputs reads it.
     pub sent_ns: u64,

@@ -21,6 +21,8 @@ pub struct AttitudeInputs {
     pub reference: [f64; 3],
     pub delta: f64,
     pub delta_dot: f64,
+    /// The adaptive laws hold this tick (the link failsafe, while cut off or rejoining).
+    pub hold_adaptation: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -134,8 +136,11 @@ impl AttitudeController {
         for l in 0..3 {
             let p = args.partials_with(l, &jf);
             let rho = inp.n[l] - beta[l];
-            mu_m_dot[l] = self.mu_m[l]
-                .derivative(eps[l] * eps[l] / (eps[l] * eps[l] + inp.delta * inp.delta).sqrt());
+            if !inp.hold_adaptation {
+                mu_m_dot[l] = self.mu_m[l].derivative(
+                    eps[l] * eps[l] / (eps[l] * eps[l] + inp.delta * inp.delta).sqrt(),
+                );
+            }
             // d(beta)/dt along the known signals, with the full Jacobian row (docs/model.md §6).
             let mut beta_dot = (0..3).map(|k| p.m[k] * m_dot[k]).sum::<f64>()
                 + p.mu_m * mu_m_dot[l]
@@ -155,8 +160,10 @@ impl AttitudeController {
             // (38).
             out.torque[l] = -self.k_n * rho - eps[l] - regression + beta_dot
                 - smooth_sign(rp, inp.delta) * psi * self.mu_n[l].value;
-            mu_n_dot[l] =
-                self.mu_n[l].derivative(rp * rp / (rp * rp + inp.delta * inp.delta).sqrt());
+            if !inp.hold_adaptation {
+                mu_n_dot[l] =
+                    self.mu_n[l].derivative(rp * rp / (rp * rp + inp.delta * inp.delta).sqrt());
+            }
             out.rho[l] = rho;
         }
 
@@ -169,6 +176,9 @@ impl AttitudeController {
             cf.euler_step(a, dt);
         }
         for l in 0..3 {
+            if inp.hold_adaptation {
+                break;
+            }
             let rho = out.rho[l];
             let len = REGRESSOR_LEN[l];
             let norm = if self.normalised_adaptation {

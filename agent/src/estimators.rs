@@ -4,6 +4,8 @@ use quadswarm::math::sgn;
 use serde::{Deserialize, Serialize};
 use serde_big_array::BigArray;
 
+use crate::failsafe::ObserverMode;
+
 /// The distributed estimator of (31): `x_i' = -eps1 s_i - eps2 sgn(s_i)` with
 /// `s_i = sum_j a_ij (x_i - x_j) + d_i (x_i - x_0)`. Used for the desired yaw `psi_0` (31) and,
 /// as a remedy, for each axis of the leader's velocity `n'`.
@@ -145,19 +147,52 @@ impl LeaderPositionObserver {
         neighbours: &[[f64; 3]],
         leader_velocity: [f64; 3],
     ) -> ([f64; 3], [f64; 3]) {
-        if let Some((n, n_dot)) = leader {
+        self.estimate_in(ObserverMode::TRACK, start, leader, neighbours, leader_velocity)
+            .0
+    }
+
+    /// [`Self::estimate`] in a mode of the link failsafe: while rejoining the correction is
+    /// limited (the flag says it was), and the leader's `n` is approached, not pinned.
+    pub fn estimate_in(
+        &mut self,
+        mode: ObserverMode,
+        start: [f64; 3],
+        leader: Option<([f64; 3], [f64; 3])>,
+        neighbours: &[[f64; 3]],
+        leader_velocity: [f64; 3],
+    ) -> (([f64; 3], [f64; 3]), bool) {
+        let rejoining = mode.approaches();
+        if let (Some((n, n_dot)), false) = (leader, rejoining) {
             self.value = Some(n);
-            return (n, n_dot);
+            return ((n, n_dot), false);
         }
         let x = *self.value.get_or_insert(start);
+        if !rejoining {
+            let rate = std::array::from_fn(|l| {
+                if neighbours.is_empty() {
+                    return leader_velocity[l];
+                }
+                let mean =
+                    neighbours.iter().map(|nj| nj[l]).sum::<f64>() / neighbours.len() as f64;
+                leader_velocity[l] + self.gain * (mean - x[l])
+            });
+            return ((x, rate), false);
+        }
+        let mut limited = false;
         let rate = std::array::from_fn(|l| {
-            if neighbours.is_empty() {
-                return leader_velocity[l];
-            }
-            let mean = neighbours.iter().map(|nj| nj[l]).sum::<f64>() / neighbours.len() as f64;
-            leader_velocity[l] + self.gain * (mean - x[l])
+            let (target, feed_forward) = match leader {
+                Some((n, n_dot)) => (n[l], n_dot[l]),
+                None if neighbours.is_empty() => return leader_velocity[l],
+                None => (
+                    neighbours.iter().map(|nj| nj[l]).sum::<f64>() / neighbours.len() as f64,
+                    leader_velocity[l],
+                ),
+            };
+            let (c, hit) = mode.limit(0, self.gain * (target - x[l]));
+            limited |= hit;
+            feed_forward + c
         });
-        (x, rate)
+        ((x, rate), limited)
     }
 
     pub fn euler_step(&mut self, rate: [f64; 3], dt: f64) {
@@ -325,40 +360,81 @@ impl<const N: usize> LeaderMotionObserver<N> {
         neighbours: impl Iterator<Item = MotionEstimate<N>> + Clone,
         dt: f64,
     ) -> LeaderMotionRates<N> {
-        if let Some((n_dot, n_ddot)) = leader {
+        self.estimate_in(ObserverMode::TRACK, leader, neighbours, dt).0
+    }
+
+    /// [`Self::estimate`] in a mode of the link failsafe: braking every level to rest while cut
+    /// off (`nu' = a - r nu`, `a' = j - r a`, `j' = -r j` besides the consensus, a triple pole
+    /// at `-r`, so the predicted motion stops within a few `1/r`), or, while rejoining, each
+    /// correction limited, the leader's values then one more neighbour instead of a pin. The
+    /// flag says a correction was limited.
+    pub fn estimate_in(
+        &mut self,
+        mode: ObserverMode,
+        leader: Option<([f64; N], [f64; N])>,
+        neighbours: impl Iterator<Item = MotionEstimate<N>> + Clone,
+        dt: f64,
+    ) -> (LeaderMotionRates<N>, bool) {
+        let rejoining = mode.approaches();
+        let pinned = leader.map(|(n_dot, n_ddot)| {
             let jerk = self.previous.map_or([0.0; N], |p| {
                 std::array::from_fn(|l| (n_ddot[l] - p[l]) / dt)
             });
             self.previous = Some(n_ddot);
+            (n_dot, n_ddot, jerk)
+        });
+        if let (Some((n_dot, n_ddot, jerk)), false) = (pinned, rejoining) {
             self.velocity = n_dot;
             self.acceleration = n_ddot;
             self.jerk = jerk;
-            return LeaderMotionRates {
+            let rates = LeaderMotionRates {
                 velocity: n_ddot,
                 acceleration: jerk,
                 jerk: [0.0; N],
             };
+            return (rates, false);
         }
-        let count = neighbours.clone().count();
+        let mut count = neighbours.clone().count();
         let (mut s_v, mut s_a, mut s_j) = ([0.0; N], [0.0; N], [0.0; N]);
-        for (nu_j, a_j, j_j) in neighbours {
+        for (nu_j, a_j, j_j) in neighbours.chain(pinned) {
             for l in 0..N {
                 s_v[l] += self.velocity[l] - nu_j[l];
                 s_a[l] += self.acceleration[l] - a_j[l];
                 s_j[l] += self.jerk[l] - j_j[l];
             }
         }
+        count += usize::from(pinned.is_some());
         // A follower always has a neighbour (Lemma 1); without one it holds its estimates.
         let cm = if count == 0 {
             0.0
         } else {
             self.gain / count as f64
         };
-        LeaderMotionRates {
-            velocity: std::array::from_fn(|l| self.acceleration[l] - cm * s_v[l]),
-            acceleration: std::array::from_fn(|l| self.jerk[l] - cm * s_a[l]),
-            jerk: std::array::from_fn(|l| -cm * s_j[l]),
+        if mode == ObserverMode::TRACK {
+            let rates = LeaderMotionRates {
+                velocity: std::array::from_fn(|l| self.acceleration[l] - cm * s_v[l]),
+                acceleration: std::array::from_fn(|l| self.jerk[l] - cm * s_a[l]),
+                jerk: std::array::from_fn(|l| -cm * s_j[l]),
+            };
+            return (rates, false);
         }
+        let r = [0, 1, 2].map(|level| mode.brake_rate(level));
+        let mut limited = false;
+        let mut correct = |level: usize, s: f64| {
+            let (c, hit) = mode.limit(level, -cm * s);
+            limited |= hit;
+            c
+        };
+        let rates = LeaderMotionRates {
+            velocity: std::array::from_fn(|l| {
+                self.acceleration[l] - r[0] * self.velocity[l] + correct(0, s_v[l])
+            }),
+            acceleration: std::array::from_fn(|l| {
+                self.jerk[l] - r[1] * self.acceleration[l] + correct(1, s_a[l])
+            }),
+            jerk: std::array::from_fn(|l| -r[2] * self.jerk[l] + correct(2, s_j[l])),
+        };
+        (rates, limited)
     }
 
     pub fn euler_step(&mut self, rates: &LeaderMotionRates<N>, dt: f64) {

@@ -10,6 +10,7 @@
 mod adaptive;
 mod attitude;
 mod estimators;
+pub mod failsafe;
 pub mod laws;
 pub mod links;
 mod position;
@@ -22,7 +23,7 @@ pub use estimators::{
     CommandFilter, DisturbanceObserver, LeaderMotionObserver, LeaderMotionRates,
     LeaderPositionObserver, MotionEstimate, RampDisturbanceObserver, SignConsensusEstimator,
 };
-pub use position::{FormationController, PositionInputs, PositionOutput};
+pub use position::{FormationController, Observed, PositionInputs, PositionOutput};
 
 use quadswarm::Scenario;
 use quadswarm::config::{Gains, Remedies};
@@ -133,6 +134,13 @@ pub struct Agent {
     /// The neighbours' messages the links delivered this tick (kept: no allocation a tick).
     #[serde(skip)]
     delivered: Vec<SharedData>,
+    /// With `[links]` and the remedy: the link failsafe.
+    failsafe: Option<failsafe::LinkFailsafeState>,
+    /// Of `delivered`, those the observers and those (8) take this tick (kept, as above).
+    #[serde(skip)]
+    observed: Vec<SharedData>,
+    #[serde(skip)]
+    related: Vec<SharedData>,
 }
 
 impl Agent {
@@ -159,6 +167,13 @@ impl Agent {
                 links::LinkReceiver::new(m, cfg.index, cfg.neighbours.clone(), advance)
             }),
             delivered: Vec::new(),
+            failsafe: cfg
+                .remedies
+                .link_failsafe
+                .filter(|_| cfg.links.is_some())
+                .map(|f| failsafe::LinkFailsafeState::new(f, cfg.dt)),
+            observed: Vec::new(),
+            related: Vec::new(),
             cfg,
             tick: 0,
         }
@@ -188,6 +203,7 @@ impl Agent {
         let t = self.tick as f64 * self.cfg.dt;
         let fp = self.cfg.formation.at(self.cfg.index, t);
         let (accel, jerk) = self.position.leader_acceleration_estimate();
+        let (leader_age, catching_up) = self.failsafe.as_ref().map_or((0, false), |f| f.shared());
         SharedData {
             tick: self.tick,
             uav: self.cfg.uav_id(),
@@ -206,6 +222,8 @@ impl Agent {
                 .position
                 .leader_position_estimate(std::array::from_fn(|l| own.position[l] - fp.f[l])),
             position_disturbance_estimate: self.position.position_disturbance_estimate(),
+            leader_age,
+            catching_up: u64::from(catching_up),
             sent_ns: 0,
         }
     }
@@ -272,23 +290,81 @@ impl Agent {
     pub fn step(&mut self, inp: &AgentInputs) -> Result<AgentOutput, AgentError> {
         self.check(inp)?;
         let Some(mut rx) = self.links.take() else {
-            return Ok(self.law(inp));
+            let observed = Observed {
+                neighbours: inp.neighbours,
+                leader: inp.leader,
+                mode: failsafe::ObserverMode::TRACK,
+            };
+            return Ok(self.law(inp, observed, false, failsafe::CommandSlew::Off).0);
         };
         let mut delivered = std::mem::take(&mut self.delivered);
         let leader = rx.deliver(self.tick, inp, &mut delivered);
-        let out = self.law(&AgentInputs {
-            own: inp.own,
-            neighbours: &delivered,
-            leader: leader.as_ref(),
-            traffic: inp.traffic,
-        });
+        let out = match self.failsafe.as_mut() {
+            None => {
+                let inp = AgentInputs {
+                    own: inp.own,
+                    neighbours: &delivered,
+                    leader: leader.as_ref(),
+                    traffic: inp.traffic,
+                };
+                let observed = Observed {
+                    neighbours: &delivered,
+                    leader: leader.as_ref(),
+                    mode: failsafe::ObserverMode::TRACK,
+                };
+                self.law(&inp, observed, false, failsafe::CommandSlew::Off).0
+            }
+            Some(fs) => {
+                let k = self.tick;
+                fs.update(k, leader.as_ref(), &delivered);
+                let mut observed = std::mem::take(&mut self.observed);
+                let mut related = std::mem::take(&mut self.related);
+                fs.observed(k, &delivered, &mut observed);
+                related.clear();
+                related.extend(delivered.iter().filter(|m| fs.relates_to(m, k)));
+                let (mode, hold, slew) = (fs.observer_mode(), fs.holds_adaptation(), fs.slew());
+                let law_leader = leader.as_ref().filter(|_| fs.uses_leader());
+                // Caught up means caught up with the settled swarm: agreeing with a neighbour
+                // that is itself catching up says nothing.
+                let settled_source =
+                    leader.is_some() || observed.iter().any(|m| m.catching_up == 0);
+                let seen = Observed {
+                    neighbours: &observed,
+                    leader: leader.as_ref(),
+                    mode,
+                };
+                let law_inputs = AgentInputs {
+                    own: inp.own,
+                    neighbours: &related,
+                    leader: law_leader,
+                    traffic: inp.traffic,
+                };
+                let (out, limited) = self.law(&law_inputs, seen, hold, slew);
+                if let Some(fs) = self.failsafe.as_mut()
+                    && settled_source
+                {
+                    fs.corrections_limited(limited);
+                }
+                self.observed = observed;
+                self.related = related;
+                out
+            }
+        };
         self.delivered = delivered;
         self.links = Some(rx);
         Ok(out)
     }
 
-    /// The law of one tick on what the agent received.
-    fn law(&mut self, inp: &AgentInputs) -> AgentOutput {
+    /// The law of one tick on what the agent received: `inp` for the law, `observed` for the
+    /// leader observers, `hold_adaptation` for the adaptive laws (the link failsafe). Also says
+    /// whether an observer's correction was limited.
+    fn law(
+        &mut self,
+        inp: &AgentInputs,
+        observed: Observed,
+        hold_adaptation: bool,
+        slew: failsafe::CommandSlew,
+    ) -> (AgentOutput, bool) {
         let cfg = &self.cfg;
         let dt = cfg.dt;
         let t = self.tick as f64 * dt;
@@ -306,6 +382,9 @@ impl Agent {
                 delta,
                 delta_dot,
                 traffic: inp.traffic,
+                observed,
+                hold_adaptation,
+                slew,
             },
             dt,
         );
@@ -313,9 +392,10 @@ impl Agent {
         // Distributed yaw estimate (31), or the yaw observer; Remark 1 uses this tick's value.
         let psi_i0 = self.yaw_estimate();
         let yaw_rates = self.yaw_observer.as_mut().map(|o| {
-            o.estimate(
-                inp.leader.map(|r| ([r.psi0], [r.psi0_dot])),
-                inp.neighbours.iter().map(|s| {
+            o.estimate_in(
+                observed.mode,
+                observed.leader.map(|r| ([r.psi0], [r.psi0_dot])),
+                observed.neighbours.iter().map(|s| {
                     (
                         [s.yaw_estimate],
                         [s.yaw_rate_estimate],
@@ -325,6 +405,8 @@ impl Agent {
                 dt,
             )
         });
+        let yaw_limited = yaw_rates.is_some_and(|(_, hit)| hit);
+        let yaw_rates = yaw_rates.map(|(rates, _)| rates);
         let yaw_dot = match yaw_rates {
             Some(_) => 0.0,
             None => self.yaw.derivative(
@@ -348,6 +430,7 @@ impl Agent {
                 reference: [phi0, theta0, psi_i0],
                 delta: att_delta,
                 delta_dot: att_delta_dot,
+                hold_adaptation,
             },
             dt,
         );
@@ -390,6 +473,9 @@ impl Agent {
             sent_ns: 0,
         };
         self.tick += 1;
-        AgentOutput { command, telemetry }
+        (
+            AgentOutput { command, telemetry },
+            pos.observers_limited || yaw_limited,
+        )
     }
 }

@@ -7,6 +7,7 @@ use quadswarm::scenario::FormationPoint;
 use serde::{Deserialize, Serialize};
 
 use crate::adaptive::AdaptiveEstimate;
+use crate::failsafe::{CommandSlew, ObserverMode};
 use crate::estimators::{
     DisturbanceObserver, LeaderMotionObserver, LeaderMotionRates, LeaderPositionObserver,
     RampDisturbanceObserver, SignConsensusEstimator,
@@ -29,6 +30,20 @@ pub struct PositionInputs<'a> {
     pub delta_dot: f64,
     /// What the vehicle senses of the others (only with the safety layer).
     pub traffic: Option<&'a Traffic>,
+    /// What the leader observers take; without the link failsafe the same as above.
+    pub observed: Observed<'a>,
+    /// The adaptive laws hold this tick (the link failsafe, while cut off or rejoining).
+    pub hold_adaptation: bool,
+    /// The slew limit on `u_i` (the link failsafe).
+    pub slew: CommandSlew,
+}
+
+/// What the leader observers take in one tick, and how (the link failsafe's mode).
+#[derive(Debug, Clone, Copy)]
+pub struct Observed<'a> {
+    pub neighbours: &'a [SharedData],
+    pub leader: Option<&'a Reference>,
+    pub mode: ObserverMode,
 }
 
 /// Per-axis output of the position loop.
@@ -38,6 +53,8 @@ pub struct PositionOutput {
     pub u: [f64; 3],
     pub chi: [f64; 3],
     pub eta: [f64; 3],
+    /// A leader observer's correction was limited (the link failsafe, while rejoining).
+    pub observers_limited: bool,
 }
 
 /// `FormationController` of agent `i`: virtual control (11), control law (16), adaptive laws
@@ -75,6 +92,9 @@ pub struct FormationController {
     /// snapshot: cleared before every use, so a restored empty one computes the same.
     #[serde(skip)]
     neighbour_buf: Vec<(f64, f64)>,
+    /// The link failsafe's slew limit: the last command, and the limit while it still binds.
+    previous_u: Option<[f64; 3]>,
+    slewing: Option<f64>,
 }
 
 impl FormationController {
@@ -126,6 +146,8 @@ impl FormationController {
                 .velocity
                 .map(DisturbanceObserver::new),
             neighbour_buf: Vec::new(),
+            previous_u: None,
+            slewing: None,
         }
     }
 
@@ -150,17 +172,18 @@ impl FormationController {
         &mut self,
         inp: &PositionInputs,
         dt: f64,
-    ) -> Option<LeaderMotionRates> {
+    ) -> Option<(LeaderMotionRates, bool)> {
         let observer = self.leader_motion.as_mut()?;
-        let leader = inp.leader.map(|r| (r.n_dot, r.n_ddot));
-        let neighbours = inp.neighbours.iter().map(|s| {
+        let seen = &inp.observed;
+        let leader = seen.leader.map(|r| (r.n_dot, r.n_ddot));
+        let neighbours = seen.neighbours.iter().map(|s| {
             (
                 s.leader_velocity_estimate,
                 s.leader_acceleration_estimate,
                 s.leader_jerk_estimate,
             )
         });
-        Some(observer.estimate(leader, neighbours, dt))
+        Some(observer.estimate_in(seen.mode.from_level(1), leader, neighbours, dt))
     }
 
     /// This agent's estimate of `w_h` from the ramp observer (zero without it), shared with its
@@ -176,15 +199,19 @@ impl FormationController {
     }
 
     /// Remedy: this tick's estimate of `n` and its rate (the leader's own `n` where it is seen).
-    fn observe_leader_position(&mut self, inp: &PositionInputs) -> Option<([f64; 3], [f64; 3])> {
+    fn observe_leader_position(
+        &mut self,
+        inp: &PositionInputs,
+    ) -> Option<(([f64; 3], [f64; 3]), bool)> {
         let nu = self.leader_velocity_estimate();
         let observer = self.leader_position.as_mut()?;
+        let seen = &inp.observed;
         let mut shared = std::mem::take(&mut self.n_hat_buf);
         shared.clear();
-        shared.extend(inp.neighbours.iter().map(|s| s.leader_position_estimate));
+        shared.extend(seen.neighbours.iter().map(|s| s.leader_position_estimate));
         let start = std::array::from_fn(|l| inp.h[l] - inp.formation.f[l]);
-        let leader = inp.leader.map(|r| (r.n, r.n_dot));
-        let estimate = observer.estimate(start, leader, &shared, nu);
+        let leader = seen.leader.map(|r| (r.n, r.n_dot));
+        let estimate = observer.estimate_in(seen.mode, start, leader, &shared, nu);
         self.n_hat_buf = shared;
         Some(estimate)
     }
@@ -199,8 +226,14 @@ impl FormationController {
     pub fn step(&mut self, inp: &PositionInputs, dt: f64) -> PositionOutput {
         let motion = self.observe_leader_motion(inp, dt);
         let n_hat = self.observe_leader_position(inp);
+        let mut out = PositionOutput {
+            observers_limited: motion.is_some_and(|(_, hit)| hit)
+                || n_hat.is_some_and(|(_, hit)| hit),
+            ..Default::default()
+        };
+        let motion = motion.map(|(rates, _)| rates);
+        let n_hat = n_hat.map(|(estimate, _)| estimate);
         let g = &self.gains;
-        let mut out = PositionOutput::default();
         let w_h_ramp = self.position_ramp_observer.map(|o| o.estimate(inp.h));
         let w_h = match (&self.position_observer, w_h_ramp) {
             (Some(o), _) => Some(o.estimate(inp.h)),
@@ -259,8 +292,11 @@ impl FormationController {
             let alpha = args.alpha() - w_h.map_or(0.0, |w| w[l]);
             let eta = inp.v[l] - alpha;
             let p = args.partials();
-            let mu_h_dot =
-                self.mu_h[l].derivative(chi * chi / (chi * chi + inp.delta * inp.delta).sqrt());
+            let mu_h_dot = if inp.hold_adaptation {
+                0.0
+            } else {
+                self.mu_h[l].derivative(chi * chi / (chi * chi + inp.delta * inp.delta).sqrt())
+            };
 
             // d(alpha)/dt along every known signal (docs/model.md §3.4).
             let n_dot = inp.leader.map_or(0.0, |r| r.n_dot[l]);
@@ -320,7 +356,12 @@ impl FormationController {
             out.eta[l] = eta;
         }
         self.neighbour_buf = nb;
-        out.u = self.limit(u_raw);
+        if inp.hold_adaptation {
+            for d in &mut derivs[..3] {
+                *d = [0.0; 3];
+            }
+        }
+        out.u = self.slew(self.limit(u_raw), inp.slew, dt);
         // The observers below see the command the vehicle flies, so that they do not take an
         // avoidance manoeuvre for a disturbance to cancel.
         if let (Some(slot), Some(traffic)) = (self.slot_motion(inp), inp.traffic)
@@ -397,6 +438,31 @@ impl FormationController {
             velocity: std::array::from_fn(|l| leader.velocity[l] + f.f_dot[l]),
             acceleration: std::array::from_fn(|l| leader.acceleration[l] + f.f_ddot[l]),
         })
+    }
+
+    /// The link failsafe's slew limit on the command: while it acts, and after until the law's
+    /// own command is within one tick's step.
+    fn slew(&mut self, u: [f64; 3], slew: CommandSlew, dt: f64) -> [f64; 3] {
+        let rate = match slew {
+            CommandSlew::Off => return u,
+            CommandSlew::Track => self.slewing,
+            CommandSlew::Limit(rate) => Some(rate),
+        };
+        let out = match (rate, self.previous_u) {
+            (Some(rate), Some(p)) => {
+                let step = rate * dt;
+                let out: [f64; 3] = std::array::from_fn(|l| p[l] + (u[l] - p[l]).clamp(-step, step));
+                let binding = out != u;
+                self.slewing = (binding || slew != CommandSlew::Track).then_some(rate);
+                out
+            }
+            _ => {
+                self.slewing = None;
+                u
+            }
+        };
+        self.previous_u = Some(out);
+        out
     }
 
     /// The command-limit remedies, in the order: per-axis clip, minimum thrust, tilt.

@@ -73,7 +73,7 @@ pub use output::OutputSection;
 pub use remedies::{
     CommandFilter, DisturbanceObserver, EstimatorGains, LeaderMotionObserver,
     LeaderPositionObserver, Leakage, MOTION_OBSERVER_MAX_GAIN_DT, PerEstimate, Projection,
-    Remedies, SafetyFilter,
+    LinkFailsafe, Remedies, SafetyFilter,
 };
 pub use safety::{EnvelopeOverride, OnCollision, SafetySection};
 pub use scenario::Scenario;

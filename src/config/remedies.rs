@@ -63,6 +63,56 @@ pub struct Remedies {
     /// on each sensed vehicle's envelope filters the commanded acceleration `u_i` (16), which
     /// it leaves as the law made it while no envelope is near (docs/control.md, "Safety").
     pub safety_filter: Option<SafetyFilter>,
+    /// With `[links]`: the failsafe of a UAV cut off from the leader. Its observers stop
+    /// extrapolating the leader's motion and brake it to a hold, and when a path to the leader
+    /// returns their corrections are limited in rate and the adaptive laws hold until they have
+    /// caught up (docs/control.md, "A radio outage never crashes the swarm"). Does nothing
+    /// without `[links]`.
+    pub link_failsafe: Option<LinkFailsafe>,
+}
+
+/// The failsafe of a UAV whose freshest information of the leader is too old (its age is what
+/// every message carries: how long ago it left the leader, along the freshest path).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkFailsafe {
+    /// Age (s) of the freshest leader information beyond which the UAV counts itself cut off;
+    /// above the longest delay a message takes from the leader along the graph.
+    pub hold_after: f64,
+    /// Time constant (s) with which a cut-off UAV brakes its estimate of the leader's motion
+    /// (velocity, acceleration, jerk and the yaw's rates) to rest: it then holds its slot about
+    /// where the leader was last predicted.
+    pub brake: f64,
+    /// The fastest a rejoining UAV's estimate of the leader's position (m/s) or yaw (rad/s) is
+    /// corrected; each rate above is limited to this over `brake` once more per level.
+    pub rejoin_rate: f64,
+    /// The fastest the commanded acceleration `u_i` changes (m/s^3) while the UAV is cut off or
+    /// rejoining, and until the law's own command is back within reach: what the attitude loop
+    /// is asked to tilt stays smooth through every change of what the UAV hears.
+    pub slew: f64,
+}
+
+impl LinkFailsafe {
+    /// The recommended settings (`configs/paper5-calm.toml`, which `quadswarm new` copies).
+    pub const RECOMMENDED: LinkFailsafe = LinkFailsafe {
+        hold_after: 1.0,
+        brake: 0.5,
+        rejoin_rate: 1.0,
+        slew: 5.0,
+    };
+
+    /// The limit on the correction of the estimate `level` derivatives above the position
+    /// (or the yaw): `rejoin_rate / brake^level`.
+    pub fn rejoin_limit(&self, level: i32) -> f64 {
+        self.rejoin_rate / self.brake.powi(level)
+    }
+
+    fn validate(&self, v: &Validator) -> Result<(), ConfigError> {
+        v.positive(field!(self.hold_after))?;
+        v.positive(field!(self.brake))?;
+        v.positive(field!(self.rejoin_rate))?;
+        v.positive(field!(self.slew))
+    }
 }
 
 /// The safety layer: what each vehicle senses of the others and how hard it keeps them off.
@@ -210,7 +260,8 @@ impl Remedies {
         section!(v, self.disturbance_observer)?;
         section!(v, optional self.attitude_command_filter)?;
         section!(v, optional self.leader_position_observer, dt)?;
-        section!(v, optional self.safety_filter)
+        section!(v, optional self.safety_filter)?;
+        section!(v, optional self.link_failsafe)
     }
 }
 

@@ -21,7 +21,7 @@ pub(super) fn render(spec: &GenerateSpec, plan: &Plan) -> String {
         gains_section(plan),
         plan.template.section("delta").to_string(),
         disturbance_section(spec),
-        plan.template.section("vehicle.default").to_string(),
+        vehicle_section(spec, plan),
         overrides_section(spec, plan),
         initial_section(spec, plan),
         check_section(spec),
@@ -409,14 +409,24 @@ fn remedies_section(spec: &GenerateSpec, plan: &Plan) -> String {
     out.join("\n")
 }
 
+/// paper5-calm's `[vehicle.default]`; with links, its mixer keeps thrust and roll/pitch ahead of
+/// yaw, as flight stacks do: a UAV catching up its yaw after an outage must not lose height.
+fn vehicle_section(spec: &GenerateSpec, plan: &Plan) -> String {
+    let vehicle = plan.template.section("vehicle.default").to_string();
+    if !spec.has_links() {
+        return vehicle;
+    }
+    format!(
+        "{}\n# With links: when the rotors saturate, thrust and roll/pitch come first and yaw gets\n\
+         # what is left (the clamp of each rotor on its own lets a yaw demand cost height).\n\
+         mixer = \"priority\"",
+        vehicle.trim_end()
+    )
+}
+
 /// `[links]` when a link option was given (nothing otherwise: the file is as without links).
 fn links_section(spec: &GenerateSpec) -> String {
-    if spec.delay_ms.is_none()
-        && spec.drop.is_none()
-        && spec.switching.is_none()
-        && spec.path_loss.is_none()
-        && spec.burst.is_none()
-    {
+    if !spec.has_links() {
         return String::new();
     }
     let mut lines = vec![

@@ -1,0 +1,250 @@
+//! The link failsafe (remedy `link_failsafe`): what a UAV does when its radio no longer brings
+//! it news of the leader, and how it comes back.
+//!
+//! A vehicle knows only what it hears, so being cut off is measured, not told: every message
+//! carries the age of its sender's freshest leader information (`SharedData::leader_age`), and
+//! a UAV's own age is the smallest of what reached it this tick (0 if the leader's reference
+//! did). In a group with no path to the leader every age grows by one a tick, and past
+//! `hold_after` the group counts itself cut off. Then:
+//!
+//! - **Cut off**: the observers brake the leader's predicted motion to rest (a hold about where
+//!   it was last predicted), instead of extrapolating its acceleration and jerk for seconds.
+//! - **Rejoining** (fresh news again, estimates not yet caught up): every correction of an
+//!   observer is limited in rate, the formation term (8) takes no neighbour and no leader (the
+//!   UAV flies its own estimate of the leader, moving at the limited rate), and the adaptive laws
+//!   hold, so that neither a jump of the estimates nor the error of the outage reaches the
+//!   attitude loop or winds up an estimate.
+//! - A UAV that is fresh and settled leaves out of its observers and of (8) every neighbour that
+//!   is not: a stale estimate, or the position of a vehicle still catching up, would pull the
+//!   settled part of the swarm toward it.
+
+use quadswarm::config::LinkFailsafe;
+use quadswarm::messages::{Reference, SharedData};
+use serde::{Deserialize, Serialize};
+
+/// What the observers do this tick: as without the failsafe ([`ObserverMode::TRACK`]), or, while
+/// cut off or rejoining, each level's consensus correction limited and its predicted motion
+/// braked.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ObserverMode {
+    /// The decay rate (1/s) of each level, the position or yaw first, then each rate: the
+    /// position or yaw itself never decays, every rate above it does while cut off.
+    pub brake: [f64; 4],
+    /// The largest correction of each level, in the same order; `None`: unlimited.
+    pub limits: Option<[f64; 4]>,
+}
+
+impl ObserverMode {
+    pub const TRACK: ObserverMode = ObserverMode {
+        brake: [0.0; 4],
+        limits: None,
+    };
+
+    /// The same mode for an observer whose first level is `skip` derivatives above the
+    /// position's (the leader-motion observer's first level is the velocity).
+    pub fn from_level(self, skip: usize) -> Self {
+        let shift = |x: [f64; 4], past: f64| -> [f64; 4] {
+            std::array::from_fn(|k| x.get(k + skip).map_or(past, |&v| v))
+        };
+        Self {
+            brake: shift(self.brake, self.brake[3]),
+            limits: self.limits.map(|l| shift(l, f64::MAX)),
+        }
+    }
+
+    /// `correction`, limited to the level's bound; the flag says it was.
+    pub fn limit(&self, level: usize, correction: f64) -> (f64, bool) {
+        match self.limits {
+            Some(limits) => {
+                let l = limits[level];
+                let c = correction.clamp(-l, l);
+                (c, c != correction)
+            }
+            None => (correction, false),
+        }
+    }
+
+    /// Whether the leader's values are approached at a limited rate rather than pinned to.
+    pub fn approaches(&self) -> bool {
+        self.limits.is_some()
+    }
+
+    /// The decay rate of a level.
+    pub fn brake_rate(&self, level: usize) -> f64 {
+        self.brake[level]
+    }
+}
+
+/// The slew limit on the commanded acceleration `u_i`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CommandSlew {
+    /// No failsafe: the command is the law's.
+    Off,
+    /// The failsafe is on but does not act: the command is the law's, kept as the start of a
+    /// limit to come, and a limit still binding goes on until the law's command is reached.
+    Track,
+    /// The failsafe acts: the command moves toward the law's at most this fast (m/s^3).
+    Limit(f64),
+}
+
+/// Where a UAV stands with the leader's information this tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Standing {
+    Fresh,
+    CutOff,
+    Rejoining,
+}
+
+/// One agent's failsafe state.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LinkFailsafeState {
+    settings: LinkFailsafe,
+    /// `hold_after` in ticks.
+    hold_after: u64,
+    /// The age (ticks) of this agent's freshest leader information as of the next tick: what its
+    /// next message carries. Every agent starts with the mission's reference, fresh.
+    next_age: u64,
+    /// Cut off at some tick and not yet caught up.
+    catching_up: bool,
+    standing: Standing,
+    /// Ticks since the standing last changed: the brake and the rejoin limits ramp in over
+    /// `brake`, so that no rate of an observer, and so no command, steps.
+    in_standing: u64,
+    /// Ticks of `brake`.
+    ramp: u64,
+}
+
+impl LinkFailsafeState {
+    pub fn new(settings: LinkFailsafe, dt: f64) -> Self {
+        Self {
+            settings,
+            hold_after: (settings.hold_after / dt).round() as u64,
+            next_age: 0,
+            catching_up: false,
+            standing: Standing::Fresh,
+            in_standing: 0,
+            ramp: ((settings.brake / dt).round() as u64).max(1),
+        }
+    }
+
+    /// What this agent's next message carries: its leader age and whether it is catching up.
+    pub fn shared(&self) -> (u64, bool) {
+        (self.next_age, self.catching_up)
+    }
+
+    pub fn standing(&self) -> Standing {
+        self.standing
+    }
+
+    /// The age at tick `k` of what a message of tick `m.tick` said.
+    fn age_of(m: &SharedData, k: u64) -> u64 {
+        m.leader_age.saturating_add(k.saturating_sub(m.tick))
+    }
+
+    fn is_fresh(&self, age: u64) -> bool {
+        age <= self.hold_after
+    }
+
+    /// Updates the standing for tick `k` from what the links delivered.
+    pub fn update(&mut self, k: u64, leader: Option<&Reference>, neighbours: &[SharedData]) {
+        let heard = neighbours.iter().map(|m| Self::age_of(m, k));
+        let from_leader = leader.map(|r| k.saturating_sub(r.tick));
+        let age = heard
+            .chain(from_leader)
+            .min()
+            .map_or(self.next_age, |a| a.min(self.next_age));
+        self.next_age = age.saturating_add(1);
+        let was = self.standing;
+        self.standing = if !self.is_fresh(age) {
+            self.catching_up = true;
+            Standing::CutOff
+        } else if self.catching_up {
+            Standing::Rejoining
+        } else {
+            Standing::Fresh
+        };
+        self.in_standing = if self.standing == was {
+            self.in_standing.saturating_add(1)
+        } else {
+            1
+        };
+    }
+
+    /// After the observers' step: a rejoining agent whose corrections all fit their limits has
+    /// caught up.
+    pub fn corrections_limited(&mut self, limited: bool) {
+        if self.standing == Standing::Rejoining && !limited {
+            self.catching_up = false;
+        }
+    }
+
+    /// The observers' mode this tick.
+    pub fn observer_mode(&self) -> ObserverMode {
+        let s = &self.settings;
+        let ramp = (self.in_standing as f64 / self.ramp as f64).min(1.0);
+        let limits = Some(std::array::from_fn(|level| ramp * s.rejoin_limit(level as i32)));
+        match self.standing {
+            Standing::Fresh => ObserverMode::TRACK,
+            Standing::CutOff => ObserverMode {
+                brake: std::array::from_fn(|level| if level == 0 { 0.0 } else { ramp / s.brake }),
+                limits,
+            },
+            Standing::Rejoining => ObserverMode {
+                brake: [0.0; 4],
+                limits,
+            },
+        }
+    }
+
+    /// What the position loop does with its command this tick.
+    pub fn slew(&self) -> CommandSlew {
+        match self.standing {
+            Standing::Fresh => CommandSlew::Track,
+            _ => CommandSlew::Limit(self.settings.slew),
+        }
+    }
+
+    /// Whether `m` comes from the settled swarm: fresh news, and not catching up itself.
+    fn settled(&self, m: &SharedData, k: u64) -> bool {
+        self.is_fresh(Self::age_of(m, k)) && m.catching_up == 0
+    }
+
+    /// The neighbours' messages of `delivered` whose estimates the observers take this tick,
+    /// into `out`. Settled and fresh agents take the settled ones. A rejoining one takes them
+    /// too where it hears any, else the fresh ones still catching up (news relayed by those
+    /// ahead of it): never a mean of both, which it would settle on and then leave with a jump
+    /// when it counts itself caught up. A cut-off agent takes every one, all as stale as it.
+    pub fn observed(&self, k: u64, delivered: &[SharedData], out: &mut Vec<SharedData>) {
+        out.clear();
+        match self.standing {
+            Standing::CutOff => out.extend_from_slice(delivered),
+            Standing::Fresh => out.extend(delivered.iter().filter(|m| self.settled(m, k))),
+            Standing::Rejoining => {
+                out.extend(delivered.iter().filter(|m| self.settled(m, k)));
+                if out.is_empty() {
+                    out.extend(delivered.iter().filter(|m| self.is_fresh(Self::age_of(m, k))));
+                }
+            }
+        }
+    }
+
+    /// Whether the formation term (8) takes neighbour `m`'s position this tick.
+    pub fn relates_to(&self, m: &SharedData, k: u64) -> bool {
+        match self.standing {
+            Standing::CutOff => true,
+            Standing::Rejoining => false,
+            Standing::Fresh => self.settled(m, k),
+        }
+    }
+
+    /// Whether the law's terms of the leader (d_i in (8), the feed-forward of (11)) take the
+    /// leader's reference: not while rejoining, when the estimate moves toward it instead.
+    pub fn uses_leader(&self) -> bool {
+        self.standing != Standing::Rejoining
+    }
+
+    /// Whether the adaptive laws hold this tick.
+    pub fn holds_adaptation(&self) -> bool {
+        self.standing != Standing::Fresh
+    }
+}
