@@ -137,9 +137,8 @@ impl AttitudeController {
             let p = args.partials_with(l, &jf);
             let rho = inp.n[l] - beta[l];
             if !inp.hold_adaptation {
-                mu_m_dot[l] = self.mu_m[l].derivative(
-                    eps[l] * eps[l] / (eps[l] * eps[l] + inp.delta * inp.delta).sqrt(),
-                );
+                mu_m_dot[l] = self.mu_m[l]
+                    .derivative(eps[l] * eps[l] / (eps[l] * eps[l] + inp.delta * inp.delta).sqrt());
             }
             // d(beta)/dt along the known signals, with the full Jacobian row (docs/model.md §6).
             let mut beta_dot = (0..3).map(|k| p.m[k] * m_dot[k]).sum::<f64>()

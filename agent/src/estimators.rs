@@ -147,8 +147,14 @@ impl LeaderPositionObserver {
         neighbours: &[[f64; 3]],
         leader_velocity: [f64; 3],
     ) -> ([f64; 3], [f64; 3]) {
-        self.estimate_in(ObserverMode::TRACK, start, leader, neighbours, leader_velocity)
-            .0
+        self.estimate_in(
+            ObserverMode::TRACK,
+            start,
+            leader,
+            neighbours,
+            leader_velocity,
+        )
+        .0
     }
 
     /// [`Self::estimate`] in a mode of the link failsafe: while rejoining the correction is
@@ -172,8 +178,7 @@ impl LeaderPositionObserver {
                 if neighbours.is_empty() {
                     return leader_velocity[l];
                 }
-                let mean =
-                    neighbours.iter().map(|nj| nj[l]).sum::<f64>() / neighbours.len() as f64;
+                let mean = neighbours.iter().map(|nj| nj[l]).sum::<f64>() / neighbours.len() as f64;
                 leader_velocity[l] + self.gain * (mean - x[l])
             });
             return ((x, rate), false);
@@ -360,7 +365,8 @@ impl<const N: usize> LeaderMotionObserver<N> {
         neighbours: impl Iterator<Item = MotionEstimate<N>> + Clone,
         dt: f64,
     ) -> LeaderMotionRates<N> {
-        self.estimate_in(ObserverMode::TRACK, leader, neighbours, dt).0
+        self.estimate_in(ObserverMode::TRACK, leader, neighbours, dt)
+            .0
     }
 
     /// [`Self::estimate`] in a mode of the link failsafe: braking every level to rest while cut

@@ -182,7 +182,9 @@ impl LinkFailsafeState {
     pub fn observer_mode(&self) -> ObserverMode {
         let s = &self.settings;
         let ramp = (self.in_standing as f64 / self.ramp as f64).min(1.0);
-        let limits = Some(std::array::from_fn(|level| ramp * s.rejoin_limit(level as i32)));
+        let limits = Some(std::array::from_fn(|level| {
+            ramp * s.rejoin_limit(level as i32)
+        }));
         match self.standing {
             Standing::Fresh => ObserverMode::TRACK,
             Standing::CutOff => ObserverMode {
@@ -222,7 +224,11 @@ impl LinkFailsafeState {
             Standing::Rejoining => {
                 out.extend(delivered.iter().filter(|m| self.settled(m, k)));
                 if out.is_empty() {
-                    out.extend(delivered.iter().filter(|m| self.is_fresh(Self::age_of(m, k))));
+                    out.extend(
+                        delivered
+                            .iter()
+                            .filter(|m| self.is_fresh(Self::age_of(m, k))),
+                    );
                 }
             }
         }
@@ -246,5 +252,163 @@ impl LinkFailsafeState {
     /// Whether the adaptive laws hold this tick.
     pub fn holds_adaptation(&self) -> bool {
         self.standing != Standing::Fresh
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::LeaderMotionObserver;
+
+    const DT: f64 = 0.001;
+
+    fn message(tick: u64, leader_age: u64, catching_up: bool) -> SharedData {
+        SharedData {
+            tick,
+            leader_age,
+            catching_up: u64::from(catching_up),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn silence_ages_the_leaders_news_until_the_agent_counts_itself_cut_off_then_rejoins() {
+        let mut fs = LinkFailsafeState::new(LinkFailsafe::RECOMMENDED, DT);
+        // Every agent starts with the mission's reference; after 10 silent ticks its news is 10
+        // ticks old, and a neighbour's two ticks from the leader is fresher.
+        for k in 0..10 {
+            fs.update(k, None, &[]);
+        }
+        fs.update(10, None, &[message(10, 2, false)]);
+        assert_eq!((fs.standing(), fs.shared()), (Standing::Fresh, (3, false)));
+        // Nothing for the hold time: still fresh at 1 s, cut off past it.
+        for k in 11..=1008 {
+            fs.update(k, None, &[]);
+        }
+        assert_eq!(
+            (fs.standing(), fs.shared()),
+            (Standing::Fresh, (1001, false))
+        );
+        fs.update(1009, None, &[]);
+        assert_eq!(
+            (fs.standing(), fs.shared()),
+            (Standing::CutOff, (1002, true))
+        );
+        // A late message of a cut-off neighbour says nothing fresher.
+        fs.update(1011, None, &[message(1000, 2000, true)]);
+        assert_eq!(fs.standing(), Standing::CutOff);
+        // A settled neighbour returns: rejoining, until the corrections fit their limits
+        // with it in view.
+        fs.update(1012, None, &[message(1012, 1, false)]);
+        assert_eq!(
+            (fs.standing(), fs.shared()),
+            (Standing::Rejoining, (2, true))
+        );
+        fs.corrections_limited(true);
+        fs.update(1013, None, &[message(1013, 1, false)]);
+        assert_eq!(fs.standing(), Standing::Rejoining);
+        fs.corrections_limited(false);
+        fs.update(
+            1014,
+            Some(&Reference {
+                tick: 1014,
+                ..Default::default()
+            }),
+            &[],
+        );
+        assert_eq!((fs.standing(), fs.shared()), (Standing::Fresh, (1, false)));
+    }
+
+    #[test]
+    fn a_rejoining_agent_follows_the_settled_swarm_not_a_mean_with_those_still_catching_up() {
+        let mut fs = LinkFailsafeState::new(LinkFailsafe::RECOMMENDED, DT);
+        for k in 0..=1001 {
+            fs.update(k, None, &[]);
+        }
+        assert_eq!(fs.standing(), Standing::CutOff);
+        let settled = message(1002, 0, false);
+        let behind = message(1002, 5, true);
+        let stale = message(1002, 5000, true);
+        let mut out = Vec::new();
+        fs.observed(1002, &[stale, behind, settled], &mut out);
+        assert_eq!(out.len(), 3, "cut off: every neighbour, all as stale as it");
+        fs.update(1002, None, &[stale, behind, settled]);
+        assert_eq!(fs.standing(), Standing::Rejoining);
+        fs.observed(1002, &[stale, behind, settled], &mut out);
+        assert_eq!(out, vec![settled]);
+        fs.observed(1002, &[stale, behind], &mut out);
+        assert_eq!(
+            out,
+            vec![behind],
+            "without a settled one, news relayed from ahead"
+        );
+        assert!(!fs.relates_to(&settled, 1002) && !fs.uses_leader() && fs.holds_adaptation());
+    }
+
+    #[test]
+    fn cut_off_the_predicted_motion_brakes_to_rest_within_a_bounded_distance() {
+        // A leader on a circle of radius 2 at 1 m/s as last estimated: v, a = v^2 / r, j = v^3 / r^2.
+        let mut o = LeaderMotionObserver::<3>::new(400.0);
+        o.velocity = [1.0, 0.0, 0.0];
+        o.acceleration = [0.0, 0.5, 0.0];
+        o.jerk = [-0.25, 0.0, 0.0];
+        let s = LinkFailsafe::RECOMMENDED;
+        let mode = ObserverMode {
+            brake: [0.0, 1.0 / s.brake, 1.0 / s.brake, 1.0 / s.brake],
+            limits: None,
+        }
+        .from_level(1);
+        let (mut travelled, mut k) = ([0.0f64; 3], 0);
+        while k < 20_000 {
+            let (rates, _) = o.estimate_in(mode, None, std::iter::empty(), DT);
+            for l in 0..3 {
+                travelled[l] += DT * o.velocity[l];
+            }
+            o.euler_step(&rates, DT);
+            k += 1;
+        }
+        // The triple pole at -1/brake: at rest after 20 s, having gone a bounded way, about
+        // v brake + a brake^2 + j brake^3 (0.5, 0.125 and -0.03 m here).
+        let speed = o.velocity.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(speed < 1e-9, "still moving at {speed} m/s");
+        assert!(
+            (travelled[0] - (0.5 - 0.25 * 0.125)).abs() < 1e-2,
+            "{travelled:?}"
+        );
+        assert!((travelled[1] - 0.5 * 0.25).abs() < 1e-2, "{travelled:?}");
+        // Without the brake the same estimate runs away as a cubic.
+        let mut free = LeaderMotionObserver::<3>::new(400.0);
+        free.velocity = [1.0, 0.0, 0.0];
+        free.acceleration = [0.0, 0.5, 0.0];
+        free.jerk = [-0.25, 0.0, 0.0];
+        for _ in 0..20_000 {
+            let rates = free.estimate(None, std::iter::empty(), DT);
+            free.euler_step(&rates, DT);
+        }
+        assert!(free.velocity[0].abs() > 40.0, "{:?}", free.velocity);
+    }
+
+    #[test]
+    fn rejoining_every_correction_is_limited_and_the_limit_ramps_in() {
+        let s = LinkFailsafe::RECOMMENDED;
+        let mut fs = LinkFailsafeState::new(s, DT);
+        for k in 0..=1001 {
+            fs.update(k, None, &[]);
+        }
+        let settled = message(1002, 0, false);
+        fs.update(1002, None, &[settled]);
+        let mode = fs.observer_mode();
+        let limits = mode.limits.expect("limited");
+        // One tick into the ramp of 500: 1/500 of rejoin_rate / brake^level.
+        for (level, l) in limits.iter().enumerate() {
+            let full = s.rejoin_rate / s.brake.powi(level as i32);
+            assert!((l - full / 500.0).abs() < 1e-12, "level {level}: {l}");
+        }
+        // A yaw 3 rad behind the settled neighbour's is corrected at no more than the limit.
+        let mut yaw = LeaderMotionObserver::<1>::new(400.0);
+        let (rates, limited) =
+            yaw.estimate_in(mode, None, std::iter::once(([3.0], [0.0], [0.0])), DT);
+        assert!(limited);
+        assert!((rates.velocity[0] - limits[0]).abs() < 1e-12, "{rates:?}");
     }
 }

@@ -312,7 +312,8 @@ impl Agent {
                     leader: leader.as_ref(),
                     mode: failsafe::ObserverMode::TRACK,
                 };
-                self.law(&inp, observed, false, failsafe::CommandSlew::Off).0
+                self.law(&inp, observed, false, failsafe::CommandSlew::Off)
+                    .0
             }
             Some(fs) => {
                 let k = self.tick;

@@ -7,11 +7,11 @@ use quadswarm::scenario::FormationPoint;
 use serde::{Deserialize, Serialize};
 
 use crate::adaptive::AdaptiveEstimate;
-use crate::failsafe::{CommandSlew, ObserverMode};
 use crate::estimators::{
     DisturbanceObserver, LeaderMotionObserver, LeaderMotionRates, LeaderPositionObserver,
     RampDisturbanceObserver, SignConsensusEstimator,
 };
+use crate::failsafe::{CommandSlew, ObserverMode};
 use crate::laws::AlphaArgs;
 use crate::safety::{SafetyLayer, SlotMotion};
 
@@ -451,7 +451,8 @@ impl FormationController {
         let out = match (rate, self.previous_u) {
             (Some(rate), Some(p)) => {
                 let step = rate * dt;
-                let out: [f64; 3] = std::array::from_fn(|l| p[l] + (u[l] - p[l]).clamp(-step, step));
+                let out: [f64; 3] =
+                    std::array::from_fn(|l| p[l] + (u[l] - p[l]).clamp(-step, step));
                 let binding = out != u;
                 self.slewing = (binding || slew != CommandSlew::Track).then_some(rate);
                 out

@@ -27,6 +27,7 @@ use quadswarm::generate::{
     GenerateError, GenerateSpec, GraphKind, LeaderLinks, TrajectoryKind, generate,
     peak_acceleration,
 };
+use quadswarm_output::rejoin::RejoinRecord;
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -485,6 +486,13 @@ pub struct CaseResult {
     /// The largest formation error of any UAV over the check window (m); `None` when the case
     /// diverged (the run stopped, so the window says nothing).
     pub window_max: Option<f64>,
+    /// The same over the ticks at which each UAV was neither cut off by switching nor within
+    /// its time of a rejoin (`quadswarm_output::rejoin`): the window max where nothing was.
+    pub judged_window_max: Option<f64>,
+    /// Every UAV's rejoins added up: how many, met, missed, not judged; and the judged one that
+    /// used the most of its time.
+    pub rejoins: [u32; 4],
+    pub worst_rejoin: Option<RejoinRecord>,
     /// What crossed which bound, when the case diverged.
     pub divergence: Option<String>,
     pub ticks_run: u64,
@@ -539,6 +547,32 @@ impl CaseResult {
                     .map(|u| u.window_max)
                     .fold(0.0, f64::max)
             }),
+            judged_window_max: (!diverged).then(|| {
+                summary
+                    .uavs
+                    .iter()
+                    .map(|u| u.rejoin.judged_window_max)
+                    .fold(0.0, f64::max)
+            }),
+            rejoins: summary.uavs.iter().fold([0; 4], |acc, u| {
+                let r = &u.rejoin;
+                [
+                    acc[0] + r.rejoins,
+                    acc[1] + r.met,
+                    acc[2] + r.missed,
+                    acc[3] + r.cut_short,
+                ]
+            }),
+            worst_rejoin: summary.uavs.iter().filter_map(|u| u.rejoin.worst).fold(
+                None,
+                |w: Option<RejoinRecord>, r| {
+                    if w.is_none_or(|w| r.share_of_bound() > w.share_of_bound()) {
+                        Some(r)
+                    } else {
+                        w
+                    }
+                },
+            ),
             divergence: summary.divergence.as_ref().map(ToString::to_string),
             ticks_run: summary.ticks_run,
             lemma1_min_eigenvalue: summary.lemma1_min_eigenvalue,
@@ -549,10 +583,16 @@ impl CaseResult {
         }
     }
 
-    /// The battery's target: no divergence, no collision, and the window max below the
-    /// class's bound.
+    /// The battery's target: no divergence, no collision, the window max below the class's
+    /// bound at every tick a UAV had a path to the leader and its time to recover after the
+    /// last rejoin, and every judged rejoin back within it. Without switching that is the
+    /// window max itself.
     pub fn meets_target(&self) -> bool {
-        !self.collided && self.window_max.is_some_and(|w| w < self.case.target())
+        !self.collided
+            && self.rejoins[2] == 0
+            && self
+                .judged_window_max
+                .is_some_and(|w| w < self.case.target())
     }
 }
 
@@ -695,7 +735,7 @@ impl ClassStats {
             s.collided += usize::from(r.collided);
             s.deadlocked += usize::from(r.deadlocked);
             s.within_target += usize::from(r.meets_target());
-            maxima.extend(r.window_max);
+            maxima.extend(r.judged_window_max);
         }
         s.window_max = spread(&mut maxima);
         s
@@ -1011,7 +1051,7 @@ pub(crate) fn metres(x: f64) -> String {
 }
 
 /// The columns of [`csv`].
-pub const CSV_HEADER: [&str; 32] = [
+pub const CSV_HEADER: [&str; 41] = [
     "index",
     "name",
     "graph",
@@ -1041,6 +1081,15 @@ pub const CSV_HEADER: [&str; 32] = [
     "consensus_delay_bound_ms",
     "max_hops",
     "longest_cut_off_s",
+    "judged_window_max_m",
+    "rejoins",
+    "rejoins_met",
+    "rejoins_missed",
+    "rejoins_not_judged",
+    "worst_rejoin_at_s",
+    "worst_rejoin_cut_s",
+    "worst_rejoin_given_s",
+    "worst_rejoin_back_within_s",
     "min_separation",
     "collided",
     "deadlocked",
@@ -1094,6 +1143,25 @@ fn csv_row(spec: &BatterySpec, r: &CaseResult) -> Vec<String> {
         r.graph
             .longest_cut_off
             .map_or_else(String::new, |s| s.to_string()),
+        r.judged_window_max
+            .map_or_else(String::new, |w| w.to_string()),
+    ])
+    .chain(r.rejoins.map(|n| n.to_string()))
+    .chain({
+        let w = r.worst_rejoin;
+        let cell = |f: fn(&RejoinRecord) -> Option<f64>| {
+            w.as_ref()
+                .and_then(f)
+                .map_or_else(String::new, |x| format!("{x:.3}"))
+        };
+        [
+            cell(|w| Some(w.at_s)),
+            cell(|w| Some(w.cut_s)),
+            cell(|w| Some(w.bound_s)),
+            cell(|w| w.back_within_s),
+        ]
+    })
+    .chain([
         format!("{:.4}", r.min_separation),
         r.collided.to_string(),
         r.deadlocked.to_string(),
@@ -1196,6 +1264,9 @@ mod tests {
             case,
             outcome: Outcome::Diverged,
             window_max: None,
+            judged_window_max: None,
+            rejoins: [0; 4],
+            worst_rejoin: None,
             divergence: Some("UAV 1 diverged".into()),
             ticks_run: 10,
             lemma1_min_eigenvalue: 0.1,
@@ -1213,10 +1284,24 @@ mod tests {
         assert_eq!((s.cases, s.diverged, s.window_max), (1, 1, None));
         let ok = CaseResult {
             window_max: Some(0.01),
+            judged_window_max: Some(0.01),
             outcome: Outcome::Converged,
             ..r.clone()
         };
         assert!(ok.meets_target());
+        // Cut off by switching through the window and off by metres, but back within the time
+        // given at every judged rejoin: a pass. One rejoin missed: not.
+        let rejoined = CaseResult {
+            window_max: Some(3.0),
+            rejoins: [2, 2, 0, 0],
+            ..ok.clone()
+        };
+        assert!(rejoined.meets_target());
+        let missed = CaseResult {
+            rejoins: [2, 1, 1, 0],
+            ..rejoined.clone()
+        };
+        assert!(!missed.meets_target());
         // Within its error bound, but two envelopes touched: not a pass.
         let touched = CaseResult {
             min_separation: 0.7,

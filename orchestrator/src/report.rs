@@ -70,6 +70,41 @@ fn cut_off(summary: &Summary) -> Option<String> {
     (!cut.is_empty()).then(|| format!("cut off from the leader by switching: {}", cut.join("; ")))
 }
 
+/// `after rejoining: UAV 3 back within 0.05 m 2.40 s after its rejoin at 16.52 s (given 13.09
+/// s after a cut of 8.09 s); ...`: per UAV that switching cut off, the judged rejoin that used
+/// the most of its time, and how many missed theirs.
+fn rejoins(summary: &Summary) -> Option<String> {
+    let tol = summary.tolerance;
+    let lines: Vec<String> = summary
+        .uavs
+        .iter()
+        .filter(|u| u.rejoin.rejoins > 0)
+        .map(|u| {
+            let r = &u.rejoin;
+            let worst = r.worst.map_or_else(
+                || "none judged (cut off again or the run ended first)".to_string(),
+                |w| {
+                    let back = w.back_within_s.map_or_else(
+                        || "not back".to_string(),
+                        |b| format!("back within {tol} m {b:.2} s"),
+                    );
+                    format!(
+                        "{back} after its rejoin at {:.2} s (given {:.2} s after a cut of {:.2} s)",
+                        w.at_s, w.bound_s, w.cut_s
+                    )
+                },
+            );
+            let missed = if r.missed > 0 {
+                format!(", {} of {} rejoins missed", r.missed, r.rejoins)
+            } else {
+                String::new()
+            };
+            format!("UAV {} {worst}{missed}", u.uav)
+        })
+        .collect();
+    (!lines.is_empty()).then(|| format!("after rejoining: {}", lines.join("; ")))
+}
+
 /// `closest approach: ...`, for every run of two or more UAVs.
 fn closest_approach(summary: &Summary) -> String {
     let sf = &summary.safety;
@@ -168,6 +203,9 @@ pub fn render(summary: &Summary) -> String {
     let _ = writeln!(s, "{}", closest_approach(summary));
     let _ = writeln!(s, "{verdict}");
     if let Some(line) = cut_off(summary) {
+        let _ = writeln!(s, "{line}");
+    }
+    if let Some(line) = rejoins(summary) {
         let _ = writeln!(s, "{line}");
     }
     if !summary.safety.deadlocks.is_empty() {

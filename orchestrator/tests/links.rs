@@ -308,3 +308,92 @@ fn check_says_when_the_union_of_the_switching_graphs_breaks_lemma_1() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A generated ring of 6 on a 1.5 m/s circle, its yaw turning, with 5 ms links; from 20 to 25 s
+/// UAVs 3 and 4 have no edge to the rest of the swarm (a schedule), so no path to the leader.
+fn cut_group_scenario(dir: &Path) -> PathBuf {
+    let config = common::generated(
+        dir,
+        "cut",
+        &[
+            "--uavs",
+            "6",
+            "--graph",
+            "ring",
+            "--trajectory",
+            "circle",
+            "--speed",
+            "1.5",
+            "--radius",
+            "3",
+            "--yaw-rate",
+            "0.5",
+            "--delay",
+            "5",
+            "--duration",
+            "45",
+        ],
+    );
+    let text = std::fs::read_to_string(&config).expect("config")
+        + "\n[[links.schedule]]\nat = 20.0\nedges = [[1, 2], [4, 3], [5, 6], [6, 1]]\n\
+           [[links.schedule]]\nat = 25.0\nedges = [[1, 2], [2, 3], [3, 4], [4, 5], [5, 6], [6, 1]]\n";
+    std::fs::write(&config, text).expect("write");
+    config
+}
+
+#[test]
+fn a_group_cut_off_for_five_seconds_stays_bounded_and_is_back_within_target_after_it_rejoins() {
+    let dir = out_dir("links-cut-group");
+    let config = cut_group_scenario(&dir);
+    let (inproc, procs) = (dir.join("inproc"), dir.join("procs"));
+    let code = run(&config, &inproc, &["--inproc"]);
+    assert_eq!(run(&config, &procs, &[]), code, "the runtimes disagree");
+    let csv = |d: &Path| std::fs::read_to_string(d.join("timeseries.csv")).expect("csv");
+    let rows = csv(&procs);
+    assert!(rows == csv(&inproc), "processes differ from in process");
+    // The whole run converged: every UAV within 0.05 m over the check window (41.25-45 s).
+    assert_eq!(code, 0, "{}", summary(&procs));
+
+    // While cut off the group holds about where it last predicted the leader: its error is at
+    // most what the leader travels in the 5 s (1.5 m/s), never a runaway extrapolation.
+    let mut lines = rows.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let (t, e3, e4) = (col("t"), col("e_3"), col("e_4"));
+    let mut worst_in_cut: f64 = 0.0;
+    for line in lines {
+        let cells: Vec<f64> = line
+            .split(',')
+            .map(|c| c.parse().unwrap_or(f64::NAN))
+            .collect();
+        if (20.0..=25.0).contains(&cells[t]) {
+            worst_in_cut = worst_in_cut.max(cells[e3]).max(cells[e4]);
+        }
+    }
+    assert!(
+        worst_in_cut.is_finite() && worst_in_cut < 1.5 * 5.0,
+        "cut off, the group went {worst_in_cut} m off"
+    );
+    assert!(worst_in_cut > 1.0, "the cut did nothing ({worst_in_cut} m)");
+
+    // After the rejoin: back within the tolerance within the time given for a 5 s cut of a
+    // leader at 1.5 m/s (5 s + 5 x 1.5 / 1 s), and the verdict says so.
+    let uavs = &summary(&procs)["uavs"];
+    for i in [2, 3] {
+        let r = &uavs[i]["rejoin"];
+        assert_eq!(
+            (r["rejoins"].as_u64(), r["met"].as_u64()),
+            (Some(1), Some(1)),
+            "{r}"
+        );
+        let w = &r["worst"];
+        let (given, back) = (w["bound_s"].as_f64(), w["back_within_s"].as_f64());
+        assert_eq!(w["at_s"].as_f64(), Some(25.0), "{w}");
+        assert!((given.expect("bound") - 12.5).abs() < 0.01, "{w}");
+        assert!(back.is_some_and(|b| b > 0.5 && b <= 12.5), "{w}");
+    }
+    for i in [0, 1, 4, 5] {
+        assert_eq!(uavs[i]["rejoin"]["rejoins"].as_u64(), Some(0));
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -12,5 +12,6 @@ pub mod live;
 pub mod monitor;
 pub mod plot;
 pub mod recording;
+pub mod rejoin;
 pub mod summary_file;
 pub mod timeseries;

@@ -1,13 +1,14 @@
 //! The convergence verdict and divergence detection, fed one [`SwarmFrame`] per tick.
 
 use quadswarm::Scenario;
-use quadswarm::config::OnCollision;
+use quadswarm::config::{LinkFailsafe, OnCollision};
 use quadswarm::math::{formation_error, norm3};
 use quadswarm::safety::separation;
 use quadswarm::scenario::{Feasibility, Formation};
 use serde::Serialize;
 
 use crate::frame::SwarmFrame;
+use crate::rejoin::{RejoinSummary, RejoinTracker};
 
 /// Times (s) at which the per-UAV formation error is reported.
 pub const REPORT_TIMES: [f64; 7] = [1.0, 5.0, 10.0, 20.0, 30.0, 60.0, 120.0];
@@ -120,6 +121,9 @@ pub struct UavSummary {
     /// longest such stretch, `[from, to]` (s).
     pub cut_off_s: f64,
     pub longest_cut_off_s: Option<[f64; 2]>,
+    /// Its rejoins after those stretches, and its error at the window's ticks at which it was
+    /// neither cut off nor recovering (`crate::rejoin`).
+    pub rejoin: RejoinSummary,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -199,13 +203,35 @@ pub struct SwarmMonitor {
     last_positions: Vec<[f64; 3]>,
     /// The stretches of the whole run in which switching cuts a UAV off from the leader.
     cut_offs: Vec<quadswarm::links::CutOff>,
+    rejoin: RejoinTracker,
 }
 
 impl SwarmMonitor {
     pub fn new(s: &Scenario) -> Self {
         let c = &s.spec.check;
         let duration = s.time(s.ticks);
+        let cut_offs = s
+            .link_models()
+            .map(|m| m.cut_offs(&s.graph, s.ticks))
+            .unwrap_or_default();
+        // The rate at which a rejoining UAV's estimates catch up: the failsafe's, or its
+        // recommended one for a law without it.
+        let rejoin_rate = s
+            .spec
+            .remedies
+            .link_failsafe
+            .unwrap_or(LinkFailsafe::RECOMMENDED)
+            .rejoin_rate;
+        let settle_tick = (c.settle_time / s.dt() - 0.5).ceil().max(0.0) as u64;
         Self {
+            rejoin: RejoinTracker::new(
+                s.uavs(),
+                &cut_offs,
+                c.tolerance,
+                s.dt(),
+                rejoin_rate,
+                settle_tick,
+            ),
             formation: Formation::new(&s.spec.formation, s.uavs()),
             settle: c.settle_time,
             window_mid: 0.5 * (c.settle_time + duration),
@@ -244,10 +270,7 @@ impl SwarmMonitor {
             envelopes: s.envelopes.clone(),
             safety_layer: s.spec.remedies.safety_filter.is_some(),
             last_positions: vec![[0.0; 3]; s.uavs()],
-            cut_offs: s
-                .link_models()
-                .map(|m| m.cut_offs(&s.graph, s.ticks))
-                .unwrap_or_default(),
+            cut_offs,
         }
     }
 
@@ -348,8 +371,11 @@ impl SwarmMonitor {
     pub fn observe(&mut self, frame: &SwarmFrame) -> Option<&Divergence> {
         let t = frame.t;
         self.ticks_run = frame.tick + 1;
+        let r = frame.reference;
+        let leader_rate = norm3(r.n_dot).max(r.psi0_dot.abs());
         for i in 0..frame.states.len() {
             let e = norm3(self.error(frame, i));
+            self.rejoin.observe(frame.tick, i, e, leader_rate);
             let st = &frame.states[i];
             let cmd = &frame.commands[i];
             let u = &mut self.uavs[i];
@@ -489,6 +515,13 @@ impl SwarmMonitor {
         }
         if self.safety_layer {
             self.safety.deadlocks = self.deadlocks();
+        }
+        for (u, r) in self
+            .uavs
+            .iter_mut()
+            .zip(self.rejoin.clone().finish(self.ticks_run))
+        {
+            u.rejoin = r;
         }
         // The stretches as far as the run got.
         let dt = self.dt;

@@ -14,6 +14,7 @@ use serde::Serialize;
 
 use crate::kept::Kept;
 use crate::monitor::{Collision, Divergence, Outcome, SafetySummary, Summary, UavSummary};
+use crate::rejoin::RejoinSummary;
 use quadswarm::config::OnCollision;
 
 /// Bumped whenever a field changes meaning or goes; new fields keep it.
@@ -58,7 +59,7 @@ pub struct SummaryFile<'a> {
     pub outputs: &'a [Kept],
     /// How close the vehicles' collision envelopes came (`[safety]`).
     pub safety: SafetyFile<'a>,
-    pub uavs: Vec<UavFile>,
+    pub uavs: Vec<UavFile<'a>>,
 }
 
 /// The `safety` object: the closest approach of any two envelopes, and every overlap.
@@ -101,7 +102,7 @@ impl<'a> SafetyFile<'a> {
 }
 
 #[derive(Debug, Serialize)]
-pub struct UavFile {
+pub struct UavFile<'a> {
     pub uav: u32,
     /// `[t, error]` at each report time the run reached (s, m).
     pub error_at: Vec<(f64, f64)>,
@@ -125,6 +126,8 @@ pub struct UavFile {
     /// stretch, `[from, to]` (s; `null` if never).
     pub cut_off_s: f64,
     pub longest_cut_off_s: Option<[f64; 2]>,
+    /// Its rejoins after those stretches and how they went (`crate::rejoin`).
+    pub rejoin: &'a RejoinSummary,
 }
 
 impl<'a> SummaryFile<'a> {
@@ -175,6 +178,7 @@ impl<'a> SummaryFile<'a> {
                     overlap_ticks: u.overlap_ticks,
                     cut_off_s: u.cut_off_s,
                     longest_cut_off_s: u.longest_cut_off_s,
+                    rejoin: &u.rejoin,
                 })
                 .collect(),
         }
@@ -418,6 +422,20 @@ mod tests {
                         overlap_ticks: u64::MAX,
                         cut_off_s: x,
                         longest_cut_off_s: Some([x, x]),
+                        rejoin: crate::rejoin::RejoinSummary {
+                            rejoins: u32::MAX,
+                            met: u32::MAX,
+                            missed: u32::MAX,
+                            cut_short: u32::MAX,
+                            worst: Some(crate::rejoin::RejoinRecord {
+                                at_s: x,
+                                cut_s: x,
+                                bound_s: x,
+                                back_within_s: Some(x),
+                            }),
+                            judged_window_max: x,
+                            judged_window_ticks: u64::MAX,
+                        },
                     })
                     .collect(),
             };

@@ -72,8 +72,8 @@ pub use links::{
 pub use output::OutputSection;
 pub use remedies::{
     CommandFilter, DisturbanceObserver, EstimatorGains, LeaderMotionObserver,
-    LeaderPositionObserver, Leakage, MOTION_OBSERVER_MAX_GAIN_DT, PerEstimate, Projection,
-    LinkFailsafe, Remedies, SafetyFilter,
+    LeaderPositionObserver, Leakage, LinkFailsafe, MOTION_OBSERVER_MAX_GAIN_DT, PerEstimate,
+    Projection, Remedies, SafetyFilter,
 };
 pub use safety::{EnvelopeOverride, OnCollision, SafetySection};
 pub use scenario::Scenario;
