@@ -119,6 +119,8 @@ pub enum GenerateError {
     Drop { p: f64 },
     #[error("--switching {min},{max} s: needs 0 < MIN <= MAX")]
     Switching { min: f64, max: f64 },
+    #[error("--switching-until {until} s: needs --switching, and a time within the run (0 < T < {duration})")]
+    SwitchingUntil { until: f64, duration: f64 },
     #[error("--path-loss {m} m: must be finite and > 0")]
     PathLoss { m: f64 },
     #[error("--burst {good},{bad} s: needs GOOD > 0 and BAD > 0, both finite")]
@@ -342,6 +344,8 @@ pub struct GenerateSpec {
     pub drop: Option<f64>,
     /// `[links]`: seeded random switching, every edge up and down for `[min, max]` s in turn.
     pub switching: Option<[f64; 2]>,
+    /// The time (s) after which the switching stops and every edge stays up.
+    pub switching_until: Option<f64>,
     /// `[links]`: path loss, half the messages lost at this distance (m).
     pub path_loss: Option<f64>,
     /// `[links]`: bursts of loss, `[good, bad]`: the mean time (s) between bursts and their
@@ -378,6 +382,7 @@ impl Default for GenerateSpec {
             delay_ms: None,
             drop: None,
             switching: None,
+            switching_until: None,
             path_loss: None,
             burst: None,
         }
@@ -451,6 +456,9 @@ impl GenerateSpec {
         }
         if let Some([lo, hi]) = self.switching {
             words.push(format!("--switching {lo},{hi}"));
+        }
+        if let Some(t) = self.switching_until {
+            words.push(format!("--switching-until {t}"));
         }
         if let Some(m) = self.path_loss {
             words.push(format!("--path-loss {m}"));
@@ -617,6 +625,14 @@ fn validate(spec: &GenerateSpec) -> Result<(), GenerateError> {
         && !(min.is_finite() && max.is_finite() && min > 0.0 && min <= max)
     {
         return Err(GenerateError::Switching { min, max });
+    }
+    if let Some(until) = spec.switching_until
+        && !(spec.switching.is_some() && until > 0.0 && until < spec.duration)
+    {
+        return Err(GenerateError::SwitchingUntil {
+            until,
+            duration: spec.duration,
+        });
     }
     if let Some(m) = spec.path_loss
         && !(m.is_finite() && m > 0.0)

@@ -14,7 +14,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Burst, Delay, LinksSection, MissingPolicy, PathLoss};
+use crate::config::{Burst, Delay, LinksSection, MissingPolicy, PathLoss, RandomSwitching};
 use crate::graph::CommGraph;
 
 pub use tracker::{DirectedLink, LinkState, LinkTracker};
@@ -182,18 +182,24 @@ impl LinkModels {
                     .map(|ids| ids.iter().map(|&i| i - 1).collect()),
             })
             .collect();
-        // The ticks at which a link goes down, up, down, ... for dwell times drawn in turn.
-        let toggles_of = |dwell: [f64; 2], a: u64, b: u64| {
+        // The ticks at which a link goes down, up, down, ... for dwell times drawn in turn; a
+        // link down when the switching stops (`until`) comes up then.
+        let toggles_of = |s: &RandomSwitching, a: u64, b: u64| {
+            let dwell = s.dwell;
+            let end = s.until.map_or(ticks, |u| tick_of(u).min(ticks));
             let mut at = Vec::new();
             let mut t = 0.0;
             for n in 0.. {
                 let u = uniform(spec.seed, Draw::Dwell, a, b, n);
                 t += dwell[0] + (dwell[1] - dwell[0]) * u;
                 let k = tick_of(t);
-                if k >= ticks {
+                if k >= end {
                     break;
                 }
                 at.push(k);
+            }
+            if at.len() % 2 == 1 && end < ticks {
+                at.push(end);
             }
             at
         };
@@ -202,7 +208,7 @@ impl LinkModels {
                 .iter()
                 .map(|&e| {
                     let key = zero(e);
-                    (key, toggles_of(s.dwell, key.0 as u64, key.1 as u64))
+                    (key, toggles_of(s, key.0 as u64, key.1 as u64))
                 })
                 .collect()
         });
@@ -213,7 +219,7 @@ impl LinkModels {
             .map_or_else(BTreeMap::new, |s| {
                 leaders
                     .iter()
-                    .map(|&i| (i - 1, toggles_of(s.dwell, LEADER, (i - 1) as u64)))
+                    .map(|&i| (i - 1, toggles_of(s, LEADER, (i - 1) as u64)))
                     .collect()
             });
         let mut bursts = BTreeMap::new();
@@ -533,7 +539,10 @@ mod tests {
     #[test]
     fn random_switching_keeps_every_dwell_within_its_bounds() {
         let l = models(LinksSection {
-            switching: Some(RandomSwitching { dwell: [1.0, 3.0] }),
+            switching: Some(RandomSwitching {
+                dwell: [1.0, 3.0],
+                until: None,
+            }),
             ..Default::default()
         });
         let states: Vec<bool> = (0..100_000).map(|k| l.edge_up(0, 1, k)).collect();
@@ -558,7 +567,10 @@ mod tests {
         let l = models(LinksSection {
             delay: Delay::Uniform { min: 1, max: 5 },
             drop: 0.1,
-            switching: Some(RandomSwitching { dwell: [1.0, 2.0] }),
+            switching: Some(RandomSwitching {
+                dwell: [1.0, 2.0],
+                until: None,
+            }),
             path_loss: Some(PathLoss {
                 half_range: 8.0,
                 exponent: 3.0,
@@ -654,7 +666,10 @@ mod tests {
             leader: crate::config::LeaderLinks {
                 delay: Delay::Fixed(2),
                 range: Some(4.0),
-                switching: Some(RandomSwitching { dwell: [1.0, 3.0] }),
+                switching: Some(RandomSwitching {
+                dwell: [1.0, 3.0],
+                until: None,
+            }),
                 ..Default::default()
             },
             ..Default::default()

@@ -1051,7 +1051,7 @@ pub(crate) fn metres(x: f64) -> String {
 }
 
 /// The columns of [`csv`].
-pub const CSV_HEADER: [&str; 41] = [
+pub const CSV_HEADER: [&str; 44] = [
     "index",
     "name",
     "graph",
@@ -1078,6 +1078,9 @@ pub const CSV_HEADER: [&str; 41] = [
     "drop",
     "dwell_min_s",
     "dwell_max_s",
+    "burst_good_s",
+    "burst_bad_s",
+    "path_loss_half_range_m",
     "consensus_delay_bound_ms",
     "max_hops",
     "longest_cut_off_s",

@@ -790,6 +790,10 @@ pub struct NewArgs {
     /// (a neighbour whose edge is down is left out of the consensus for that tick).
     #[arg(long, value_name = "MIN,MAX", value_parser = parse_dwell)]
     pub switching: Option<[f64; 2]>,
+    /// Links: the switching stops at this time (s) and every edge stays up to the end, so that
+    /// the run shows how the swarm recovers after its last rejoin.
+    #[arg(long, value_name = "SECONDS", requires = "switching")]
+    pub switching_until: Option<f64>,
     /// Links: lose messages the more the farther apart the two vehicles (or a vehicle and the
     /// leader) are, half of them at this distance (log-distance path loss, exponent 2, 4 dB
     /// shadowing).
@@ -852,6 +856,7 @@ impl NewArgs {
             delay_ms: self.delay,
             drop: self.drop,
             switching: self.switching,
+            switching_until: self.switching_until,
             path_loss: self.path_loss,
             burst: self.burst,
         }
@@ -962,7 +967,7 @@ fn write_new_file(path: &std::path::Path, text: &str, force: bool) -> Result<()>
 )]
 pub struct BatteryArgs {
     /// Number of cases (graph, path and disturbance cycle through every combination every
-    /// 50 cases, and with --links graph, disturbance and link class every 40; the rest is
+    /// 50 cases, and with --links graph, disturbance and link class every 60; the rest is
     /// drawn).
     #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..))]
     pub count: u64,
@@ -983,8 +988,9 @@ pub struct BatteryArgs {
     #[arg(long, value_name = "FILE")]
     pub controller: Option<PathBuf>,
     /// The link axis: every case also flies a `[links]` section (in turn a delay of 0-50 ms,
-    /// drops of 0-30 %, random switching with dwell times of 1-10 s, or all three), and the
-    /// tables add a row per link class and model size.
+    /// drops of 0-30 %, bursts of loss, path loss, random switching with dwell times of 1-10 s
+    /// until 30 s before the end, or delay, drops and switching at once), and the tables add a
+    /// row per link class and model size.
     #[arg(long)]
     pub links: bool,
     /// The safety axis: every case starts 0-30 m off its slot (every other ten from the slot

@@ -235,6 +235,10 @@ pub struct ScheduleStep {
 pub struct RandomSwitching {
     /// Shortest and longest time (s) an edge stays up or down.
     pub dwell: [f64; 2],
+    /// The time (s) after which the switching stops and every link stays up (default: it goes
+    /// on to the end): a run that ends with the links settled shows how the swarm recovers.
+    #[serde(default)]
+    pub until: Option<f64>,
 }
 
 /// Whether `[i, j]` is an edge of the graph (either order).
@@ -369,8 +373,11 @@ impl LinksSection {
         }
         if let Some(sw) = &self.switching {
             s.push_str(&format!(
-                "\nswitching: random, every edge up and down for {}-{} s in turn",
-                sw.dwell[0], sw.dwell[1]
+                "\nswitching: random, every edge up and down for {}-{} s in turn{}",
+                sw.dwell[0],
+                sw.dwell[1],
+                sw.until
+                    .map_or_else(String::new, |t| format!(", until {t} s (then every edge up)"))
             ));
         }
         for st in &self.schedule {
@@ -398,6 +405,7 @@ impl LinksSection {
 
     fn dwell(v: &Validator, s: &RandomSwitching) -> Result<(), ConfigError> {
         v.all_positive(field!(s.dwell))?;
+        v.positive_if_set(field!(s.until))?;
         if s.dwell[1] < s.dwell[0] {
             return Err(v.invalid("dwell", "needs [min, max] with min <= max"));
         }

@@ -95,7 +95,7 @@ pub struct LinkFailsafe {
 impl LinkFailsafe {
     /// The recommended settings (`configs/paper5-calm.toml`, which `quadswarm new` copies).
     pub const RECOMMENDED: LinkFailsafe = LinkFailsafe {
-        hold_after: 1.0,
+        hold_after: 2.0,
         brake: 0.5,
         rejoin_rate: 1.0,
         slew: 5.0,

@@ -452,8 +452,11 @@ fn links_section(spec: &GenerateSpec) -> String {
                 .to_string(),
         );
         lines.push("missing = \"drop\"".to_string());
+        let until = spec
+            .switching_until
+            .map_or_else(String::new, |t| format!(", until = {}", num(t)));
         lines.push(format!(
-            "switching = {{ dwell = [{}, {}] }}",
+            "switching = {{ dwell = [{}, {}]{until} }}",
             num(lo),
             num(hi)
         ));

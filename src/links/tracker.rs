@@ -228,10 +228,16 @@ mod tests {
     fn an_edge_is_down_when_switched_off_or_out_of_range() {
         let mut t = tracker(LinksSection {
             range: Some(5.0),
-            switching: Some(RandomSwitching { dwell: [0.5, 1.0] }),
+            switching: Some(RandomSwitching {
+                dwell: [0.5, 1.0],
+                until: None,
+            }),
             leader: crate::config::LeaderLinks {
                 range: Some(3.0),
-                switching: Some(RandomSwitching { dwell: [0.2, 0.4] }),
+                switching: Some(RandomSwitching {
+                    dwell: [0.2, 0.4],
+                    until: None,
+                }),
                 ..Default::default()
             },
             ..Default::default()

@@ -1,9 +1,9 @@
 //! The battery's link axis (`quadswarm battery --links`): every case also flies a `[links]`
-//! section, of one of four classes, with its values drawn from the case's own stream of link
+//! section, of one of six classes, with its values drawn from the case's own stream of link
 //! draws, so that the rest of the case (graph, swarm, path, disturbance) is the one the battery
 //! without links flies, and the two tables can be compared case by case.
 //!
-//! Case `i` has class `(i div 10) mod 4` ([`LinkClass::ALL`]): any 40 consecutive cases hold
+//! Case `i` has class `(i div 10) mod 6` ([`LinkClass::ALL`]): any 60 consecutive cases hold
 //! each graph, disturbance and link class combination once.
 
 use std::fmt::Write as _;
@@ -20,6 +20,15 @@ pub const DELAY_MS: u32 = 50;
 pub const DROP_MAX: f64 = 0.3;
 /// A switching case's dwell times (s): `[min, max]` both drawn in this range.
 pub const DWELL: [f64; 2] = [1.0, 10.0];
+/// A burst case's Gilbert-Elliott channel: the mean good stay and the mean burst (s), drawn in
+/// these ranges; every message in a burst is lost.
+pub const BURST_GOOD: [f64; 2] = [2.0, 20.0];
+pub const BURST_BAD: [f64; 2] = [0.05, 1.0];
+/// A path-loss case's half range (m): half the messages lost at this distance.
+pub const HALF_RANGE: [f64; 2] = [5.0, 30.0];
+/// A switching case switches until this long before the end (s), then every edge stays up:
+/// the check window then judges how the swarm came back after its last rejoin.
+pub const SETTLED_S: f64 = 30.0;
 /// The delay bands of the tables (ms, `[low, high)`; the last includes its top).
 pub const DELAY_BUCKETS: [[f64; 2]; 4] = [[0.0, 10.0], [10.0, 20.0], [20.0, 35.0], [35.0, 50.0]];
 /// The drop bands of the tables.
@@ -34,6 +43,10 @@ pub enum LinkClass {
     Delay,
     /// Messages lost at random.
     Drop,
+    /// Messages lost in bursts (a Gilbert-Elliott channel per direction of every link).
+    Bursts,
+    /// Messages lost the more the farther apart (log-distance path loss).
+    PathLoss,
     /// Seeded random switching of every edge (`missing = "drop"`, as `quadswarm new` writes).
     Switching,
     /// All three at once.
@@ -41,12 +54,21 @@ pub enum LinkClass {
 }
 
 impl LinkClass {
-    pub const ALL: [LinkClass; 4] = [Self::Delay, Self::Drop, Self::Switching, Self::All];
+    pub const ALL: [LinkClass; 6] = [
+        Self::Delay,
+        Self::Drop,
+        Self::Bursts,
+        Self::PathLoss,
+        Self::Switching,
+        Self::All,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Self::Delay => "delay",
             Self::Drop => "drop",
+            Self::Bursts => "bursts",
+            Self::PathLoss => "path loss",
             Self::Switching => "switching",
             Self::All => "all",
         }
@@ -56,6 +78,8 @@ impl LinkClass {
         match self {
             Self::Delay => "delay only",
             Self::Drop => "drops only",
+            Self::Bursts => "bursts only",
+            Self::PathLoss => "path loss only",
             Self::Switching => "switching only",
             Self::All => "delay, drops and switching",
         }
@@ -72,6 +96,10 @@ pub struct CaseLinks {
     pub drop: Option<f64>,
     /// Random switching: each edge up and down for dwell times drawn in `[min, max]` s.
     pub switching: Option<[f64; 2]>,
+    /// Bursts: the mean good stay and the mean burst (s).
+    pub burst: Option<[f64; 2]>,
+    /// Path loss: the half range (m).
+    pub path_loss: Option<f64>,
 }
 
 impl CaseLinks {
@@ -89,17 +117,21 @@ impl CaseLinks {
         };
         let (a, b) = (dwell(&mut rng), dwell(&mut rng));
         let switching = [a.min(b), a.max(b)];
-        let (d, p, s) = match class {
-            LinkClass::Delay => (true, false, false),
-            LinkClass::Drop => (false, true, false),
-            LinkClass::Switching => (false, false, true),
-            LinkClass::All => (true, true, true),
+        let mut within = |[lo, hi]: [f64; 2]| {
+            let (lo, hi) = ((lo * per).round() as u64, (hi * per).round() as u64);
+            (lo + below(&mut rng, hi - lo + 1)) as f64 / per
         };
+        let burst = [within(BURST_GOOD), within(BURST_BAD)];
+        let half_range = within(HALF_RANGE);
+        let is = |c: &[LinkClass]| c.contains(&class);
+        use LinkClass::*;
         Self {
             class,
-            delay_ms: d.then_some(delay_ms),
-            drop: p.then_some(drop),
-            switching: s.then_some(switching),
+            delay_ms: is(&[Delay, All]).then_some(delay_ms),
+            drop: is(&[Drop, All]).then_some(drop),
+            switching: is(&[Switching, All]).then_some(switching),
+            burst: is(&[Bursts]).then_some(burst),
+            path_loss: is(&[PathLoss]).then_some(half_range),
         }
     }
 
@@ -108,6 +140,12 @@ impl CaseLinks {
         spec.delay_ms = self.delay_ms;
         spec.drop = self.drop;
         spec.switching = self.switching;
+        spec.switching_until = self
+            .switching
+            .map(|_| spec.duration - SETTLED_S)
+            .filter(|&t| t > 0.0);
+        spec.burst = self.burst;
+        spec.path_loss = self.path_loss;
     }
 
     fn delay_bucket(&self) -> Option<usize> {
@@ -142,10 +180,19 @@ pub fn header() -> String {
          turn: a delay of 0-{DELAY_MS} ms on every neighbour and leader message; drops of \
          0-{}% of them; seeded random switching of every edge, each up and down for dwell \
          times in [min, max] drawn in {}-{} s (the union of the graphs is the case's graph, \
-         connected), with `missing = \"drop\"`; or all three at once.\n\n",
+         connected), with `missing = \"drop\"`, until {SETTLED_S} s before the end, when every \
+         edge comes up for good; bursts of loss on every link, a Gilbert-Elliott channel of \
+         mean good stay {}-{} s and mean burst {}-{} s; path loss of half range {}-{} m; or \
+         delay, drops and switching at once.\n\n",
         DROP_MAX * 100.0,
         DWELL[0],
-        DWELL[1]
+        DWELL[1],
+        BURST_GOOD[0],
+        BURST_GOOD[1],
+        BURST_BAD[0],
+        BURST_BAD[1],
+        HALF_RANGE[0],
+        HALF_RANGE[1],
     )
 }
 
@@ -293,7 +340,7 @@ fn cut_off_bucket(results: &[CaseResult], case: &BatteryCase) -> Option<usize> {
 }
 
 /// The CSV columns of a case's links (empty without `--links`).
-pub fn csv_cells(links: Option<&CaseLinks>) -> [String; 5] {
+pub fn csv_cells(links: Option<&CaseLinks>) -> [String; 8] {
     let Some(l) = links else {
         return Default::default();
     };
@@ -304,6 +351,9 @@ pub fn csv_cells(links: Option<&CaseLinks>) -> [String; 5] {
         opt(l.drop),
         opt(l.switching.map(|s| s[0])),
         opt(l.switching.map(|s| s[1])),
+        opt(l.burst.map(|b| b[0])),
+        opt(l.burst.map(|b| b[1])),
+        opt(l.path_loss),
     ]
 }
 
@@ -312,15 +362,15 @@ mod tests {
     use super::*;
 
     #[test]
-    fn forty_consecutive_cases_hold_every_graph_disturbance_and_link_class_once() {
-        for start in [0, 40, 17] {
+    fn sixty_consecutive_cases_hold_every_graph_disturbance_and_link_class_once() {
+        for start in [0, 60, 17] {
             let mut seen = std::collections::BTreeSet::new();
-            for i in start..start + 40 {
+            for i in start..start + 60 {
                 let c = BatteryCase::draw_with_links(5, i);
                 let class = c.links.expect("links").class;
                 seen.insert((c.graph as usize, c.disturbance as usize, class as usize));
             }
-            assert_eq!(seen.len(), 40, "from case {start}");
+            assert_eq!(seen.len(), 60, "from case {start}");
         }
     }
 
@@ -344,13 +394,24 @@ mod tests {
                 l.delay_ms.is_some(),
                 l.drop.is_some(),
                 l.switching.is_some(),
+                l.burst.is_some(),
+                l.path_loss.is_some(),
             );
             let expected = match l.class {
-                LinkClass::Delay => (true, false, false),
-                LinkClass::Drop => (false, true, false),
-                LinkClass::Switching => (false, false, true),
-                LinkClass::All => (true, true, true),
+                LinkClass::Delay => (true, false, false, false, false),
+                LinkClass::Drop => (false, true, false, false, false),
+                LinkClass::Bursts => (false, false, false, true, false),
+                LinkClass::PathLoss => (false, false, false, false, true),
+                LinkClass::Switching => (false, false, true, false, false),
+                LinkClass::All => (true, true, true, false, false),
             };
+            if let Some([good, bad]) = l.burst {
+                assert!((BURST_GOOD[0]..=BURST_GOOD[1]).contains(&good), "{good}");
+                assert!((BURST_BAD[0]..=BURST_BAD[1]).contains(&bad), "{bad}");
+            }
+            if let Some(m) = l.path_loss {
+                assert!((HALF_RANGE[0]..=HALF_RANGE[1]).contains(&m), "{m}");
+            }
             assert_eq!(has, expected, "{l:?}");
             if let Some(d) = l.delay_ms {
                 assert!(d.fract() == 0.0 && (0.0..=f64::from(DELAY_MS)).contains(&d));
