@@ -119,7 +119,9 @@ pub enum GenerateError {
     Drop { p: f64 },
     #[error("--switching {min},{max} s: needs 0 < MIN <= MAX")]
     Switching { min: f64, max: f64 },
-    #[error("--switching-until {until} s: needs --switching, and a time within the run (0 < T < {duration})")]
+    #[error(
+        "--switching-until {until} s: needs --switching, and a time within the run (0 < T < {duration})"
+    )]
     SwitchingUntil { until: f64, duration: f64 },
     #[error("--path-loss {m} m: must be finite and > 0")]
     PathLoss { m: f64 },

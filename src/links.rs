@@ -667,9 +667,9 @@ mod tests {
                 delay: Delay::Fixed(2),
                 range: Some(4.0),
                 switching: Some(RandomSwitching {
-                dwell: [1.0, 3.0],
-                until: None,
-            }),
+                    dwell: [1.0, 3.0],
+                    until: None,
+                }),
                 ..Default::default()
             },
             ..Default::default()

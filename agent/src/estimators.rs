@@ -166,7 +166,7 @@ impl LeaderPositionObserver {
         leader: Option<([f64; 3], [f64; 3])>,
         neighbours: &[[f64; 3]],
         leader_velocity: [f64; 3],
-    ) -> (([f64; 3], [f64; 3]), bool) {
+    ) -> (PositionEstimate, bool) {
         let rejoining = mode.approaches();
         if let (Some((n, n_dot)), false) = (leader, rejoining) {
             self.value = Some(n);
@@ -208,6 +208,9 @@ impl LeaderPositionObserver {
         }
     }
 }
+
+/// A leader-position estimate and its rate.
+pub type PositionEstimate = ([f64; 3], [f64; 3]);
 
 /// Remedy: an extended state observer (Han, IEEE TIE 2009; Gao's bandwidth parametrisation,
 /// ACC 2003) for `y' = known + w` that models `w` as a ramp, so that it estimates `w` *and*

@@ -361,8 +361,8 @@ mod tests {
         let (mut travelled, mut k) = ([0.0f64; 3], 0);
         while k < 20_000 {
             let (rates, _) = o.estimate_in(mode, None, std::iter::empty(), DT);
-            for l in 0..3 {
-                travelled[l] += DT * o.velocity[l];
+            for (x, v) in travelled.iter_mut().zip(o.velocity) {
+                *x += DT * v;
             }
             o.euler_step(&rates, DT);
             k += 1;

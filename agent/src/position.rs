@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::adaptive::AdaptiveEstimate;
 use crate::estimators::{
     DisturbanceObserver, LeaderMotionObserver, LeaderMotionRates, LeaderPositionObserver,
-    RampDisturbanceObserver, SignConsensusEstimator,
+    PositionEstimate, RampDisturbanceObserver, SignConsensusEstimator,
 };
 use crate::failsafe::{CommandSlew, ObserverMode};
 use crate::laws::AlphaArgs;
@@ -202,7 +202,7 @@ impl FormationController {
     fn observe_leader_position(
         &mut self,
         inp: &PositionInputs,
-    ) -> Option<(([f64; 3], [f64; 3]), bool)> {
+    ) -> Option<(PositionEstimate, bool)> {
         let nu = self.leader_velocity_estimate();
         let observer = self.leader_position.as_mut()?;
         let seen = &inp.observed;

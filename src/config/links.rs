@@ -376,8 +376,9 @@ impl LinksSection {
                 "\nswitching: random, every edge up and down for {}-{} s in turn{}",
                 sw.dwell[0],
                 sw.dwell[1],
-                sw.until
-                    .map_or_else(String::new, |t| format!(", until {t} s (then every edge up)"))
+                sw.until.map_or_else(String::new, |t| format!(
+                    ", until {t} s (then every edge up)"
+                ))
             ));
         }
         for st in &self.schedule {

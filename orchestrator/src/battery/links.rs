@@ -68,7 +68,7 @@ impl LinkClass {
             Self::Delay => "delay",
             Self::Drop => "drop",
             Self::Bursts => "bursts",
-            Self::PathLoss => "path loss",
+            Self::PathLoss => "path-loss",
             Self::Switching => "switching",
             Self::All => "all",
         }
