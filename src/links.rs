@@ -70,6 +70,9 @@ pub struct LinkModels {
     /// which its channel turns bad, good, bad, ... in turn.
     bursts: BTreeMap<(u64, u64), Vec<u64>>,
     pub missing: MissingPolicy,
+    /// With [`MissingPolicy::Drop`]: how long (ticks, beyond the longest delay) a message is
+    /// still held (`links.hold_for`).
+    pub hold_for: Option<u64>,
     max_delay: u64,
 }
 
@@ -261,6 +264,7 @@ impl LinkModels {
             leader_toggles,
             bursts,
             missing: spec.missing,
+            hold_for: spec.hold_for.map(tick_of),
             max_delay,
         })
     }

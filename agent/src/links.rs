@@ -145,6 +145,10 @@ impl LinkReceiver {
         let len = self.models.max_delay() as usize + 1;
         keep(&mut self.own, inp.own.position, len);
         let hold = self.models.missing == MissingPolicy::Hold;
+        // With `hold_for`, a message stays taken that long after the latest it could arrive.
+        let young = |m: &Option<SharedData>, hold_for: u64| {
+            m.filter(|m| m.tick + self.models.max_delay() + hold_for >= k)
+        };
         out.clear();
         for (slot, msg) in inp
             .neighbours
@@ -170,7 +174,11 @@ impl LinkReceiver {
             if new.is_some() {
                 self.freshest[slot] = new;
             }
-            let received = if hold { self.freshest[slot] } else { new };
+            let received = match (hold, self.models.hold_for) {
+                (true, _) => self.freshest[slot],
+                (false, Some(h)) => young(&self.freshest[slot], h),
+                (false, None) => new,
+            };
             out.extend(received.map(|m| match self.advance_by(k, m.tick) {
                 Some(tau) => advance_shared(&m, tau),
                 None => m,
@@ -193,7 +201,13 @@ impl LinkReceiver {
         if new.is_some() {
             self.leader_freshest = new;
         }
-        let received = if hold { self.leader_freshest } else { new };
+        let received = match (hold, self.models.hold_for) {
+            (true, _) => self.leader_freshest,
+            (false, Some(h)) => self
+                .leader_freshest
+                .filter(|m| m.tick + self.models.max_delay() + h >= k),
+            (false, None) => new,
+        };
         received.map(|r| match self.advance_by(k, r.tick) {
             Some(tau) => advance_reference(&r, tau),
             None => r,

@@ -26,6 +26,12 @@ pub struct LinksSection {
     /// What an agent does with a neighbour whose message of this tick is late or missing.
     #[serde(default)]
     pub missing: MissingPolicy,
+    /// With `missing = "drop"`: a neighbour (or the leader) whose newest message arrived at
+    /// most this long ago (s, beyond the longest delay) is still taken, held; only a longer
+    /// silence leaves it out. A lost message or two then no longer changes who is in (8) from
+    /// tick to tick, which the attitude loop felt as torque chatter.
+    #[serde(default)]
+    pub hold_for: Option<f64>,
     /// The leader links (`d_i > 0`): their own delay, drops, range and random switching
     /// (default: none); a schedule step may also name which of them carry.
     #[serde(default)]
@@ -340,9 +346,13 @@ impl LinksSection {
             self.drop * 100.0,
             self.range.map_or("none".into(), |r| format!("{r} m")),
             radio(&self.path_loss, &self.burst),
-            match self.missing {
-                MissingPolicy::Hold => "the freshest received is held",
-                MissingPolicy::Drop => "the neighbour is left out of (8) that tick",
+            match (self.missing, self.hold_for) {
+                (MissingPolicy::Hold, _) => "the freshest received is held".to_string(),
+                (MissingPolicy::Drop, None) =>
+                    "the neighbour is left out of (8) that tick".to_string(),
+                (MissingPolicy::Drop, Some(h)) => format!(
+                    "the freshest received is held for {h} s, then the neighbour is left out of (8)"
+                ),
             }
         );
         s.push_str(&format!(
@@ -417,6 +427,13 @@ impl LinksSection {
         self.delay.validate(v, "delay")?;
         Self::probability(v, "drop", self.drop)?;
         v.positive_if_set(field!(self.range))?;
+        v.positive_if_set(field!(self.hold_for))?;
+        if self.hold_for.is_some() && self.missing != MissingPolicy::Drop {
+            return Err(v.invalid(
+                "hold_for",
+                "applies to `missing = \"drop\"` (with \"hold\" every message is held)",
+            ));
+        }
         let leader = v.at("leader");
         self.leader.delay.validate(&leader, "delay")?;
         Self::probability(&leader, "drop", self.leader.drop)?;

@@ -424,6 +424,9 @@ fn vehicle_section(spec: &GenerateSpec, plan: &Plan) -> String {
     )
 }
 
+/// How long a generated scenario still holds a silent neighbour's message (s, `links.hold_for`).
+pub const HOLD_FOR_S: f64 = 0.25;
+
 /// `[links]` when a link option was given (nothing otherwise: the file is as without links).
 fn links_section(spec: &GenerateSpec) -> String {
     if !spec.has_links() {
@@ -445,13 +448,17 @@ fn links_section(spec: &GenerateSpec) -> String {
         lines.push(format!("drop = {}", num(p)));
         leader.push(format!("drop = {}", num(p)));
     }
-    if let Some([lo, hi]) = spec.switching {
+    if spec.switching.is_some() || spec.burst.is_some() {
         lines.push(
-            "# A neighbour with no new message (its edge down, or late) is left out of (8) for\n\
-             # that tick: holding its last message through seconds down diverged."
+            "# A neighbour silent for longer than 0.25 s (its edge down, or in a burst) is left\n\
+             # out of (8): holding its last message through seconds down diverged. A shorter\n\
+             # silence is held, so that a lost message does not change who is in (8) each tick."
                 .to_string(),
         );
         lines.push("missing = \"drop\"".to_string());
+        lines.push(format!("hold_for = {}", num(HOLD_FOR_S)));
+    }
+    if let Some([lo, hi]) = spec.switching {
         let until = spec
             .switching_until
             .map_or_else(String::new, |t| format!(", until = {}", num(t)));
