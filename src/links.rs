@@ -565,6 +565,34 @@ mod tests {
         assert!((0..100_000).any(|k| l.edge_up(0, 1, k) != l.edge_up(1, 2, k)));
     }
 
+    #[test]
+    fn random_switching_that_stops_leaves_every_edge_up_from_then_on() {
+        let switching = |until| {
+            models(LinksSection {
+                switching: Some(RandomSwitching {
+                    dwell: [1.0, 3.0],
+                    until,
+                }),
+                ..Default::default()
+            })
+        };
+        let (on, off) = (switching(None), switching(Some(40.0)));
+        let edges = [(0, 1), (1, 2), (0, 2)];
+        // The same draws up to 40 s, then every edge up for good.
+        for &(a, b) in &edges {
+            for k in (0..40_000).step_by(7) {
+                assert_eq!(on.edge_up(a, b, k), off.edge_up(a, b, k), "tick {k}");
+            }
+            assert!((40_000..100_000).all(|k| off.edge_up(a, b, k)), "{a}-{b}");
+        }
+        assert!(
+            edges
+                .iter()
+                .any(|&(a, b)| (40_000..100_000).any(|k| !on.edge_up(a, b, k))),
+            "without `until` the switching goes on"
+        );
+    }
+
     /// A receiver's keyframe holds its links: they round-trip through postcard.
     #[test]
     fn the_models_round_trip_through_a_keyframe() {

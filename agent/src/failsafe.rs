@@ -261,6 +261,11 @@ mod tests {
     use crate::LeaderMotionObserver;
 
     const DT: f64 = 0.001;
+    /// The recommended settings with a hold after 1 s (1000 ticks), for round numbers.
+    const SETTINGS: LinkFailsafe = LinkFailsafe {
+        hold_after: 1.0,
+        ..LinkFailsafe::RECOMMENDED
+    };
 
     fn message(tick: u64, leader_age: u64, catching_up: bool) -> SharedData {
         SharedData {
@@ -273,7 +278,7 @@ mod tests {
 
     #[test]
     fn silence_ages_the_leaders_news_until_the_agent_counts_itself_cut_off_then_rejoins() {
-        let mut fs = LinkFailsafeState::new(LinkFailsafe::RECOMMENDED, DT);
+        let mut fs = LinkFailsafeState::new(SETTINGS, DT);
         // Every agent starts with the mission's reference; after 10 silent ticks its news is 10
         // ticks old, and a neighbour's two ticks from the leader is fresher.
         for k in 0..10 {
@@ -321,7 +326,7 @@ mod tests {
 
     #[test]
     fn a_rejoining_agent_follows_the_settled_swarm_not_a_mean_with_those_still_catching_up() {
-        let mut fs = LinkFailsafeState::new(LinkFailsafe::RECOMMENDED, DT);
+        let mut fs = LinkFailsafeState::new(SETTINGS, DT);
         for k in 0..=1001 {
             fs.update(k, None, &[]);
         }
@@ -390,7 +395,7 @@ mod tests {
 
     #[test]
     fn rejoining_every_correction_is_limited_and_the_limit_ramps_in() {
-        let s = LinkFailsafe::RECOMMENDED;
+        let s = SETTINGS;
         let mut fs = LinkFailsafeState::new(s, DT);
         for k in 0..=1001 {
             fs.update(k, None, &[]);

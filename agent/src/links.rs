@@ -312,6 +312,45 @@ mod tests {
         assert!(gaps > 100, "only {gaps} held messages at 40 % loss");
     }
 
+    /// Dropping with `hold_for`: a neighbour silent for up to that long is held, longer is
+    /// left out; its message then is exactly the one holding would give.
+    #[test]
+    fn with_hold_for_a_short_silence_is_held_and_a_long_one_left_out() {
+        let spec = LinksSection {
+            drop: 0.6,
+            seed: 4,
+            ..Default::default()
+        };
+        let held = delivered(&mut receiver(spec.clone()), 2000);
+        let hold_for = delivered(
+            &mut receiver(LinksSection {
+                missing: MissingPolicy::Drop,
+                hold_for: Some(0.003),
+                ..spec
+            }),
+            2000,
+        );
+        let (mut kept_old, mut left_out) = (0, 0);
+        for (k, ((h, _), (d, _))) in held.iter().zip(&hold_for).enumerate() {
+            let k = k as u64;
+            // Each message given is the held one, and none older than 3 ticks.
+            assert!(
+                d.iter().all(|m| h.contains(m) && k - m <= 3),
+                "tick {k}: {d:?}"
+            );
+            assert!(
+                h.iter().all(|&m| k - m > 3 || d.contains(&m)),
+                "tick {k}: {h:?} {d:?}"
+            );
+            kept_old += d.iter().filter(|&&m| m < k).count();
+            left_out += h.len() - d.len();
+        }
+        assert!(
+            kept_old > 100 && left_out > 50,
+            "{kept_old} held, {left_out} left out"
+        );
+    }
+
     /// Advanced by its age, a message of a sender on a polynomial path is the sender's present
     /// state, to rounding: the observers' chains on a cubic (constant jerk), the vehicle on a
     /// parabola (its acceleration the leader's, as once the formation tracks), the yaw on a

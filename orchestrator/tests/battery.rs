@@ -423,12 +423,14 @@ fn the_recommended_controller_meets_the_targets_on_a_sample() {
 #[test]
 fn a_small_link_battery_adds_up_by_link_class() {
     let out = scratch("links");
-    short_battery(&out, &["--links", "--count", "40"]);
+    short_battery(&out, &["--links", "--count", "60"]);
     let md = std::fs::read_to_string(out.join("battery.md")).expect("battery.md");
     assert!(md.contains("--links"), "the header names the flag");
     let classes = [
         "delay only",
         "drops only",
+        "bursts only",
+        "path loss only",
         "switching only",
         "delay, drops and switching",
     ];
@@ -455,20 +457,38 @@ fn a_small_link_battery_adds_up_by_link_class() {
         col("longest_cut_off_s"),
         col("command"),
     );
+    let (burst, half_range) = (col("burst_good_s"), col("path_loss_half_range_m"));
     let rows: Vec<csv::StringRecord> = reader.records().map(|r| r.expect("a row")).collect();
-    assert_eq!(rows.len(), 40);
+    assert_eq!(rows.len(), 60);
     for r in &rows {
         let has = |k: usize| !r[k].is_empty();
-        let (d, p, s) = match &r[class] {
-            "delay" => (true, false, false),
-            "drop" => (false, true, false),
-            "switching" => (false, false, true),
-            "all" => (true, true, true),
+        let (d, p, s, b, l) = match &r[class] {
+            "delay" => (true, false, false, false, false),
+            "drop" => (false, true, false, false, false),
+            "bursts" => (false, false, false, true, false),
+            "path-loss" => (false, false, false, false, true),
+            "switching" => (false, false, true, false, false),
+            "all" => (true, true, true, false, false),
             other => panic!("link class {other:?}"),
         };
-        assert_eq!((has(delay), has(drop), has(dwell)), (d, p, s), "{r:?}");
+        assert_eq!(
+            (
+                has(delay),
+                has(drop),
+                has(dwell),
+                has(burst),
+                has(half_range)
+            ),
+            (d, p, s, b, l),
+            "{r:?}"
+        );
         assert_eq!(r[command].contains("--switching"), s, "{r:?}");
+        // The switching stops 30 s before the end; these 2 s cases are shorter than that, so
+        // they switch to the end.
+        assert!(!r[command].contains("--switching-until"), "{r:?}");
         assert_eq!(r[command].contains("--delay"), d, "{r:?}");
+        assert_eq!(r[command].contains("--burst"), b, "{r:?}");
+        assert_eq!(r[command].contains("--path-loss"), l, "{r:?}");
         // Switching with dwells of a second or more cuts some UAV off; without it, none.
         if !s {
             assert!(r[cut].is_empty(), "{r:?}");
