@@ -290,31 +290,17 @@ impl Agent {
     pub fn step(&mut self, inp: &AgentInputs) -> Result<AgentOutput, AgentError> {
         self.check(inp)?;
         let Some(mut rx) = self.links.take() else {
-            let observed = Observed {
-                neighbours: inp.neighbours,
-                leader: inp.leader,
-                mode: failsafe::ObserverMode::TRACK,
-            };
-            return Ok(self.law(inp, observed, false, failsafe::CommandSlew::Off).0);
+            return Ok(self.law_as_received(inp));
         };
         let mut delivered = std::mem::take(&mut self.delivered);
         let leader = rx.deliver(self.tick, inp, &mut delivered);
         let out = match self.failsafe.as_mut() {
-            None => {
-                let inp = AgentInputs {
-                    own: inp.own,
-                    neighbours: &delivered,
-                    leader: leader.as_ref(),
-                    traffic: inp.traffic,
-                };
-                let observed = Observed {
-                    neighbours: &delivered,
-                    leader: leader.as_ref(),
-                    mode: failsafe::ObserverMode::TRACK,
-                };
-                self.law(&inp, observed, false, failsafe::CommandSlew::Off)
-                    .0
-            }
+            None => self.law_as_received(&AgentInputs {
+                own: inp.own,
+                neighbours: &delivered,
+                leader: leader.as_ref(),
+                traffic: inp.traffic,
+            }),
             Some(fs) => {
                 let k = self.tick;
                 fs.update(k, leader.as_ref(), &delivered);
@@ -354,6 +340,16 @@ impl Agent {
         self.delivered = delivered;
         self.links = Some(rx);
         Ok(out)
+    }
+
+    /// The law of one tick without the link failsafe: the observers take what the law takes.
+    fn law_as_received(&mut self, inp: &AgentInputs) -> AgentOutput {
+        let observed = Observed {
+            neighbours: inp.neighbours,
+            leader: inp.leader,
+            mode: failsafe::ObserverMode::TRACK,
+        };
+        self.law(inp, observed, false, failsafe::CommandSlew::Off).0
     }
 
     /// The law of one tick on what the agent received: `inp` for the law, `observed` for the

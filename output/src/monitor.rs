@@ -519,7 +519,7 @@ impl SwarmMonitor {
         for (u, r) in self
             .uavs
             .iter_mut()
-            .zip(self.rejoin.clone().finish(self.ticks_run))
+            .zip(std::mem::take(&mut self.rejoin).finish(self.ticks_run))
         {
             u.rejoin = r;
         }

@@ -83,7 +83,7 @@ struct UavTrack {
 }
 
 /// Follows every UAV's cuts and rejoins through a run.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct RejoinTracker {
     uavs: Vec<UavTrack>,
     tolerance: f64,
