@@ -112,6 +112,10 @@ pub struct LinkFailsafeState {
     in_standing: u64,
     /// Ticks of `brake`.
     ramp: u64,
+    /// Ticks since news fresher than this agent's own last reached it: the observers brake the
+    /// predicted motion from the first silent tick, ramped in over `brake`, so that no silence,
+    /// however short of `hold_after`, extrapolates a held acceleration and jerk for long.
+    silent: u64,
 }
 
 impl LinkFailsafeState {
@@ -124,6 +128,7 @@ impl LinkFailsafeState {
             standing: Standing::Fresh,
             in_standing: 0,
             ramp: ((settings.brake / dt).round() as u64).max(1),
+            silent: 0,
         }
     }
 
@@ -153,6 +158,11 @@ impl LinkFailsafeState {
             .chain(from_leader)
             .min()
             .map_or(self.next_age, |a| a.min(self.next_age));
+        self.silent = if age < self.next_age {
+            0
+        } else {
+            self.silent.saturating_add(1)
+        };
         self.next_age = age.saturating_add(1);
         let was = self.standing;
         self.standing = if !self.is_fresh(age) {
@@ -185,14 +195,22 @@ impl LinkFailsafeState {
         let limits = Some(std::array::from_fn(|level| {
             ramp * s.rejoin_limit(level as i32)
         }));
+        let braking = |ramp: f64| -> [f64; 4] {
+            std::array::from_fn(|level| if level == 0 { 0.0 } else { ramp / s.brake })
+        };
+        let silence = braking((self.silent as f64 / self.ramp as f64).min(1.0));
         match self.standing {
-            Standing::Fresh => ObserverMode::TRACK,
+            Standing::Fresh if self.silent == 0 => ObserverMode::TRACK,
+            Standing::Fresh => ObserverMode {
+                brake: silence,
+                limits: None,
+            },
             Standing::CutOff => ObserverMode {
-                brake: std::array::from_fn(|level| if level == 0 { 0.0 } else { ramp / s.brake }),
+                brake: std::array::from_fn(|level| braking(ramp)[level].max(silence[level])),
                 limits,
             },
             Standing::Rejoining => ObserverMode {
-                brake: [0.0; 4],
+                brake: silence,
                 limits,
             },
         }
@@ -415,5 +433,49 @@ mod tests {
             yaw.estimate_in(mode, None, std::iter::once(([3.0], [0.0], [0.0])), DT);
         assert!(limited);
         assert!((rates.velocity[0] - limits[0]).abs() < 1e-12, "{rates:?}");
+    }
+
+    #[test]
+    fn a_silence_short_of_the_hold_brakes_the_prediction_from_its_first_tick() {
+        let s = LinkFailsafe::RECOMMENDED;
+        let mut fs = LinkFailsafeState::new(s, DT);
+        for k in 0..10 {
+            fs.update(k, None, &[message(k, 1, false)]);
+        }
+        assert_eq!(fs.observer_mode(), ObserverMode::TRACK);
+        // The estimate of a lemniscate's crossing: its jerk 2.5 m/s^3, held through a silence
+        // of 1.9 s, short of the hold at 2 s.
+        let mut o = LeaderMotionObserver::<3>::new(400.0);
+        o.velocity = [1.8, 0.0, 0.0];
+        o.jerk = [0.0, 2.5, 0.0];
+        let mut free = o;
+        let silence = 1900;
+        for k in 10..10 + silence {
+            fs.update(k, None, &[]);
+            assert_eq!(fs.standing(), Standing::Fresh);
+            let mode = fs.observer_mode();
+            if k == 10 {
+                // One tick in: one tick of the ramp over `brake`.
+                let first = 1.0 / (s.brake / DT) / s.brake;
+                assert_eq!(mode.brake, [0.0, first, first, first]);
+                assert_eq!(mode.limits, None);
+            }
+            let (rates, _) = o.estimate_in(mode.from_level(1), None, std::iter::empty(), DT);
+            o.euler_step(&rates, DT);
+            let rates = free.estimate(None, std::iter::empty(), DT);
+            free.euler_step(&rates, DT);
+        }
+        // Held, the jerk alone makes the cross-track velocity j t^2 / 2 = 4.5 m/s; braked, it
+        // stays a fraction of that, and the speed along the track decays.
+        assert!((free.velocity[1] - 2.5 * 1.9 * 1.9 / 2.0).abs() < 1e-2);
+        assert!(o.velocity[1].abs() < 1.0, "{:?}", o.velocity);
+        assert!(
+            o.velocity[0] < 1.8 && o.velocity[0] > 0.0,
+            "{:?}",
+            o.velocity
+        );
+        // News again: tracking as before, at once.
+        fs.update(10 + silence, None, &[message(10 + silence, 1, false)]);
+        assert_eq!(fs.observer_mode(), ObserverMode::TRACK);
     }
 }

@@ -155,6 +155,9 @@ impl Agent {
             )
             .with_safety(cfg.remedies.safety_filter.map(|f| {
                 safety::SafetyLayer::new(f, cfg.envelope, cfg.dt, cfg.remedies.accel_limit)
+                    .about_measured_motion(
+                        cfg.remedies.link_failsafe.is_some() && cfg.links.is_some(),
+                    )
             })),
             attitude: AttitudeController::new(&cfg.gains, &cfg.remedies),
             yaw: SignConsensusEstimator::new(0.0, cfg.gains.eps1, cfg.gains.eps2),

@@ -87,6 +87,64 @@ pub struct SafetyLayer {
     /// every use, so a restored snapshot computes the same).
     #[serde(skip)]
     spaces: Vec<HalfSpace>,
+    /// With the link failsafe: what the vehicles near were measured to do, about which each
+    /// pair's condition is split instead of about the slots (`None`: about the slots).
+    measured: Option<MeasuredMotion>,
+}
+
+/// The velocities a vehicle measured of itself and sensed of the others in the two ticks before,
+/// from which it knows the accelerations of both vehicles of a pair, as the other does.
+///
+/// Split about the slots, a pair's condition holds only if both vehicles believe in the same
+/// leader: `g . (a_i - a_j)` then gets both shares on top of `g . (F_i'' - F_j'')`. A vehicle
+/// cut off from the leader believes in a braked estimate, one still fresh in the true motion,
+/// and the difference of the two is on neither's side: a held vehicle and one flying its slot
+/// through it met (docs/control.md, "A radio outage never crashes the swarm"). The mean of
+/// the two accelerations measured a tick before is the same for both, whatever each believes;
+/// but it carries the attitude loop's lag and the disturbances, so the layer takes it only
+/// where it is the stricter reference. On the first 120 link cases of seed 1 (`battery --count
+/// 120 --seed 1 --links`), 10 collided split about the slots, 12 about the measured mean
+/// alone, and 6 about the stricter of the two.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+struct MeasuredMotion {
+    /// Its own velocity one and two ticks before.
+    own: [Option<[f64; 3]>; 2],
+    /// Each sensed vehicle's velocity as of the tick before the last (`(uav, v)`).
+    others: Vec<(u32, [f64; 3])>,
+    /// The same as of the last tick, being filled.
+    #[serde(skip)]
+    next: Vec<(u32, [f64; 3])>,
+}
+
+impl MeasuredMotion {
+    /// The mean acceleration of this vehicle and `contact` over the tick before last, if both
+    /// were measured then.
+    fn pair_mean(&self, contact: &Contact, dt: f64) -> Option<[f64; 3]> {
+        let [Some(v1), Some(v2)] = self.own else {
+            return None;
+        };
+        let (_, before) = self.others.iter().find(|(uav, _)| *uav == contact.uav)?;
+        Some(std::array::from_fn(|l| {
+            let own = (v1[l] - v2[l]) / dt;
+            let theirs = (v1[l] + contact.velocity[l] - before[l]) / dt;
+            0.5 * (own + theirs)
+        }))
+    }
+
+    /// After the tick: what it sensed becomes the tick before's.
+    fn advance(&mut self, velocity: [f64; 3], traffic: &Traffic) {
+        self.next.clear();
+        if let Some(v1) = self.own[0] {
+            self.next.extend(
+                traffic
+                    .contacts()
+                    .iter()
+                    .map(|c| (c.uav, std::array::from_fn(|l| v1[l] + c.velocity[l]))),
+            );
+        }
+        std::mem::swap(&mut self.others, &mut self.next);
+        self.own = [Some(velocity), self.own[0]];
+    }
 }
 
 /// The least normalised separation divided by: two centres at one point still give a
@@ -101,7 +159,15 @@ impl SafetyLayer {
             dt,
             limit,
             spaces: Vec::new(),
+            measured: None,
         }
+    }
+
+    /// Split each pair's condition about the mean of the two vehicles' measured accelerations
+    /// instead of about the slots (with the link failsafe, where the slots may disagree).
+    pub fn about_measured_motion(mut self, on: bool) -> Self {
+        self.measured = on.then(MeasuredMotion::default);
+        self
     }
 
     /// This vehicle's share of the barrier condition for one sensed vehicle; `slot` is its
@@ -135,9 +201,19 @@ impl SafetyLayer {
         // Past what the vehicle can give along g the condition cannot be met (too close, too
         // fast): ask for all it has, and no more, so that one hopeless pair does not swamp
         // the others.
+        let mut bound = -self.share(g, slot) * bound;
+        // Where the two measured accelerations say the pair closes faster than the slots do,
+        // split about them instead: the stricter of the two.
+        if let Some(mean) = self
+            .measured
+            .as_ref()
+            .and_then(|m| m.pair_mean(contact, self.dt))
+        {
+            bound += (dot(g, mean) - dot(g, slot)).max(0.0);
+        }
         HalfSpace {
             g,
-            bound: (-self.share(g, slot) * bound).min(self.most_along(g, slot)),
+            bound: bound.min(self.most_along(g, slot)),
         }
     }
 
@@ -212,6 +288,9 @@ impl SafetyLayer {
         let own: [f64; 3] = std::array::from_fn(|l| u[l] - slot.acceleration[l]);
         let w: [f64; 3] = std::array::from_fn(|l| velocity[l] - slot.velocity[l]);
         let a = self.filter_own(own, w, slot.acceleration, traffic);
+        if let Some(m) = self.measured.as_mut() {
+            m.advance(velocity, traffic);
+        }
         // Nothing near: the law's command to the bit (not `(u - slot) + slot`).
         if a == own {
             return u;
@@ -442,6 +521,93 @@ mod tests {
         assert_eq!(
             layer().filter(u, [6.0, 0.1, 0.0], slot, &Traffic::default()),
             u
+        );
+    }
+}
+
+#[cfg(test)]
+mod pair_tests {
+    use super::*;
+
+    const DT: f64 = 0.001;
+    const RADII: [f64; 3] = [0.3, 0.3, 0.75];
+
+    fn seen(uav: u32, from: ([f64; 3], [f64; 3]), of: ([f64; 3], [f64; 3])) -> Traffic {
+        let mut t = Traffic {
+            count: 1,
+            ..Traffic::default()
+        };
+        t.contacts[0] = Contact {
+            uav,
+            _pad: 0,
+            position: std::array::from_fn(|l| of.0[l] - from.0[l]),
+            velocity: std::array::from_fn(|l| of.1[l] - from.1[l]),
+            radii: RADII,
+        };
+        t
+    }
+
+    /// Two vehicles that believe in different leaders: one flies its slot, which accelerates
+    /// toward the other at `1.5 m/s^2`; the other holds where it is. Both layers on, the
+    /// vehicles' separation divided by where their envelopes touch, at its least.
+    fn least_separation(about_measured_motion: bool) -> f64 {
+        let filter = SafetyFilter {
+            range: 10.0,
+            rate: 2.0,
+            buffer: 1.2,
+            braking: 1.5,
+            deflection: 0.0,
+            speed: None,
+        };
+        let layer = || {
+            SafetyLayer::new(filter, RADII, DT, Some(3.0))
+                .about_measured_motion(about_measured_motion)
+        };
+        let (mut chaser, mut held) = (layer(), layer());
+        let accel = 1.5;
+        let mut c = ([0.0; 3], [0.0; 3]);
+        let mut h = ([6.0, 0.0, 0.0], [0.0; 3]);
+        let (mut c_seen, mut h_seen) = (c, h);
+        let mut least = f64::MAX;
+        for k in 0..10_000 {
+            let t = k as f64 * DT;
+            let slot = SlotMotion {
+                velocity: [accel * t, 0.0, 0.0],
+                acceleration: [accel, 0.0, 0.0],
+            };
+            let pd =
+                |(x, v): ([f64; 3], [f64; 3]), (sx, sv): ([f64; 3], [f64; 3]), ff: [f64; 3]| {
+                    std::array::from_fn(|l| ff[l] + 4.0 * (sx[l] - x[l]) + 4.0 * (sv[l] - v[l]))
+                };
+            let slot_pos = [0.5 * accel * t * t, 0.0, 0.0];
+            let u_c = pd(c, (slot_pos, slot.velocity), slot.acceleration);
+            let u_h = pd(h, ([6.0, 0.0, 0.0], [0.0; 3]), [0.0; 3]);
+            let u_c = chaser.filter(u_c, c.1, slot, &seen(2, c_seen, h_seen));
+            let u_h = held.filter(u_h, h.1, SlotMotion::default(), &seen(1, h_seen, c_seen));
+            (c_seen, h_seen) = (c, h);
+            for (state, u) in [(&mut c, u_c), (&mut h, u_h)] {
+                for ((x, v), a) in state.0.iter_mut().zip(state.1.iter_mut()).zip(u) {
+                    *v += DT * a;
+                    *x += DT * *v;
+                }
+            }
+            let d: [f64; 3] = std::array::from_fn(|l| (h.0[l] - c.0[l]) / (2.0 * RADII[l]));
+            least = least.min(dot(d, d).sqrt());
+        }
+        least
+    }
+
+    #[test]
+    fn a_pair_that_believes_in_different_leaders_keeps_apart_when_split_about_what_both_do() {
+        let about_slots = least_separation(false);
+        let about_measured = least_separation(true);
+        // About the slots, the chaser counts on the held vehicle to accelerate away as its
+        // own slot does, and the pair is pushed together by the slot's 1.5 m/s^2.
+        assert!(about_slots < 1.0, "about the slots: {about_slots}");
+        // About what both are measured to do, the pair holds its buffer (1.2).
+        assert!(
+            about_measured > 1.15,
+            "about what both do: {about_measured}"
         );
     }
 }
