@@ -112,10 +112,14 @@ pub struct LinkFailsafeState {
     in_standing: u64,
     /// Ticks of `brake`.
     ramp: u64,
-    /// Ticks since news fresher than this agent's own last reached it: the observers brake the
-    /// predicted motion from the first silent tick, ramped in over `brake`, so that no silence,
-    /// however short of `hold_after`, extrapolates a held acceleration and jerk for long.
+    /// Ticks since the observers last took anything with news fresher than this agent's own:
+    /// they brake the predicted motion from the first silent tick, ramped in over `brake`, so
+    /// that no silence, however short of `hold_after`, extrapolates a held acceleration and jerk
+    /// for long. Fresh news the observers leave out (a neighbour still catching up, to a settled
+    /// agent) is silence too: nothing corrects the prediction.
     silent: u64,
+    /// Whether this tick brought news fresher than the agent's own.
+    news: bool,
 }
 
 impl LinkFailsafeState {
@@ -129,6 +133,7 @@ impl LinkFailsafeState {
             in_standing: 0,
             ramp: ((settings.brake / dt).round() as u64).max(1),
             silent: 0,
+            news: false,
         }
     }
 
@@ -158,11 +163,7 @@ impl LinkFailsafeState {
             .chain(from_leader)
             .min()
             .map_or(self.next_age, |a| a.min(self.next_age));
-        self.silent = if age < self.next_age {
-            0
-        } else {
-            self.silent.saturating_add(1)
-        };
+        self.news = age < self.next_age;
         self.next_age = age.saturating_add(1);
         let was = self.standing;
         self.standing = if !self.is_fresh(age) {
@@ -177,6 +178,17 @@ impl LinkFailsafeState {
             self.in_standing.saturating_add(1)
         } else {
             1
+        };
+    }
+
+    /// After [`Self::update`] and [`Self::observed`] of the tick: whether the observers take
+    /// anything this tick (the leader's reference, or a neighbour's message). Without fresh news
+    /// among it, the tick is silent.
+    pub fn heard(&mut self, observers_fed: bool) {
+        self.silent = if self.news && observers_fed {
+            0
+        } else {
+            self.silent.saturating_add(1)
         };
     }
 
@@ -441,6 +453,7 @@ mod tests {
         let mut fs = LinkFailsafeState::new(s, DT);
         for k in 0..10 {
             fs.update(k, None, &[message(k, 1, false)]);
+            fs.heard(true);
         }
         assert_eq!(fs.observer_mode(), ObserverMode::TRACK);
         // The estimate of a lemniscate's crossing: its jerk 2.5 m/s^3, held through a silence
@@ -451,7 +464,18 @@ mod tests {
         let mut free = o;
         let silence = 1900;
         for k in 10..10 + silence {
-            fs.update(k, None, &[]);
+            // Fresh news, but only from a neighbour still catching up, which a settled agent's
+            // observers leave out: as silent as no message at all.
+            if k % 2 == 0 {
+                fs.update(k, None, &[]);
+            } else {
+                let behind = message(k, 1, true);
+                fs.update(k, None, &[behind]);
+                let mut out = Vec::new();
+                fs.observed(k, &[behind], &mut out);
+                assert!(out.is_empty());
+            }
+            fs.heard(false);
             assert_eq!(fs.standing(), Standing::Fresh);
             let mode = fs.observer_mode();
             if k == 10 {
@@ -476,6 +500,7 @@ mod tests {
         );
         // News again: tracking as before, at once.
         fs.update(10 + silence, None, &[message(10 + silence, 1, false)]);
+        fs.heard(true);
         assert_eq!(fs.observer_mode(), ObserverMode::TRACK);
     }
 }

@@ -310,6 +310,7 @@ impl Agent {
                 let mut observed = std::mem::take(&mut self.observed);
                 let mut related = std::mem::take(&mut self.related);
                 fs.observed(k, &delivered, &mut observed);
+                fs.heard(leader.is_some() || !observed.is_empty());
                 related.clear();
                 related.extend(delivered.iter().filter(|m| fs.relates_to(m, k)));
                 let (mode, hold, slew) = (fs.observer_mode(), fs.holds_adaptation(), fs.slew());

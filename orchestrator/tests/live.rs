@@ -211,14 +211,15 @@ fn a_viewer_we_did_not_write_watches_pauses_and_resumes_without_changing_a_bit()
     let after = report["tick_after_resume"].as_u64().expect("ticks after");
     assert!(after > at, "no tick after resuming: {after} <= {at}");
 
-    // The player's speed is the run's: the state reports it, and 4x flies at least twice as
-    // many ticks a second as 1x (1 000 and 4 000 ticks/s when the pacing holds; the margin is
-    // for a loaded machine).
+    // The player's speed is the run's: the state reports it, 1x is paced to real time, and
+    // 4x is not held to 1x's pace (1 000 and 4 000 ticks/s when the pacing holds; on a loaded
+    // machine 4x has measured 1 800-2 000, so the bound is well below that: this checks that
+    // the speed is applied, not how fast the machine is).
     let speeds = &report["speeds"];
     let rate = |s: &str| speeds[s]["ticks_per_s"].as_f64().expect("a tick rate");
     assert_eq!(speeds["4.0"]["state_speed"], 4.0, "{report}");
     assert!(rate("1.0") < 1500.0, "{report}");
-    assert!(rate("4.0") > 2.0 * rate("1.0"), "{report}");
+    assert!(rate("4.0") > 1.25 * rate("1.0"), "{report}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
