@@ -217,10 +217,13 @@ impl LinkFailsafeState {
                 brake: silence,
                 limits: None,
             },
-            Standing::CutOff => ObserverMode {
-                brake: std::array::from_fn(|level| braking(ramp)[level].max(silence[level])),
-                limits,
-            },
+            Standing::CutOff => {
+                let cut_off = braking(ramp);
+                ObserverMode {
+                    brake: std::array::from_fn(|level| cut_off[level].max(silence[level])),
+                    limits,
+                }
+            }
             Standing::Rejoining => ObserverMode {
                 brake: silence,
                 limits,

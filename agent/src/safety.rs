@@ -87,8 +87,8 @@ pub struct SafetyLayer {
     /// every use, so a restored snapshot computes the same).
     #[serde(skip)]
     spaces: Vec<HalfSpace>,
-    /// With the link failsafe: what the vehicles near were measured to do, about which each
-    /// pair's condition is split instead of about the slots (`None`: about the slots).
+    /// With the link failsafe: what the vehicles near were measured to do, which a pair's
+    /// condition is split about where that is stricter than the slots (`None`: the slots only).
     measured: Option<MeasuredMotion>,
 }
 
@@ -164,7 +164,8 @@ impl SafetyLayer {
     }
 
     /// Split each pair's condition about the mean of the two vehicles' measured accelerations
-    /// instead of about the slots (with the link failsafe, where the slots may disagree).
+    /// where that is stricter than about the slots (with the link failsafe, where the slots may
+    /// disagree).
     pub fn about_measured_motion(mut self, on: bool) -> Self {
         self.measured = on.then(MeasuredMotion::default);
         self
@@ -198,9 +199,6 @@ impl SafetyLayer {
             let c = f.rate;
             (dot(z, z) + 2.0 * c * s * s_dot + 0.5 * c * c * (s * s - f.buffer * f.buffer)) / s
         };
-        // Past what the vehicle can give along g the condition cannot be met (too close, too
-        // fast): ask for all it has, and no more, so that one hopeless pair does not swamp
-        // the others.
         let mut bound = -self.share(g, slot) * bound;
         // Where the two measured accelerations say the pair closes faster than the slots do,
         // split about them instead: the stricter of the two.
@@ -211,6 +209,9 @@ impl SafetyLayer {
         {
             bound += (dot(g, mean) - dot(g, slot)).max(0.0);
         }
+        // Past what the vehicle can give along g the condition cannot be met (too close, too
+        // fast): ask for all it has, and no more, so that one hopeless pair does not swamp
+        // the others.
         HalfSpace {
             g,
             bound: bound.min(self.most_along(g, slot)),
